@@ -1,0 +1,26 @@
+# Shared by .ci/main and .ci/test: install missing Debian packages (idempotent), configure and
+# build with Ninja. Sourced, not executed.
+set -euo pipefail
+F1OPE_ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+F1OPE_BUILD="${F1OPE_BUILD:-$F1OPE_ROOT/build}"
+F1OPE_PACKAGES=(cmake ninja-build g++ pkg-config libeigen3-dev libopencv-core-dev libopencv-imgproc-dev
+  libopencv-imgcodecs-dev libyaml-cpp-dev libgtest-dev libgmock-dev libbenchmark-dev libcli11-dev
+  nlohmann-json3-dev libhdf5-dev)
+
+f1ope_install_packages() {
+  local missing=()
+  for p in "${F1OPE_PACKAGES[@]}"; do
+    dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
+  done
+  if [ ${#missing[@]} -gt 0 ]; then
+    echo "f1ope: installing ${missing[*]}"
+    local sudo=""; [ "$(id -u)" -ne 0 ] && sudo="sudo"
+    $sudo apt-get update -qq
+    DEBIAN_FRONTEND=noninteractive $sudo apt-get install -y -qq --no-install-recommends "${missing[@]}"
+  fi
+}
+
+f1ope_build() {
+  cmake -S "$F1OPE_ROOT" -B "$F1OPE_BUILD" -G Ninja -DCMAKE_BUILD_TYPE=Release ${F1OPE_CMAKE_ARGS:-}
+  cmake --build "$F1OPE_BUILD" -j "$(nproc)"
+}

@@ -1,0 +1,96 @@
+cmake_minimum_required(VERSION 3.25)
+project(f1ope VERSION 0.1.0 LANGUAGES C CXX)
+
+# --- Options (tests/install default ON only as the top-level project, as fmt does) ---
+if(CMAKE_CURRENT_SOURCE_DIR STREQUAL CMAKE_SOURCE_DIR)
+  set(F1OPE_MASTER_PROJECT ON)
+else()
+  set(F1OPE_MASTER_PROJECT OFF)
+endif()
+option(F1OPE_BUILD_TESTS "Build the GoogleTest suite" ${F1OPE_MASTER_PROJECT})
+option(F1OPE_BUILD_BENCHMARKS "Build Google Benchmark executables under bench/" ${F1OPE_MASTER_PROJECT})
+option(F1OPE_INSTALL "Generate the install target and package config" ${F1OPE_MASTER_PROJECT})
+option(F1OPE_NATIVE "Compile with -march=native" ON)
+option(F1OPE_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
+option(F1OPE_WERROR "Treat warnings as errors" OFF)
+
+set(CMAKE_CXX_STANDARD 17)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+
+include(GNUInstallDirs)
+list(APPEND CMAKE_MODULE_PATH ${PROJECT_SOURCE_DIR}/cmake)
+
+find_package(Eigen3 3.4 REQUIRED NO_MODULE)
+find_package(OpenMP REQUIRED COMPONENTS CXX)
+find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs)
+find_package(yaml-cpp REQUIRED)
+find_package(HDF5 REQUIRED COMPONENTS C)
+find_package(nlohmann_json 3 REQUIRED)
+find_package(CLI11 REQUIRED)
+
+# Warning/feature flags live on an internal interface target, never in global CMAKE_CXX_FLAGS.
+add_library(f1ope_build_flags INTERFACE)
+target_compile_options(f1ope_build_flags INTERFACE -Wall -Wextra -Wpedantic
+  $<$<BOOL:${F1OPE_WERROR}>:-Werror>
+  $<$<BOOL:${F1OPE_NATIVE}>:-march=native>
+  $<$<BOOL:${F1OPE_SANITIZE}>:-fsanitize=address,undefined -fno-omit-frame-pointer>)
+target_link_options(f1ope_build_flags INTERFACE
+  $<$<BOOL:${F1OPE_SANITIZE}>:-fsanitize=address,undefined>)
+
+include(F1opeModules)
+
+# Modules in dependency order (lower layers never link higher ones).
+f1ope_add_module(core   DEPS)
+f1ope_add_module(map    DEPS core)
+f1ope_add_module(sim    DEPS map)
+f1ope_add_module(agents DEPS sim)
+f1ope_add_module(data   DEPS agents)
+f1ope_add_module(nn     DEPS core)
+f1ope_add_module(ope    DEPS data nn)
+f1ope_add_module(eval   DEPS ope)
+
+target_link_libraries(f1ope_core PUBLIC Eigen3::Eigen OpenMP::OpenMP_CXX)
+target_link_libraries(f1ope_map PRIVATE opencv_core opencv_imgproc opencv_imgcodecs yaml-cpp)
+target_link_libraries(f1ope_sim PRIVATE yaml-cpp)
+target_link_libraries(f1ope_agents PRIVATE yaml-cpp)
+target_include_directories(f1ope_data PRIVATE ${HDF5_INCLUDE_DIRS})
+target_link_libraries(f1ope_data PRIVATE ${HDF5_C_LIBRARIES} nlohmann_json::nlohmann_json)
+target_link_libraries(f1ope_eval PRIVATE opencv_core opencv_imgproc opencv_imgcodecs nlohmann_json::nlohmann_json yaml-cpp)
+target_compile_definitions(f1ope_core PUBLIC F1OPE_VERSION_STRING="${PROJECT_VERSION}")
+
+# The umbrella target users link: f1ope::f1ope.
+add_library(f1ope INTERFACE)
+add_library(f1ope::f1ope ALIAS f1ope)
+target_link_libraries(f1ope INTERFACE f1ope_eval)
+
+add_subdirectory(apps)
+if(F1OPE_BUILD_TESTS)
+  enable_testing()
+  add_subdirectory(tests)
+endif()
+if(F1OPE_BUILD_BENCHMARKS)
+  find_package(benchmark REQUIRED)
+  add_subdirectory(bench)
+endif()
+
+if(F1OPE_INSTALL)
+  include(CMakePackageConfigHelpers)
+  install(DIRECTORY include/ DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
+  install(TARGETS f1ope f1ope_build_flags ${F1OPE_MODULE_TARGETS} EXPORT f1opeTargets
+          ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}
+          LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR}
+          INCLUDES DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
+  install(TARGETS f1ope_cli RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+  install(EXPORT f1opeTargets NAMESPACE f1ope:: DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/f1ope)
+  configure_package_config_file(cmake/f1opeConfig.cmake.in
+    ${PROJECT_BINARY_DIR}/f1opeConfig.cmake INSTALL_DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/f1ope)
+  write_basic_package_version_file(${PROJECT_BINARY_DIR}/f1opeConfigVersion.cmake
+    COMPATIBILITY SameMinorVersion)
+  install(FILES ${PROJECT_BINARY_DIR}/f1opeConfig.cmake ${PROJECT_BINARY_DIR}/f1opeConfigVersion.cmake
+          DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/f1ope)
+endif()

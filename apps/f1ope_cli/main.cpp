@@ -1,0 +1,35 @@
+// f1ope_cli: off-policy evaluation of F1TENTH driving policies. Thin layer over the library.
+#include <algorithm>
+#include <iostream>
+
+#include "command_registry.hpp"
+#include "f1ope/core/error.hpp"
+#include "f1ope/core/version.hpp"
+
+int main(int argc, char** argv) {
+  CLI::App app{"f1ope_cli " + std::string(f1ope::version()) +
+               " - off-policy evaluation benchmark for F1TENTH racing policies"};
+  app.set_version_flag("--version", std::string(f1ope::version()));
+  app.require_subcommand(1);
+  auto& reg = f1ope::cli::command_registry();
+  std::stable_sort(reg.begin(), reg.end(), [](const auto& a, const auto& b) { return a.first < b.first; });
+  for (auto& [order, setup] : reg) setup(app);
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    return app.exit(e);
+  } catch (const f1ope::ConfigError& e) {
+    std::cerr << "f1ope_cli: error: " << e.what() << "\n";
+    return 2;
+  } catch (const f1ope::IoError& e) {
+    std::cerr << "f1ope_cli: error: " << e.what() << "\n";
+    return 3;
+  } catch (const f1ope::Error& e) {
+    std::cerr << "f1ope_cli: error: " << e.what() << "\n";
+    return 4;
+  } catch (const std::exception& e) {
+    std::cerr << "f1ope_cli: internal error: " << e.what() << "\n";
+    return 5;
+  }
+  return 0;
+}

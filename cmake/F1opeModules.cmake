@@ -1,0 +1,25 @@
+# f1ope_add_module(<name> DEPS <lower modules...>)
+# Creates the static library f1ope_<name> from src/<name>/**.cpp (an empty stub TU when the module
+# is still header-only) with the public include directory, linked PUBLIC to its lower modules.
+set(F1OPE_MODULE_TARGETS "" CACHE INTERNAL "")
+function(f1ope_add_module name)
+  cmake_parse_arguments(ARG "" "" "DEPS" ${ARGN})
+  file(GLOB_RECURSE _srcs CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/src/${name}/*.cpp)
+  if(NOT _srcs)
+    set(_stub ${PROJECT_BINARY_DIR}/module_stubs/${name}_stub.cpp)
+    file(WRITE ${_stub} "// header-only module ${name}\nnamespace f1ope { void module_stub_${name}() {} }\n")
+    set(_srcs ${_stub})
+  endif()
+  add_library(f1ope_${name} STATIC ${_srcs})
+  add_library(f1ope::${name} ALIAS f1ope_${name})
+  set_target_properties(f1ope_${name} PROPERTIES POSITION_INDEPENDENT_CODE ON EXPORT_NAME ${name})
+  target_include_directories(f1ope_${name} PUBLIC
+    $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/include>
+    $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
+  target_compile_features(f1ope_${name} PUBLIC cxx_std_17)
+  target_link_libraries(f1ope_${name} PRIVATE $<BUILD_INTERFACE:f1ope_build_flags>)
+  foreach(dep IN LISTS ARG_DEPS)
+    target_link_libraries(f1ope_${name} PUBLIC f1ope_${dep})
+  endforeach()
+  set(F1OPE_MODULE_TARGETS ${F1OPE_MODULE_TARGETS} f1ope_${name} CACHE INTERNAL "")
+endfunction()

@@ -1,0 +1,2 @@
+#pragma once
+// Umbrella of the eval module: add every public header of the module here.

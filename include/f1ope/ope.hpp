@@ -1,0 +1,2 @@
+#pragma once
+// Umbrella of the ope module: add every public header of the module here.

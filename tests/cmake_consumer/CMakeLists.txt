@@ -1,0 +1,5 @@
+cmake_minimum_required(VERSION 3.25)
+project(f1ope_consumer LANGUAGES CXX)
+find_package(f1ope CONFIG REQUIRED)
+add_executable(consumer main.cpp)
+target_link_libraries(consumer PRIVATE f1ope::f1ope)
