@@ -1,2 +1,7 @@
 #pragma once
 // Umbrella of the ope module: add every public header of the module here.
+#include "f1ope/ope/trajectory_batch.hpp"
+#include "f1ope/ope/start_groups.hpp"
+#include "f1ope/ope/is/estimators.hpp"
+#include "f1ope/ope/is/evaluation.hpp"
+#include "f1ope/ope/mb/dynamics_model.hpp"

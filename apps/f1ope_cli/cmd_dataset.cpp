@@ -1,0 +1,415 @@
+// `f1ope_cli dataset build | info | export | render`: collect the benchmark dataset (§3.3/§3.4),
+// inspect it (Table 3.4 composition, per-agent returns), flatten it to CSV and draw it (Fig. 3.8).
+#include <yaml-cpp/yaml.h>
+
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <fstream>
+#include <iostream>
+#include <memory>
+#include <sstream>
+
+#include "command_registry.hpp"
+#include "f1ope/agents/stochastic_agent.hpp"
+#include "f1ope/core/atomic_file.hpp"
+#include "f1ope/core/error.hpp"
+#include "f1ope/core/progress.hpp"
+#include "f1ope/core/version.hpp"
+#include "f1ope/data/collection.hpp"
+#include "f1ope/data/dataset.hpp"
+#include "f1ope/data/ground_truth.hpp"
+#include "f1ope/data/hdf5_io.hpp"
+#include "f1ope/data/protocol.hpp"
+#include "f1ope/data/rewards.hpp"
+#include "f1ope/map/render.hpp"
+#include "f1ope/map/track_map.hpp"
+#include "f1ope/sim/world.hpp"
+#include "f1ope/sim/world_config.hpp"
+
+namespace fs = std::filesystem;
+using namespace f1ope;
+
+namespace {
+
+std::string fmt(double v, int prec = 2) {
+  char b[64];
+  std::snprintf(b, sizeof b, "%.*f", prec, v);
+  return b;
+}
+
+/// Prints the Table 3.4 composition of one or more files (one column each, plus total).
+void print_composition(const std::vector<std::string>& labels, const std::vector<data::Composition>& comps,
+                       std::ostream& os) {
+  data::Composition tot;
+  for (const auto& c : comps) {
+    tot.agents += c.agents;
+    tot.ftg += c.ftg;
+    tot.pp += c.pp;
+    tot.trajectories += c.trajectories;
+    tot.terminations += c.terminations;
+    tot.transitions += c.transitions;
+  }
+  char line[256];
+  std::string head = "                  ";
+  for (const auto& l : labels) {
+    std::snprintf(line, sizeof line, " %14s", l.c_str());
+    head += line;
+  }
+  if (comps.size() > 1) head += "          Total";
+  os << head << "\n";
+  auto row = [&](const char* name, auto get) {
+    std::snprintf(line, sizeof line, "%-18s", name);
+    std::string s = line;
+    for (const auto& c : comps) {
+      std::snprintf(line, sizeof line, " %14lld", static_cast<long long>(get(c)));
+      s += line;
+    }
+    if (comps.size() > 1) {
+      std::snprintf(line, sizeof line, " %14lld", static_cast<long long>(get(tot)));
+      s += line;
+    }
+    os << s << "\n";
+  };
+  row("Nr. Agents", [](const data::Composition& c) { return c.agents; });
+  row("FTG", [](const data::Composition& c) { return c.ftg; });
+  row("PP", [](const data::Composition& c) { return c.pp; });
+  row("Nr. Trajectories", [](const data::Composition& c) { return c.trajectories; });
+  row("Nr. Terminations", [](const data::Composition& c) { return c.terminations; });
+  row("Nr. Transitions", [](const data::Composition& c) { return c.transitions; });
+}
+
+/// Per-agent statistics: trajectories, terminations, mean length, mean +- std of each return.
+void print_agents(const data::Dataset& ds, double gamma, std::ostream& os) {
+  data::GroundTruthOptions o;
+  o.gamma = gamma;
+  o.all_agents = true;
+  const data::GroundTruth gt = data::compute_ground_truth(ds, o);
+  char line[512];
+  std::snprintf(line, sizeof line, "%-60s %-5s %-3s %5s %5s %6s %16s %16s %16s %16s\n", "agent", "role", "fam", "traj",
+                "term", "len", "progress", "checkpoint", "lifetime", "min_action");
+  os << line;
+  for (size_t a = 0; a < ds.agents.size(); ++a) {
+    const auto& ag = ds.agents[a];
+    long long n = 0, term = 0, rows = 0;
+    for (const auto& t : ds.trajectories)
+      if (t.agent_id == static_cast<int>(a)) {
+        ++n;
+        term += t.terminal;
+        rows += t.length;
+      }
+    if (n == 0) continue;
+    std::string cols;
+    for (data::Reward r : data::kAllRewards) {
+      const auto& s = gt.at(data::reward_name(r)).at(ag.name);
+      std::snprintf(line, sizeof line, " %16s", (fmt(s.mean) + " +- " + fmt(s.std)).c_str());
+      cols += line;
+    }
+    std::snprintf(line, sizeof line, "%-60s %-5s %-3s %5lld %5lld %6.1f", ag.name.c_str(), data::role_name(ag.role),
+                  ag.family.c_str(), n, term, static_cast<double>(rows) / static_cast<double>(n));
+    os << line << cols << "\n";
+  }
+  os << "(returns: mean +- population std of sum_t gamma^t r_t, gamma = " << gamma << ")\n";
+}
+
+void info(const std::vector<std::string>& files, double gamma, bool agents_table) {
+  std::vector<data::Dataset> sets;
+  std::vector<std::string> labels;
+  std::vector<data::Composition> comps;
+  for (const auto& f : files) {
+    sets.push_back(data::read_dataset(f));
+    const auto& m = sets.back().meta;
+    labels.push_back(m.split.empty() ? fs::path(f).stem().string() : m.split);
+    comps.push_back(sets.back().composition());
+    std::cout << "file:          " << f << "\n"
+              << "split:         " << m.split << "\n"
+              << "schema:        " << m.schema_version << ", written by f1ope " << m.f1ope_version << "\n"
+              << "created by:    " << m.created_by << "\n"
+              << "seed:          " << m.seed << "\n"
+              << "map:           " << m.map_path << " (hash " << m.map_hash << ")\n"
+              << "world:         " << std::count(m.world_yaml.begin(), m.world_yaml.end(), '\n') << " lines of YAML\n\n";
+  }
+  print_composition(labels, comps, std::cout);
+  if (agents_table)
+    for (size_t i = 0; i < sets.size(); ++i) {
+      std::cout << "\n" << files[i] << ":\n";
+      print_agents(sets[i], gamma, std::cout);
+    }
+}
+
+void export_csv(const std::string& file, const std::string& out) {
+  const data::Dataset ds = data::read_dataset(file);
+  write_atomically(out, [&](const fs::path& tmp) {
+    std::ofstream os(tmp, std::ios::binary | std::ios::trunc);
+    if (!os) F1OPE_THROW(IoError, "data.E510", "cannot open ", tmp, " for writing");
+    os << "trajectory_id,agent,agent_id,role,start_index,timestep,poses_x,poses_y,theta,theta_sin,theta_cos,"
+          "linear_vels_x,linear_vels_y,ang_vels_z,previous_action_steer,previous_action_speed,action_steer,"
+          "action_speed,action_absolute_steer,action_absolute_speed,log_prob_steer,log_prob_speed,terminal,timeout,"
+          "reward_progress,reward_checkpoint,reward_lifetime,reward_min_action,timestamp_state,timestamp_action,"
+          "true_x,true_y,true_theta";
+    for (int k = 0; k < sim::kNumRays; ++k) os << ",lidar_" << k;
+    os << "\n";
+    char b[64];
+    auto num = [&](double v) {
+      std::snprintf(b, sizeof b, ",%.17g", v);  // round-trip precision
+      os << b;
+    };
+    for (Eigen::Index r = 0; r < ds.num_rows(); ++r) {
+      const auto& ag = ds.agents[static_cast<size_t>(ds.agent_id(r))];
+      os << ds.trajectory_id(r) << ',' << ag.name << ',' << ds.agent_id(r) << ',' << data::role_name(ag.role) << ','
+         << ds.start_index(r) << ',' << ds.obs.timestep(r);
+      num(ds.obs.x(r));
+      num(ds.obs.y(r));
+      num(ds.obs.theta(r));
+      num(std::sin(ds.obs.theta(r)));
+      num(std::cos(ds.obs.theta(r)));
+      num(ds.obs.vx(r));
+      num(ds.obs.vy(r));
+      num(ds.obs.omega(r));
+      num(ds.obs.prev_steer(r));
+      num(ds.obs.prev_speed(r));
+      num(ds.actions(r, 0));
+      num(ds.actions(r, 1));
+      num(ds.actions_absolute(r, 0));
+      num(ds.actions_absolute(r, 1));
+      num(ds.log_probs(r, 0));
+      num(ds.log_probs(r, 1));
+      os << ',' << int(ds.terminals(r)) << ',' << int(ds.timeouts(r));
+      for (data::Reward rw : data::kAllRewards) num(ds.rewards[rw](r));
+      num(ds.t_state(r));
+      num(ds.t_action(r));
+      num(ds.true_pose(r, 0));
+      num(ds.true_pose(r, 1));
+      num(ds.true_pose(r, 2));
+      for (int k = 0; k < sim::kNumRays; ++k) {
+        std::snprintf(b, sizeof b, ",%.9g", static_cast<double>(ds.obs.scans(r, k)));
+        os << b;
+      }
+      os << '\n';
+    }
+    os.flush();
+    if (!os) F1OPE_THROW(IoError, "data.E511", "write to ", tmp, " failed");
+  });
+  std::cout << "wrote " << out << ": " << ds.num_rows() << " rows\n";
+}
+
+/// A well-spread colour for agent i (golden-ratio hue steps, HSV -> BGR).
+map::Bgr agent_color(size_t i) {
+  const double h = std::fmod(0.11 + 0.61803398875 * static_cast<double>(i), 1.0) * 6.0;
+  const double s = 0.85, v = 0.85;
+  const int sector = static_cast<int>(h);
+  const double f = h - sector, p = v * (1 - s), q = v * (1 - s * f), t = v * (1 - s * (1 - f));
+  double r = v, g = t, b = p;
+  switch (sector) {
+    case 0: r = v, g = t, b = p; break;
+    case 1: r = q, g = v, b = p; break;
+    case 2: r = p, g = v, b = t; break;
+    case 3: r = p, g = q, b = v; break;
+    case 4: r = t, g = p, b = v; break;
+    default: r = v, g = p, b = q; break;
+  }
+  auto c = [](double x) { return static_cast<std::uint8_t>(std::lround(255.0 * x)); };
+  return {c(b), c(g), c(r)};
+}
+
+void render(const std::vector<std::string>& files, const std::string& map_yaml, const std::string& out, int scale,
+            const std::string& only_agent) {
+  const map::TrackMap tm = map::load_track_map(map_yaml);
+  std::vector<map::Polyline> lines;
+  std::vector<map::Marker> marks;
+  size_t color_index = 0;
+  long long drawn = 0, terms = 0;
+  for (const auto& f : files) {
+    const data::Dataset ds = data::read_dataset(f);
+    if (!only_agent.empty() && ds.agent_index(only_agent) < 0) continue;
+    std::vector<map::Bgr> colors;
+    for (size_t a = 0; a < ds.agents.size(); ++a) colors.push_back(agent_color(color_index++));
+    for (Eigen::Index i = 0; i < ds.num_trajectories(); ++i) {
+      const auto v = ds.trajectory(i);
+      const auto& ag = ds.agents[static_cast<size_t>(v.info.agent_id)];
+      if (!only_agent.empty() && ag.name != only_agent) continue;
+      map::Polyline pl;
+      pl.x = v.x();
+      pl.y = v.y();
+      pl.color = colors[static_cast<size_t>(v.info.agent_id)];
+      lines.push_back(std::move(pl));
+      ++drawn;
+      if (v.terminal()) {  // Fig. 3.8: terminations marked
+        map::Marker m;
+        m.x = v.x()(v.length() - 1);
+        m.y = v.y()(v.length() - 1);
+        m.color = {0, 0, 0};
+        m.radius = 2;
+        marks.push_back(m);
+        ++terms;
+      }
+    }
+  }
+  if (!only_agent.empty() && drawn == 0)
+    F1OPE_THROW(ConfigError, "data.E512", "--agent: '", only_agent, "' has no trajectories in the given files");
+  map::RenderOptions opt;
+  opt.scale = scale;
+  opt.draw_racelines = false;
+  opt.draw_legend = false;
+  opt.title = std::to_string(drawn) + " trajectories, " + std::to_string(terms) + " terminations (dots)";
+  map::render_track_png(out, tm, opt, lines, marks);
+  std::cout << "wrote " << out << ": " << drawn << " trajectories, " << terms << " terminations\n";
+}
+
+/// Content hash of a map: its YAML, the image it names and the centerline CSV (if any).
+std::string map_hash(const map::TrackMap& tm) {
+  std::string bytes = read_file(tm.yaml);
+  try {
+    const YAML::Node y = YAML::LoadFile(tm.yaml.string());
+    if (y["image"]) {
+      fs::path img = y["image"].as<std::string>();
+      if (img.is_relative()) img = tm.yaml.parent_path() / img;
+      bytes += read_file(img);
+    }
+  } catch (const YAML::Exception&) {
+    // load_track_map already parsed it; an unreadable image would have failed there.
+  }
+  if (!tm.centerline_csv.empty()) bytes += read_file(tm.centerline_csv);
+  return data::fnv1a64_hex(bytes);
+}
+
+struct BuildArgs {
+  std::string world, map, out = "data";
+  std::uint64_t seed = 0;
+  int jobs = 0;
+  double scale = 1.0;
+  bool quiet = false;
+};
+
+data::Dataset collect_split(const data::SplitPlan& split, const sim::WorldConfig& cfg,
+                            const std::shared_ptr<const map::TrackMap>& tm, int jobs, ProgressBar& bar,
+                            data::DatasetMetadata meta) {
+  std::vector<data::EpisodeLog> episodes;
+  episodes.reserve(split.episodes.size());
+  std::vector<data::AgentRecord> records;
+  data::CollectionOptions copt;
+  agents::RacelineResolver resolver = [tm](const std::string& name) -> const map::Raceline& {
+    return tm->raceline(name);
+  };
+  for (size_t a = 0; a < split.agents.size(); ++a) {
+    const data::PlannedAgent& pa = split.agents[a];
+    records.push_back(data::agent_record(pa.spec, split.role));
+    std::vector<data::EpisodeRequest> req;
+    for (const auto& e : split.episodes)
+      if (e.agent == static_cast<int>(a)) req.push_back({e.start_index, e.seed});
+    const auto agent = agents::make_agent(pa.spec, resolver);
+    std::vector<data::EpisodeLog> logs = data::run_episodes(cfg, tm, *agent, req, copt, jobs);
+    for (auto& l : logs) {
+      l.agent_name = pa.name;
+      episodes.push_back(std::move(l));
+    }
+    bar.tick(static_cast<long long>(req.size()), pa.name);
+  }
+  data::Dataset ds = data::Dataset::from_episodes(episodes, std::move(records), std::move(meta));
+  data::compute_dataset_rewards(ds, tm->track);
+  return ds;
+}
+
+void build(const BuildArgs& a) {
+  const auto t0 = std::chrono::steady_clock::now();
+  const sim::WorldConfig cfg = sim::load_world_config(a.world);
+  const auto tm = std::make_shared<const map::TrackMap>(map::load_track_map(a.map));
+  data::ProtocolOptions po;
+  po.seed = a.seed;
+  po.scale = a.scale;
+  const data::CollectionPlan plan = data::make_collection_plan(po);
+  data::DatasetMetadata meta;
+  meta.world_yaml = read_file(a.world);
+  meta.map_path = a.map;
+  meta.map_hash = map_hash(*tm);
+  meta.seed = a.seed;
+  meta.f1ope_version = version();
+  {
+    std::ostringstream cb;  // no --jobs/--out: the files must not depend on them
+    cb << "f1ope_cli dataset build --world " << a.world << " --map " << a.map << " --seed " << a.seed << " --scale "
+       << a.scale;
+    meta.created_by = cb.str();
+  }
+  std::cout << "dataset build: seed " << a.seed << ", scale " << a.scale << ", " << plan.train.agents.size()
+            << " training agents (" << plan.train.episodes.size() << " trajectories), " << plan.eval.agents.size()
+            << " evaluation agents (" << plan.eval.episodes.size() << " trajectories)\n";
+  ProgressBar bar("collecting", static_cast<long long>(plan.train.episodes.size() + plan.eval.episodes.size()),
+                  a.quiet);
+  data::DatasetMetadata mt = meta, me = meta;
+  mt.split = "train";
+  me.split = "eval";
+  data::Dataset train = collect_split(plan.train, cfg, tm, a.jobs, bar, mt);
+  data::Dataset eval = collect_split(plan.eval, cfg, tm, a.jobs, bar, me);
+  bar.finish();
+  const auto t1 = std::chrono::steady_clock::now();
+  const std::string comp = data::composition_table_json(train.composition(), eval.composition());
+  train.meta.composition_json = comp;
+  eval.meta.composition_json = comp;
+  const fs::path out = a.out;
+  data::write_dataset(out / "train.h5", train);
+  data::write_dataset(out / "eval.h5", eval);
+  write_file_atomically(out / "composition.json", comp);
+  data::write_ground_truth(out / "ground_truth.json", data::compute_ground_truth(eval));
+  const auto t2 = std::chrono::steady_clock::now();
+  std::cout << "\n" << data::composition_table_text(train.composition(), eval.composition()) << "\n";
+  long long steps = train.num_rows() + eval.num_rows();
+  const double tc = std::chrono::duration<double>(t1 - t0).count(), tw = std::chrono::duration<double>(t2 - t1).count();
+  std::cout << "wrote " << (out / "train.h5").string() << ", " << (out / "eval.h5").string() << ", "
+            << (out / "composition.json").string() << ", " << (out / "ground_truth.json").string() << "\n"
+            << "time: collection " << fmt(tc) << " s (" << steps << " recorded steps), writing " << fmt(tw) << " s\n";
+}
+
+}  // namespace
+
+F1OPE_REGISTER_COMMANDS(30, [](CLI::App& root) {
+  CLI::App* g = root.add_subcommand("dataset", "Build, inspect, export and draw the OPE dataset (HDF5)");
+  g->require_subcommand(1);
+  {
+    auto* c = g->add_subcommand("build", "Collect the train/eval datasets of §3.4 (Table 3.4)");
+    auto args = std::make_shared<BuildArgs>();
+    c->add_option("--world", args->world, "world YAML, e.g. worlds/real.yaml")->required();
+    c->add_option("--map", args->map, "map YAML, e.g. maps/lab_circuit/lab_circuit.yaml")->required();
+    c->add_option("--out", args->out, "output directory (train.h5, eval.h5, composition.json, ground_truth.json)")
+        ->capture_default_str();
+    c->add_option("--seed", args->seed, "base seed (agent parameters and every episode)")->capture_default_str();
+    c->add_option("--jobs", args->jobs, "OpenMP threads (0 = default); never changes the output")
+        ->capture_default_str()
+        ->check(CLI::Range(0, 1024));
+    c->add_option("--scale", args->scale, "multiply the trajectories per agent (e.g. 0.02 for a tiny test set)")
+        ->capture_default_str();
+    c->add_flag("--quiet", args->quiet, "no progress bar");
+    c->callback([args] { build(*args); });
+  }
+  {
+    auto* c = g->add_subcommand("info", "Composition (Table 3.4) and per-agent return/termination statistics");
+    auto files = std::make_shared<std::vector<std::string>>();
+    auto gamma = std::make_shared<double>(data::kDefaultGamma);
+    auto no_agents = std::make_shared<bool>(false);
+    c->add_option("files", *files, "dataset files (train.h5 eval.h5 ...)")->required();
+    c->add_option("--gamma", *gamma, "discount of the returns")->capture_default_str();
+    c->add_flag("--no-agents", *no_agents, "only the composition table");
+    c->callback([=] { info(*files, *gamma, !*no_agents); });
+  }
+  {
+    auto* c = g->add_subcommand("export", "Flat CSV: one row per transition, every field");
+    auto file = std::make_shared<std::string>();
+    auto out = std::make_shared<std::string>();
+    c->add_option("file", *file, "dataset file")->required();
+    c->add_option("--csv", *out, "output CSV")->required();
+    c->callback([=] { export_csv(*file, *out); });
+  }
+  {
+    auto* c = g->add_subcommand("render", "Draw all trajectories on the map, terminations marked (Fig. 3.8)");
+    auto files = std::make_shared<std::vector<std::string>>();
+    auto map_yaml = std::make_shared<std::string>();
+    auto out = std::make_shared<std::string>();
+    auto agent = std::make_shared<std::string>();
+    auto scale = std::make_shared<int>(4);
+    c->add_option("files", *files, "dataset files")->required();
+    c->add_option("--map", *map_yaml, "map YAML")->required();
+    c->add_option("--out", *out, "output PNG")->required();
+    c->add_option("--agent", *agent, "draw only this agent");
+    c->add_option("--scale", *scale, "output pixels per map cell")->capture_default_str()->check(CLI::Range(1, 64));
+    c->callback([=] { render(*files, *map_yaml, *out, *scale, *agent); });
+  }
+});

@@ -1,0 +1,41 @@
+// Everything about one track, loaded from a map_server YAML: occupancy grid, distance field,
+// centerline (Track) and the 9 racelines the agents refer to ("centerline", "raceline1".."8").
+#pragma once
+
+#include <filesystem>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "f1ope/map/occupancy_grid.hpp"
+#include "f1ope/map/raceline.hpp"
+#include "f1ope/map/racelines.hpp"
+#include "f1ope/map/track.hpp"
+
+namespace f1ope::map {
+
+struct TrackMap {
+  std::shared_ptr<const OccupancyGrid> grid;
+  std::shared_ptr<const DistanceField> dist;
+  Track track;
+  std::vector<Raceline> racelines;  ///< "centerline" first, then "raceline1".."raceline8"
+  std::filesystem::path yaml;
+  std::filesystem::path centerline_csv;
+  bool racelines_generated = false; ///< true if the racelines were generated in memory
+
+  /// The raceline of that name; throws ConfigError listing the available names.
+  const Raceline& raceline(const std::string& name) const;
+  std::vector<std::string> raceline_names() const;
+};
+
+/// Centerline CSV next to a map YAML: <stem>_centerline.csv, else with "_map" stripped from the
+/// stem (Infsaal3_map.yaml -> Infsaal3_centerline.csv), else centerline.csv is NOT used (it is a
+/// raceline). Returns empty if none exists.
+std::filesystem::path find_centerline_csv(const std::filesystem::path& yaml);
+
+/// Loads grid + distance field (map_io), the centerline (widths from the distance field where the
+/// CSV has none) and racelines: <dir>/centerline.csv and <dir>/raceline1..8.csv if all present,
+/// else generated in memory with `options`. Throws IoError/ConfigError naming the file.
+TrackMap load_track_map(const std::filesystem::path& yaml, const RacelineOptions& options = {});
+
+}  // namespace f1ope::map

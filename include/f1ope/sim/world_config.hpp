@@ -1,0 +1,159 @@
+// Configuration of a world (worlds/sim.yaml, worlds/real.yaml). Every parameter has a documented
+// default here; load_world_config() reads a YAML file strictly: unknown keys, wrong types and
+// out-of-range values throw ConfigError naming the file and the key path, e.g.
+//   [f1ope.sim.E104] worlds/real.yaml: latency.median_s must be > 0, got -1
+//
+// YAML layout (all sections optional except `type`; real-only sections are rejected for sim):
+//   type: sim | real
+//   physics:     {dt_s, substeps}                 agent period = dt_s * substeps (0.01 * 5 = 20 Hz)
+//   episode:     {max_steps}
+//   vehicle:     {mu, C_Sf, C_Sr, lf, lr, h, m, I, s_min, s_max, sv_min, sv_max, v_switch, a_max,
+//                 v_min, v_max, width, length}     (f1tenth_gym defaults)
+//   lidar:       {num_beams, angle_min_deg, angle_increment_deg, max_range_m, range_noise_std_m}
+//   termination: {cone: thesis|thesis-code, threshold_m, half_angle_deg, body_collision}
+//   real only:
+//   latency:     {median_s, sigma_log, spike_prob, spike_min_s, spike_max_s}
+//   sensors:     {lidar_hz, lidar_jitter_s, imu_hz, odom_hz, dropout_max_prob, dropout_zero_prob,
+//                 gyro_std, gyro_bias_std, odom_speed_std, odom_speed_scale_std, odom_slip_gain,
+//                 omega_source: odom|imu}
+//   actuators:   {steer_tau_s, speed_tau_s}
+//   tyre:        {model: pacejka|linear, mu_scale, C, D, E}
+//   localization:{model: mcl|noise, pos_std_m, yaw_std_rad, corr_time_s, speed_gain,
+//                 mcl: {num_particles, num_beams_used, sigma_hit_m, squash_factor,
+//                       alpha1, alpha2, alpha3, alpha4, init_std_xy_m, init_std_theta_rad}}
+//   car_instance: k (0 = the nominal car; k >= 1 a deterministic perturbation, see CarSpread)
+//   car_spread:  {mu_rel, cs_rel, mass_rel, inertia_rel, steer_offset_rad, tau_rel, odom_scale_rel}
+#pragma once
+
+#include <cstdint>
+#include <filesystem>
+#include <string>
+
+#include "f1ope/map/lidar.hpp"
+#include "f1ope/sim/localization.hpp"
+#include "f1ope/sim/termination.hpp"
+#include "f1ope/sim/vehicle.hpp"
+
+namespace f1ope::sim {
+
+enum class WorldType : int { kSim = 0, kReal = 1 };
+const char* to_string(WorldType t);
+
+/// (a) Latency between the state estimate and the action emission (real only): lognormal with
+/// the given median and log-std, plus with probability spike_prob a uniform spike.
+struct LatencyConfig {
+  double median_s = 0.040;     ///< [s] median of the lognormal part (> 0)
+  double sigma_log = 0.30;     ///< std of log(latency) (>= 0)
+  double spike_prob = 0.02;    ///< probability of a spike per agent step, [0, 1]
+  double spike_min_s = 0.15;   ///< [s] spike ~ U(spike_min_s, spike_max_s)
+  double spike_max_s = 0.30;   ///< [s] (>= spike_min_s)
+};
+
+/// (b, d) Best-effort sensors of the real car.
+struct SensorConfig {
+  double lidar_hz = 35.0;          ///< lidar scan rate [Hz] (> 0)
+  double lidar_jitter_s = 0.004;   ///< each scan period +- U(jitter) [s], < half the period
+  double imu_hz = 100.0;           ///< IMU rate [Hz]
+  double odom_hz = 50.0;           ///< wheel-odometry (VESC) rate [Hz]
+  double dropout_max_prob = 0.003; ///< per beam: returns max range (no echo)
+  double dropout_zero_prob = 0.002;///< per beam: returns 0 (invalid echo)
+  double gyro_std = 0.02;          ///< [rad/s] white gyro noise
+  double gyro_bias_std = 0.01;     ///< [rad/s] constant per-episode gyro bias ~ N(0, std)
+  double odom_speed_std = 0.02;    ///< [m/s] white wheel-speed noise
+  double odom_speed_scale_std = 0.02; ///< relative wheel-radius error per episode ~ N(0, std)
+  double odom_slip_gain = 0.02;    ///< [s] wheel speed over-read per m/s^2 of acceleration (slip)
+  bool omega_from_imu = false;     ///< omega_source: imu (gyro) | odom (v tan(servo) / wheelbase)
+};
+
+/// (e) First-order actuator lags in addition to the gym controller.
+struct ActuatorConfig {
+  double steer_tau_s = 0.05;  ///< [s] steering servo time constant (0 = none)
+  double speed_tau_s = 0.12;  ///< [s] motor/speed-controller time constant (0 = none)
+};
+
+/// (f) Tyres and friction of the real car.
+struct TyreConfig {
+  TyreModel model = TyreModel::kPacejka;
+  double mu_scale = 0.75;     ///< real mu = mu_scale * vehicle.mu, (0, 2]
+  PacejkaTyre pacejka{};
+};
+
+/// (c) Pose estimate of the real car.
+struct LocalizationConfig {
+  enum class Model : int { kMcl = 0, kNoise = 1 };
+  Model model = Model::kMcl;
+  // model: noise (documented fallback): estimate = true pose at scan time + Ornstein-Uhlenbeck
+  // noise (car-frame x/y and yaw) with stationary std * (1 + speed_gain * |v|).
+  double pos_std_m = 0.03;
+  double yaw_std_rad = 0.02;
+  double corr_time_s = 0.3;   ///< OU correlation time (> 0)
+  double speed_gain = 0.3;    ///< [s/m] growth of the error std with speed
+  MclConfig mcl{};            ///< model: mcl (teammate's particle filter, sim/localization.hpp)
+};
+
+/// Relative spreads of the car instances: instance k >= 1 draws each factor uniformly in
+/// [1 - rel, 1 + rel] (offsets in [-abs, abs]) from Rng(derive_seed(kCarInstanceSeed, k)).
+struct CarSpread {
+  double mu_rel = 0.08;
+  double cs_rel = 0.10;
+  double mass_rel = 0.05;
+  double inertia_rel = 0.10;
+  double steer_offset_rad = 0.015;  ///< servo trim error
+  double tau_rel = 0.25;            ///< actuator time constants
+  double odom_scale_rel = 0.03;     ///< wheel-radius calibration error
+};
+constexpr std::uint64_t kCarInstanceSeed = 0xF1CA5ULL;
+
+struct WorldConfig {
+  WorldType type = WorldType::kSim;
+  std::string source;           ///< file it was loaded from (for messages), may be empty
+  double physics_dt_s = 0.01;   ///< f1tenth_gym timestep
+  int substeps = 5;             ///< physics steps per agent step (20 Hz)
+  int max_steps = kMaxEpisodeSteps;
+  VehicleParams vehicle{};
+  map::LidarConfig lidar = default_lidar();
+  ConeConfig cone{};
+  bool body_collision = true;
+  // real only
+  LatencyConfig latency{};
+  SensorConfig sensors{};
+  ActuatorConfig actuators{};
+  TyreConfig tyre{};
+  LocalizationConfig localization{};
+  int car_instance = 0;
+  CarSpread car_spread{};
+
+  double agent_period_s() const { return physics_dt_s * substeps; }
+  /// The gym scan: 1080 beams over 4.7 rad (angle_min -2.35 rad), 30 m, noise std 0.01 m.
+  static map::LidarConfig default_lidar() {
+    map::LidarConfig c;
+    c.num_beams = 1080;
+    c.angle_min_rad = -2.35;
+    c.angle_increment_rad = 4.7 / 1079.0;
+    c.max_range_m = 30.0;
+    c.range_noise_std_m = 0.01;
+    return c;
+  }
+  /// Defaults of the emulated real car (type real without overrides): physics dt 0.005 s x 10.
+  static WorldConfig real_defaults();
+  /// Throws ConfigError (sim.E1xx) naming `source` and the field when a value is invalid.
+  void validate() const;
+};
+
+/// Reads a world YAML (layout above). Throws IoError sim.E100 if unreadable, ConfigError sim.E1xx
+/// for syntax errors, a missing `type`, unknown types/keys, wrong types and invalid values.
+WorldConfig load_world_config(const std::filesystem::path& yaml);
+/// Same from YAML text; `source` names it in messages.
+WorldConfig parse_world_config(const std::string& yaml_text, const std::string& source);
+
+/// Vehicle parameters, steering trim and actuator taus of car instance k (k = 0: nominal).
+struct CarInstance {
+  VehicleParams vehicle;
+  double steer_offset_rad = 0.0;
+  double steer_tau_s = 0.0;
+  double speed_tau_s = 0.0;
+  double odom_scale = 1.0;  ///< wheel-odometry calibration factor
+};
+CarInstance make_car_instance(const WorldConfig& cfg);
+
+}  // namespace f1ope::sim

@@ -1,0 +1,277 @@
+// The §3.3 collection protocol (see collection.hpp).
+#include "f1ope/data/collection.hpp"
+
+#include <omp.h>
+
+#include <algorithm>
+#include <cmath>
+#include <exception>
+#include <fstream>
+#include <iomanip>
+#include <sstream>
+
+#include "f1ope/agents/pure_pursuit.hpp"
+#include "f1ope/core/atomic_file.hpp"
+#include "f1ope/core/error.hpp"
+#include "f1ope/core/math.hpp"
+#include "f1ope/sim/termination.hpp"
+
+namespace f1ope::data {
+namespace {
+
+// Single-row agent/lidar calls inside a serial episode must not open an OpenMP team per call
+// (overhead dominates and on a loaded machine stalls): run them with one thread, then restore.
+class SerialOpenMpScope {
+ public:
+  SerialOpenMpScope() : prev_(omp_get_max_threads()) { omp_set_num_threads(1); }
+  ~SerialOpenMpScope() { omp_set_num_threads(prev_); }
+  SerialOpenMpScope(const SerialOpenMpScope&) = delete;
+  SerialOpenMpScope& operator=(const SerialOpenMpScope&) = delete;
+
+ private:
+  int prev_;
+};
+
+// Signed arc length from b to a, wrapped into [-L/2, L/2).
+double arc_diff(double a, double b, double length) {
+  double d = std::fmod(a - b, length);
+  if (d < -0.5 * length) d += length;
+  if (d >= 0.5 * length) d -= length;
+  return d;
+}
+
+void copy_row(const sim::ObservationBatch& src, Eigen::Index i, sim::ObservationBatch& dst, Eigen::Index j) {
+  dst.scans.row(j) = src.scans.row(i);
+  dst.x[j] = src.x[i];
+  dst.y[j] = src.y[i];
+  dst.theta[j] = src.theta[i];
+  dst.vx[j] = src.vx[i];
+  dst.vy[j] = src.vy[i];
+  dst.omega[j] = src.omega[i];
+  dst.prev_steer[j] = src.prev_steer[i];
+  dst.prev_speed[j] = src.prev_speed[i];
+  dst.timestep[j] = src.timestep[i];
+}
+
+void shrink(EpisodeLog& log, Eigen::Index n) {
+  auto& o = log.obs;
+  o.scans.conservativeResize(n, sim::kNumRays);
+  o.x.conservativeResize(n); o.y.conservativeResize(n); o.theta.conservativeResize(n);
+  o.vx.conservativeResize(n); o.vy.conservativeResize(n); o.omega.conservativeResize(n);
+  o.prev_steer.conservativeResize(n); o.prev_speed.conservativeResize(n); o.timestep.conservativeResize(n);
+  log.delta_actions.conservativeResize(n, 2);
+  log.abs_actions.conservativeResize(n, 2);
+  log.log_prob.conservativeResize(n, 2);
+  log.t_state.conservativeResize(n);
+  log.t_action.conservativeResize(n);
+  log.true_pose.conservativeResize(n, 3);
+}
+
+}  // namespace
+
+bool CollectionOptions::validate(std::string* error) const {
+  std::ostringstream os;
+  auto fail = [&](const char* f, double v, const char* c) {
+    os << "CollectionOptions::" << f << " = " << v << ": " << c;
+    if (error) *error = os.str();
+    return false;
+  };
+  if (num_start_points < 1) return fail("num_start_points", num_start_points, "must be >= 1");
+  if (!(approach_distance_m > 0)) return fail("approach_distance_m", approach_distance_m, "must be > 0");
+  if (!(approach_speed > 0)) return fail("approach_speed", approach_speed, "must be > 0");
+  if (!(approach_lookahead_m > 0)) return fail("approach_lookahead_m", approach_lookahead_m, "must be > 0");
+  if (!(approach_tolerance_m > 0)) return fail("approach_tolerance_m", approach_tolerance_m, "must be > 0");
+  if (max_approach_steps < 1) return fail("max_approach_steps", max_approach_steps, "must be >= 1");
+  if (hold_steps < 0) return fail("hold_steps", hold_steps, "must be >= 0");
+  if (!(hold_speed > 0)) return fail("hold_speed", hold_speed, "must be > 0");
+  if (max_steps < 0) return fail("max_steps", max_steps, "must be >= 0");
+  if (!(speed_command_max > speed_command_min)) return fail("speed_command_max", speed_command_max, "must be > speed_command_min");
+  return true;
+}
+
+EpisodeLog run_episode(sim::World& world, const agents::StochasticAgent& agent, int start, std::uint64_t seed,
+                       const CollectionOptions& opt) {
+  std::string err;
+  if (!opt.validate(&err)) F1OPE_THROW(ConfigError, "data.E601", "collection options: ", err);
+  if (start < 0 || start >= opt.num_start_points)
+    F1OPE_THROW(ConfigError, "data.E601", "start index ", start, " out of range [0, ", opt.num_start_points - 1, "]");
+  std::unique_ptr<SerialOpenMpScope> serial;
+  if (!omp_in_parallel()) serial = std::make_unique<SerialOpenMpScope>();
+
+  const map::TrackMap& tm = *world.track();
+  const map::Track& track = tm.track;
+  const double L = track.length();
+  const Pose2 start_pose = track.start_points(opt.num_start_points)[static_cast<size_t>(start)];
+  const double s_start = track.project(start_pose.x, start_pose.y).s_m;
+
+  // 1. approach along the centerline with a deterministic Pure Pursuit.
+  agents::PurePursuitParams ppp;
+  ppp.raceline = "centerline";
+  ppp.lookahead_m = opt.approach_lookahead_m;
+  ppp.speed_scale = 1.0;
+  const agents::PurePursuit pp(ppp, tm.raceline("centerline"));
+  const Pose2 p0 = track.pose_at_s(s_start - opt.approach_distance_m);
+  world.reset(p0, opt.hold_speed, derive_seed(seed, 0));  // the gym fork starts at 0.5 m/s
+  sim::ObservationBatch one;
+  one.resize(1);
+  int k = 0;
+  for (;; ++k) {
+    world.observe(one, 0);
+    const double s = track.project(one.x[0], one.y[0]).s_m;
+    if (arc_diff(s, s_start, L) >= -opt.approach_tolerance_m) break;
+    if (k >= opt.max_approach_steps)
+      F1OPE_THROW(EstimationError, "data.E602", "start ", start, ": approach did not reach the start point within ",
+                  opt.max_approach_steps, " steps");
+    const auto tgt = pp.target(one.x[0], one.y[0], one.theta[0]);
+    if (world.step(tgt.steer, opt.approach_speed).collision)
+      F1OPE_THROW(EstimationError, "data.E602", "start ", start, ": collision while approaching the start point");
+  }
+  // 2. hold 0.5 m/s, neutral steering.
+  for (int h = 0; h < opt.hold_steps; ++h) {
+    if (world.step(sim::kInitialPrevSteer, opt.hold_speed).collision)
+      F1OPE_THROW(EstimationError, "data.E602", "start ", start, ": collision while holding before the start");
+  }
+
+  // 3. record.
+  const int max_steps = opt.max_steps > 0 ? opt.max_steps : world.config().max_steps;
+  EpisodeLog log;
+  log.start_index = start;
+  log.agent_name = agent.name();
+  log.obs.resize(max_steps);
+  log.delta_actions.resize(max_steps, 2);
+  log.abs_actions.resize(max_steps, 2);
+  log.log_prob.resize(max_steps, 2);
+  log.t_state.resize(max_steps);
+  log.t_action.resize(max_steps);
+  log.true_pose.resize(max_steps, 3);
+  Rng rng(derive_seed(seed, 1));
+  double prev_steer = sim::kInitialPrevSteer, prev_speed = sim::kInitialPrevSpeed;
+  sim::ActionsX delta(1, 2);
+  agents::LogProbsX lp(1, 2);
+  log.end = EpisodeEnd::kTruncated;
+  Eigen::Index t = 0;
+  for (; t < max_steps; ++t) {
+    world.observe(one, 0);
+    one.timestep[0] = static_cast<int>(t);
+    one.prev_steer[0] = prev_steer;
+    one.prev_speed[0] = prev_speed;
+    copy_row(one, 0, log.obs, t);
+    const auto& s = world.true_state();
+    log.true_pose.row(t) << s[sim::kX], s[sim::kY], wrap_to_2pi(s[sim::kYaw]);
+    log.t_state[t] = world.stamps().t_pose;
+    agent.sample(one, rng, &delta, &lp);
+    const double steer = prev_steer + delta(0, 0);
+    const double speed = std::clamp(prev_speed + delta(0, 1), opt.speed_command_min, opt.speed_command_max);
+    log.delta_actions.row(t) = delta.row(0);
+    log.abs_actions.row(t) << steer, speed;
+    log.log_prob.row(t) = lp.row(0);
+    if (sim::cone_terminated(one.scans.row(0).data(), world.config().cone)) {
+      log.end = EpisodeEnd::kConeSafety;
+      log.t_action[t] = world.stamps().t_observe;  // never emitted: the car brakes at the tick
+      ++t;
+      break;
+    }
+    const sim::StepOutcome o = world.step(steer, speed);
+    log.t_action[t] = o.t_emit;
+    prev_steer = steer;
+    prev_speed = speed;
+    if (o.collision || o.intervention) {
+      log.end = o.collision ? EpisodeEnd::kCollision : EpisodeEnd::kIntervention;
+      ++t;
+      break;
+    }
+  }
+  shrink(log, t);
+  return log;
+}
+
+std::vector<EpisodeLog> run_episodes(const sim::WorldConfig& cfg, std::shared_ptr<const map::TrackMap> track,
+                                     const agents::StochasticAgent& agent, const std::vector<EpisodeRequest>& requests,
+                                     const CollectionOptions& options, int threads) {
+  const int n = static_cast<int>(requests.size());
+  std::vector<EpisodeLog> out(requests.size());
+  std::vector<std::exception_ptr> errors(requests.size());
+  const int nt = threads > 0 ? threads : omp_get_max_threads();
+#pragma omp parallel num_threads(nt)
+  {
+    std::unique_ptr<sim::World> world;
+    try {
+      world = sim::make_world(cfg, track);
+    } catch (...) {
+      // reported per episode below
+    }
+#pragma omp for schedule(dynamic, 1)
+    for (int i = 0; i < n; ++i) {
+      try {
+        if (!world) world = sim::make_world(cfg, track);  // rethrows the construction error
+        out[static_cast<size_t>(i)] =
+            run_episode(*world, agent, requests[static_cast<size_t>(i)].start, requests[static_cast<size_t>(i)].seed, options);
+      } catch (...) {
+        errors[static_cast<size_t>(i)] = std::current_exception();
+      }
+    }
+  }
+  for (const auto& e : errors)
+    if (e) std::rethrow_exception(e);
+  return out;
+}
+
+EpisodeStats episode_stats(const EpisodeLog& log, const map::Track& reference, double agent_period_s) {
+  EpisodeStats st;
+  const Eigen::Index n = log.length();
+  if (n == 0) return st;
+  st.duration_s = static_cast<double>(n) * agent_period_s;
+  int changes = 0, last_sign = 0;
+  double sq = 0.0, speed = 0.0, travelled = 0.0, prev_s = 0.0;
+  for (Eigen::Index t = 0; t < n; ++t) {
+    const double steer = log.abs_actions(t, 0);
+    const int sign = steer > 0 ? 1 : (steer < 0 ? -1 : 0);
+    if (sign != 0) {
+      if (last_sign != 0 && sign != last_sign) ++changes;
+      last_sign = sign;
+    }
+    const auto p = reference.project(log.true_pose(t, 0), log.true_pose(t, 1));
+    sq += p.lateral_m * p.lateral_m;
+    speed += log.abs_actions(t, 1);
+    if (t > 0) travelled += arc_diff(p.s_m, prev_s, reference.length());
+    prev_s = p.s_m;
+  }
+  st.steer_sign_changes_per_s = changes / st.duration_s;
+  st.lateral_error_rms_m = std::sqrt(sq / static_cast<double>(n));
+  st.mean_speed = speed / static_cast<double>(n);
+  st.progress_m = travelled;
+  return st;
+}
+
+const char* episode_end_name(EpisodeEnd end) {
+  switch (end) {
+    case EpisodeEnd::kTruncated: return "truncated";
+    case EpisodeEnd::kConeSafety: return "cone";
+    case EpisodeEnd::kCollision: return "collision";
+    case EpisodeEnd::kIntervention: return "intervention";
+  }
+  return "unknown";
+}
+
+void write_episode_csv(const EpisodeLog& log, const std::string& path) {
+  std::ostringstream os;
+  os << std::setprecision(17);
+  os << "t,x,y,theta,vx,vy,omega,prev_steer,prev_speed,d_steer,d_speed,steer,speed,logp_steer,logp_speed,"
+        "t_state,t_action,true_x,true_y,true_theta";
+  for (int k = 0; k < sim::kNumRays; ++k) os << ",ray" << k;
+  os << '\n';
+  const auto& o = log.obs;
+  for (Eigen::Index t = 0; t < log.length(); ++t) {
+    os << o.timestep[t] << ',' << o.x[t] << ',' << o.y[t] << ',' << o.theta[t] << ',' << o.vx[t] << ',' << o.vy[t]
+       << ',' << o.omega[t] << ',' << o.prev_steer[t] << ',' << o.prev_speed[t] << ',' << log.delta_actions(t, 0)
+       << ',' << log.delta_actions(t, 1) << ',' << log.abs_actions(t, 0) << ',' << log.abs_actions(t, 1) << ','
+       << log.log_prob(t, 0) << ',' << log.log_prob(t, 1) << ',' << log.t_state[t] << ',' << log.t_action[t] << ','
+       << log.true_pose(t, 0) << ',' << log.true_pose(t, 1) << ',' << log.true_pose(t, 2);
+    for (int k = 0; k < sim::kNumRays; ++k) os << ',' << o.scans(t, k);
+    os << '\n';
+  }
+  os << "# end=" << episode_end_name(log.end) << " start=" << log.start_index << " agent=" << log.agent_name << '\n';
+  write_file_atomically(path, os.str());
+}
+
+}  // namespace f1ope::data

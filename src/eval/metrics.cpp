@@ -1,0 +1,226 @@
+// GCC 12 + Eigen AVX-512 reductions emit a false -Wmaybe-uninitialized (avx512fintrin.h).
+#pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
+#include "f1ope/eval/metrics.hpp"
+
+
+#include <algorithm>
+#include <cmath>
+#include <fstream>
+#include <limits>
+#include <numeric>
+#include <nlohmann/json.hpp>
+
+#include "f1ope/core/atomic_file.hpp"
+#include "f1ope/core/error.hpp"
+
+namespace f1ope::eval {
+
+namespace {
+
+using Json = nlohmann::ordered_json;
+
+void check_pair(const Eigen::Ref<const Eigen::VectorXd>& truth, const Eigen::Ref<const Eigen::VectorXd>& est,
+                Eigen::Index min_n, const char* what) {
+  if (truth.size() != est.size())
+    F1OPE_THROW(ShapeError, "eval.E001", what, ": ", truth.size(), " ground-truth values but ", est.size(), " estimates");
+  if (truth.size() < min_n)
+    F1OPE_THROW(EstimationError, "eval.E002", what, ": needs at least ", min_n, " agents, got ", truth.size());
+  if (!truth.allFinite() || !est.allFinite())
+    F1OPE_THROW(ConfigError, "eval.E003", what, ": ", truth.allFinite() ? "estimates" : "ground truth",
+                " contain a non-finite value");
+}
+
+Json parse_json_file(const std::filesystem::path& path, const char* id, const char* what) {
+  std::ifstream in(path);
+  if (!in) F1OPE_THROW(IoError, id, what, " ", path.string(), ": cannot open");
+  try {
+    return Json::parse(in);
+  } catch (const std::exception& e) {
+    F1OPE_THROW(IoError, id, what, " ", path.string(), ": not valid JSON (", e.what(), ")");
+  }
+}
+
+}  // namespace
+
+Eigen::VectorXd average_ranks(const Eigen::Ref<const Eigen::VectorXd>& x) {
+  const Eigen::Index n = x.size();
+  std::vector<Eigen::Index> order(static_cast<std::size_t>(n));
+  std::iota(order.begin(), order.end(), Eigen::Index{0});
+  std::stable_sort(order.begin(), order.end(), [&](Eigen::Index a, Eigen::Index b) { return x(a) < x(b); });
+  Eigen::VectorXd r(n);
+  for (Eigen::Index i = 0; i < n;) {
+    Eigen::Index j = i;
+    while (j + 1 < n && x(order[static_cast<std::size_t>(j + 1)]) == x(order[static_cast<std::size_t>(i)])) ++j;
+    const double avg = 0.5 * static_cast<double>(i + j) + 1.0;  // mean of ranks i+1..j+1
+    for (Eigen::Index k = i; k <= j; ++k) r(order[static_cast<std::size_t>(k)]) = avg;
+    i = j + 1;
+  }
+  return r;
+}
+
+std::optional<double> spearman(const Eigen::Ref<const Eigen::VectorXd>& truth,
+                               const Eigen::Ref<const Eigen::VectorXd>& estimate) {
+  check_pair(truth, estimate, 2, "spearman");
+  const Eigen::VectorXd a = average_ranks(truth), b = average_ranks(estimate);
+  const Eigen::VectorXd da = a.array() - a.mean(), db = b.array() - b.mean();
+  const double saa = da.squaredNorm(), sbb = db.squaredNorm();
+  if (saa == 0.0 || sbb == 0.0) return std::nullopt;  // constant input: undefined
+  return std::clamp(da.dot(db) / std::sqrt(saa * sbb), -1.0, 1.0);
+}
+
+double regret_at_1(const Eigen::Ref<const Eigen::VectorXd>& truth, const Eigen::Ref<const Eigen::VectorXd>& estimate) {
+  check_pair(truth, estimate, 1, "regret_at_1");
+  Eigen::Index best = 0;
+  for (Eigen::Index i = 1; i < estimate.size(); ++i)
+    if (estimate(i) > estimate(best)) best = i;  // ties -> first
+  return std::abs(truth.maxCoeff() - truth(best));
+}
+
+double mean_absolute_error(const Eigen::Ref<const Eigen::VectorXd>& truth,
+                           const Eigen::Ref<const Eigen::VectorXd>& estimate) {
+  check_pair(truth, estimate, 1, "mean_absolute_error");
+  return (truth - estimate).cwiseAbs().mean();
+}
+
+Metrics compute_metrics(const Eigen::Ref<const Eigen::VectorXd>& truth, const Eigen::Ref<const Eigen::VectorXd>& estimate) {
+  Metrics m;
+  m.spearman = spearman(truth, estimate);
+  m.regret_at_1 = regret_at_1(truth, estimate);
+  m.mae = mean_absolute_error(truth, estimate);
+  m.n_agents = static_cast<int>(truth.size());
+  return m;
+}
+
+MetricsSummary summarize(const std::vector<Metrics>& runs) {
+  if (runs.empty()) F1OPE_THROW(EstimationError, "eval.E004", "summarize: no runs");
+  auto ms = [](const std::vector<double>& v) {
+    MeanStd r;
+    r.n = static_cast<int>(v.size());
+    if (v.empty()) return r;
+    double s = 0;
+    for (double x : v) s += x;
+    r.mean = s / static_cast<double>(v.size());
+    double q = 0;
+    for (double x : v) q += (x - r.mean) * (x - r.mean);
+    r.std = std::sqrt(q / static_cast<double>(v.size()));  // ddof 0 (np.std)
+    return r;
+  };
+  std::vector<double> src, reg, mae;
+  for (const Metrics& m : runs) {
+    if (m.spearman) src.push_back(*m.spearman);
+    reg.push_back(m.regret_at_1);
+    mae.push_back(m.mae);
+  }
+  return {ms(src), ms(reg), ms(mae)};
+}
+
+void write_estimates(const std::filesystem::path& path, const EstimatesFile& f) {
+  Json j;
+  j["format"] = "f1ope.estimates.v1";
+  j["method"] = f.method;
+  j["variant"] = f.variant;
+  j["reward"] = f.reward;
+  j["gamma"] = f.gamma;
+  if (f.bootstrap_resamples)
+    j["bootstrap"] = {{"n_resamples", *f.bootstrap_resamples},
+                      {"seed", f.bootstrap_seed.value_or(0ULL)},
+                      {"level", f.bootstrap_level.value_or(0.95)}};
+  Json agents = Json::object();
+  for (const AgentEstimateEntry& a : f.agents) {
+    Json e;
+    e["mean"] = std::isfinite(a.mean) ? Json(a.mean) : Json(nullptr);
+    e["std"] = a.std;
+    if (a.ci_low) e["ci_low"] = *a.ci_low;
+    if (a.ci_high) e["ci_high"] = *a.ci_high;
+    e["n_starts"] = a.n_starts;
+    e["n_excluded"] = a.n_excluded;
+    e["status"] = a.status;
+    if (a.log_abs_value) e["log_abs_value"] = *a.log_abs_value;
+    agents[a.agent] = e;
+  }
+  j["agents"] = agents;
+  write_file_atomically(path, j.dump(2) + "\n");
+}
+
+EstimatesFile read_estimates(const std::filesystem::path& path) {
+  const Json j = parse_json_file(path, "eval.E010", "estimates file");
+  if (!j.is_object()) F1OPE_THROW(IoError, "eval.E010", "estimates file ", path.string(), ": top level must be an object");
+  EstimatesFile f;
+  const bool ours = j.contains("agents") && j["agents"].is_object();
+  const Json& agents = ours ? j["agents"] : j;
+  if (ours) {
+    f.method = j.value("method", "");
+    f.variant = j.value("variant", "");
+    f.reward = j.value("reward", "");
+    f.gamma = j.value("gamma", 0.99);
+    if (j.contains("bootstrap") && j["bootstrap"].is_object()) {
+      f.bootstrap_resamples = j["bootstrap"].value("n_resamples", 0);
+      f.bootstrap_seed = j["bootstrap"].value("seed", 0ULL);
+      f.bootstrap_level = j["bootstrap"].value("level", 0.95);
+    }
+  }
+  for (auto it = agents.begin(); it != agents.end(); ++it) {
+    const Json& e = it.value();
+    if (!e.is_object() || !e.contains("mean") || !(e["mean"].is_number() || e["mean"].is_null()))
+      F1OPE_THROW(IoError, "eval.E011", "estimates file ", path.string(), ": agent '", it.key(),
+                  "' has no numeric \"mean\"");
+    AgentEstimateEntry a;
+    a.agent = it.key();
+    a.mean = e["mean"].is_null() ? std::numeric_limits<double>::quiet_NaN() : e["mean"].get<double>();
+    a.std = e.contains("std") && e["std"].is_number() ? e["std"].get<double>() : 0.0;
+    if (e.contains("ci_low") && e["ci_low"].is_number()) a.ci_low = e["ci_low"].get<double>();
+    if (e.contains("ci_high") && e["ci_high"].is_number()) a.ci_high = e["ci_high"].get<double>();
+    a.n_starts = e.value("n_starts", 0);
+    a.n_excluded = e.value("n_excluded", 0);
+    a.status = e.value("status", "ok");
+    if (e.contains("log_abs_value") && e["log_abs_value"].is_number()) a.log_abs_value = e["log_abs_value"].get<double>();
+    f.agents.push_back(a);
+  }
+  return f;
+}
+
+std::vector<std::pair<std::string, double>> read_ground_truth(const std::filesystem::path& path,
+                                                              const std::string& reward) {
+  const Json j = parse_json_file(path, "eval.E012", "ground-truth file");
+  if (!j.is_object()) F1OPE_THROW(IoError, "eval.E012", "ground-truth file ", path.string(), ": top level must be an object");
+  if (!j.contains(reward) || !j[reward].is_object()) {
+    std::string have;
+    for (auto it = j.begin(); it != j.end(); ++it) have += (have.empty() ? "" : ", ") + it.key();
+    F1OPE_THROW(ConfigError, "eval.E013", "ground-truth file ", path.string(), ": no reward '", reward,
+                "' (present: ", have, ")");
+  }
+  std::vector<std::pair<std::string, double>> out;
+  const Json& r = j[reward];
+  for (auto it = r.begin(); it != r.end(); ++it) {
+    const Json& e = it.value();
+    if (!e.is_object() || !e.contains("mean") || !e["mean"].is_number())
+      F1OPE_THROW(IoError, "eval.E014", "ground-truth file ", path.string(), ": ", reward, ".", it.key(),
+                  " has no numeric \"mean\"");
+    out.emplace_back(it.key(), e["mean"].get<double>());
+  }
+  return out;
+}
+
+Paired pair_with_ground_truth(const std::vector<std::pair<std::string, double>>& truth, const EstimatesFile& est) {
+  Paired p;
+  std::vector<double> t, e;
+  for (const auto& [agent, v] : truth) {
+    const auto it = std::find_if(est.agents.begin(), est.agents.end(),
+                                 [&](const AgentEstimateEntry& a) { return a.agent == agent; });
+    if (it == est.agents.end()) {
+      p.missing.push_back(agent);
+      continue;
+    }
+    if (!std::isfinite(it->mean))
+      F1OPE_THROW(EstimationError, "eval.E015", "estimate of agent '", agent, "' is not finite (status ", it->status,
+                  "): cannot score");
+    p.agents.push_back(agent);
+    t.push_back(v);
+    e.push_back(it->mean);
+  }
+  p.truth = Eigen::Map<const Eigen::VectorXd>(t.data(), static_cast<Eigen::Index>(t.size()));
+  p.estimate = Eigen::Map<const Eigen::VectorXd>(e.data(), static_cast<Eigen::Index>(e.size()));
+  return p;
+}
+
+}  // namespace f1ope::eval

@@ -1,0 +1,68 @@
+#include "f1ope/map/track_map.hpp"
+
+#include <sstream>
+
+#include "f1ope/core/error.hpp"
+#include "f1ope/map/distance_field.hpp"
+#include "f1ope/map/map_io.hpp"
+
+namespace f1ope::map {
+
+namespace fs = std::filesystem;
+
+const Raceline& TrackMap::raceline(const std::string& name) const {
+  for (const auto& r : racelines)
+    if (r.name == name) return r;
+  std::ostringstream os;
+  for (size_t i = 0; i < racelines.size(); ++i) os << (i ? ", " : "") << racelines[i].name;
+  F1OPE_THROW(ConfigError, "map.E701", "raceline '", name, "' not found for map ", yaml.string(), "; available: ",
+              os.str());
+}
+
+std::vector<std::string> TrackMap::raceline_names() const {
+  std::vector<std::string> n;
+  for (const auto& r : racelines) n.push_back(r.name);
+  return n;
+}
+
+fs::path find_centerline_csv(const fs::path& yaml) {
+  const fs::path dir = yaml.parent_path();
+  const std::string stem = yaml.stem().string();
+  const fs::path a = dir / (stem + "_centerline.csv");
+  if (fs::exists(a)) return a;
+  const std::string suffix = "_map";
+  if (stem.size() > suffix.size() && stem.compare(stem.size() - suffix.size(), suffix.size(), suffix) == 0) {
+    const fs::path b = dir / (stem.substr(0, stem.size() - suffix.size()) + "_centerline.csv");
+    if (fs::exists(b)) return b;
+  }
+  return {};
+}
+
+TrackMap load_track_map(const fs::path& yaml, const RacelineOptions& options) {
+  TrackMap m;
+  m.yaml = yaml;
+  auto grid = std::make_shared<OccupancyGrid>(load_occupancy_grid(yaml));
+  auto dist = std::make_shared<DistanceField>(compute_distance_field(*grid));
+  m.grid = grid;
+  m.dist = dist;
+  m.centerline_csv = find_centerline_csv(yaml);
+  if (m.centerline_csv.empty())
+    F1OPE_THROW(IoError, "map.E702", "no centerline CSV next to map ", yaml.string(), " (looked for ",
+                (yaml.parent_path() / (yaml.stem().string() + "_centerline.csv")).string(),
+                " and the same name with \"_map\" stripped)");
+  m.track = Track::from_csv(m.centerline_csv, dist.get());
+  const fs::path dir = yaml.parent_path();
+  bool all = fs::exists(dir / "centerline.csv");
+  for (const auto& n : map::raceline_names()) all = all && fs::exists(dir / (n + ".csv"));
+  if (all) {
+    m.racelines.push_back(load_raceline_csv(dir / "centerline.csv", "centerline"));
+    for (const auto& n : map::raceline_names()) m.racelines.push_back(load_raceline_csv(dir / (n + ".csv"), n));
+  } else {
+    m.racelines.push_back(centerline_raceline(m.track, options));
+    for (auto& r : generate_racelines(m.track, *dist, options)) m.racelines.push_back(std::move(r));
+    m.racelines_generated = true;
+  }
+  return m;
+}
+
+}  // namespace f1ope::map

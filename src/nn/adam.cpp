@@ -1,0 +1,96 @@
+#include "f1ope/nn/adam.hpp"
+
+#include <omp.h>
+
+#include <cmath>
+#include <sstream>
+
+#include "f1ope/core/error.hpp"
+#include "f1ope/nn/denormals.hpp"
+
+namespace f1ope::nn {
+
+bool AdamOptions::validate(std::string* error) const {
+  auto fail = [&](const char* field, double value, const char* constraint) {
+    if (error) {
+      std::ostringstream os;
+      os << "Invalid configuration. AdamOptions::" << field << " = " << value << ". Violated constraint: " << field
+         << " " << constraint;
+      *error = os.str();
+    }
+    return false;
+  };
+  if (!(lr >= 0.0) || !std::isfinite(lr)) return fail("lr", lr, ">= 0");
+  if (!(beta1 >= 0.0 && beta1 < 1.0)) return fail("beta1", beta1, "in [0, 1)");
+  if (!(beta2 >= 0.0 && beta2 < 1.0)) return fail("beta2", beta2, "in [0, 1)");
+  if (!(eps > 0.0)) return fail("eps", eps, "> 0");
+  if (!(weight_decay >= 0.0) || !std::isfinite(weight_decay)) return fail("weight_decay", weight_decay, ">= 0");
+  return true;
+}
+
+AdamState::AdamState(Eigen::Index num_params, std::vector<ParamSlot> slots)
+    : m_(VectorXf::Zero(num_params)), v_(VectorXf::Zero(num_params)), slots_(std::move(slots)) {}
+
+Adam::Adam(AdamOptions options) : opt_(options) {
+  std::string err;
+  if (!opt_.validate(&err)) F1OPE_THROW(ConfigError, "nn.E010", err);
+}
+
+void Adam::step(Eigen::Ref<VectorXf> params, const Eigen::Ref<const VectorXf>& grad, AdamState& s) const {
+  if (params.size() != s.m_.size() || grad.size() != s.m_.size())
+    F1OPE_THROW(ShapeError, "nn.E011", "Adam::step: params ", params.size(), ", grad ", grad.size(),
+                ", optimiser state ", s.m_.size(), " entries");
+  ++s.t_;
+  const double t = static_cast<double>(s.t_);
+  // Coefficients computed in double and rounded once, as torch passes Python floats to float ops.
+  const float one_minus_b1 = static_cast<float>(1.0 - opt_.beta1);
+  const float b2 = static_cast<float>(opt_.beta2), one_minus_b2 = static_cast<float>(1.0 - opt_.beta2);
+  const double bc1 = 1.0 - std::pow(opt_.beta1, t);
+  const double bc2 = 1.0 - std::pow(opt_.beta2, t);
+  // torch: step_size = lr / bc1; denom = sqrt(v) / sqrt(bc2) + eps.
+  const float step_size = static_cast<float>(opt_.lr / bc1);
+  const float sqrt_bc2 = static_cast<float>(std::sqrt(bc2));
+  const float eps = static_cast<float>(opt_.eps);
+  const float wd = static_cast<float>(opt_.weight_decay);
+  const float decay = static_cast<float>(1.0 - opt_.lr * opt_.weight_decay);
+  const bool decoupled = opt_.decoupled_weight_decay;
+  const Eigen::Index n = params.size();
+  float* p = params.data();
+  const float* g = grad.data();
+  float* m = s.m_.data();
+  float* v = s.v_.data();
+  // Elementwise, so splitting over threads cannot change the result; FTZ/DAZ on every thread.
+#pragma omp parallel if (n >= 65536 && !omp_in_parallel())
+  {
+    ScopedFlushDenormals ftz;
+#pragma omp for simd schedule(static)
+  for (Eigen::Index i = 0; i < n; ++i) {
+    float gi = g[i];
+    float pi = p[i];
+    if (decoupled)
+      pi *= decay;  // AdamW: p *= 1 - lr * wd
+    else
+      gi += wd * pi;  // Adam: L2 weight decay in the gradient
+    const float mi = m[i] + one_minus_b1 * (gi - m[i]);  // torch: exp_avg.lerp_(grad, 1 - beta1)
+    const float vi = b2 * v[i] + one_minus_b2 * gi * gi;
+    m[i] = mi;
+    v[i] = vi;
+    p[i] = pi - step_size * mi / (std::sqrt(vi) / sqrt_bc2 + eps);
+  }
+  }
+}
+
+void Adam::step(Mlp& net, const Eigen::Ref<const VectorXf>& grad, AdamState& s) const {
+  if (!s.slots_.empty()) {
+    bool same = s.slots_.size() == net.slots().size();
+    for (size_t i = 0; same && i < s.slots_.size(); ++i)
+      same = s.slots_[i].offset == net.slots()[i].offset && s.slots_[i].rows == net.slots()[i].rows &&
+             s.slots_[i].cols == net.slots()[i].cols;
+    if (!same)
+      F1OPE_THROW(ShapeError, "nn.E012", "Adam::step: optimiser state was created for another slot layout than network ",
+                  net.shape().to_string());
+  }
+  step(net.mutable_params(), grad, s);
+}
+
+}  // namespace f1ope::nn

@@ -1,0 +1,126 @@
+#include "f1ope/nn/loss.hpp"
+
+#include <cmath>
+
+#include "f1ope/core/error.hpp"
+
+namespace f1ope::nn {
+
+namespace {
+void check_same(const char* fn, const char* a, Eigen::Index ar, Eigen::Index ac, const char* b, Eigen::Index br,
+                Eigen::Index bc) {
+  if (ar != br || ac != bc)
+    F1OPE_THROW(ShapeError, "nn.E020", fn, ": ", a, " is ", ar, "x", ac, " but ", b, " is ", br, "x", bc);
+}
+double resolve_batch(const char* fn, Eigen::Index batch_total, Eigen::Index cols) {
+  const Eigen::Index n = batch_total < 0 ? cols : batch_total;
+  if (n <= 0) F1OPE_THROW(ShapeError, "nn.E021", fn, ": batch_total must be > 0, got ", n);
+  return static_cast<double>(n);
+}
+constexpr double kLog2Pi = 1.8378770664093454836;
+}  // namespace
+
+double mse_loss(const Eigen::Ref<const Eigen::MatrixXf>& pred, const Eigen::Ref<const Eigen::MatrixXf>& target,
+                Eigen::Ref<Eigen::MatrixXf> d_pred, Eigen::Index batch_total) {
+  check_same("mse_loss", "pred", pred.rows(), pred.cols(), "target", target.rows(), target.cols());
+  check_same("mse_loss", "d_pred", d_pred.rows(), d_pred.cols(), "pred", pred.rows(), pred.cols());
+  const double denom = resolve_batch("mse_loss", batch_total, pred.cols()) * static_cast<double>(pred.rows());
+  const float scale = static_cast<float>(2.0 / denom);
+  double sum = 0.0;
+  for (Eigen::Index j = 0; j < pred.cols(); ++j)
+    for (Eigen::Index i = 0; i < pred.rows(); ++i) {
+      const float e = pred(i, j) - target(i, j);
+      sum += static_cast<double>(e) * e;
+      d_pred(i, j) = scale * e;  // d/dp (p - y)^2 / D = 2 (p - y) / D
+    }
+  return sum / denom;
+}
+
+double l2_sum_loss(const Eigen::Ref<const Eigen::MatrixXf>& pred, const Eigen::Ref<const Eigen::MatrixXf>& target,
+                   Eigen::Ref<Eigen::MatrixXf> d_pred) {
+  check_same("l2_sum_loss", "pred", pred.rows(), pred.cols(), "target", target.rows(), target.cols());
+  check_same("l2_sum_loss", "d_pred", d_pred.rows(), d_pred.cols(), "pred", pred.rows(), pred.cols());
+  double sum = 0.0;
+  for (Eigen::Index j = 0; j < pred.cols(); ++j)
+    for (Eigen::Index i = 0; i < pred.rows(); ++i) {
+      const float e = pred(i, j) - target(i, j);
+      sum += static_cast<double>(e) * e;
+      d_pred(i, j) = 2.0f * e;
+    }
+  return sum;
+}
+
+double gaussian_nll_loss(const Eigen::Ref<const Eigen::MatrixXf>& pred,
+                         const Eigen::Ref<const Eigen::MatrixXf>& target, Eigen::Ref<Eigen::MatrixXf> d_pred,
+                         Eigen::Index batch_total, LogVarClamp clamp) {
+  const Eigen::Index d = target.rows();
+  check_same("gaussian_nll_loss", "pred", pred.rows(), pred.cols(), "[mean; logvar] of target", 2 * d,
+             target.cols());
+  check_same("gaussian_nll_loss", "d_pred", d_pred.rows(), d_pred.cols(), "pred", pred.rows(), pred.cols());
+  if (clamp.enabled && !(clamp.lo <= clamp.hi))
+    F1OPE_THROW(ConfigError, "nn.E022", "gaussian_nll_loss: LogVarClamp lo ", clamp.lo, " > hi ", clamp.hi);
+  const double n = resolve_batch("gaussian_nll_loss", batch_total, pred.cols());
+  const float inv_n = static_cast<float>(1.0 / n);
+  double sum = 0.0;
+  for (Eigen::Index j = 0; j < pred.cols(); ++j)
+    for (Eigen::Index i = 0; i < d; ++i) {
+      const float mu = pred(i, j), lv = pred(d + i, j);
+      float lvc = lv;
+      bool inside = true;
+      if (clamp.enabled) {
+        if (lv < clamp.lo) {
+          lvc = clamp.lo;
+          inside = false;
+        } else if (lv > clamp.hi) {
+          lvc = clamp.hi;
+          inside = false;
+        }
+      }
+      const float e = target(i, j) - mu;
+      const float prec = std::exp(-lvc);
+      const float e2p = e * e * prec;
+      sum += 0.5 * (static_cast<double>(lvc) + static_cast<double>(e2p) + kLog2Pi);
+      d_pred(i, j) = -e * prec * inv_n;                                   // dL/dmu = (mu - y) / var / N
+      d_pred(d + i, j) = inside ? 0.5f * (1.0f - e2p) * inv_n : 0.0f;  // dL/dlv = (1 - e^2/var) / 2N
+    }
+  return sum / n;
+}
+
+void log_softmax(const Eigen::Ref<const Eigen::MatrixXf>& logits, Eigen::Ref<Eigen::MatrixXf> out) {
+  check_same("log_softmax", "out", out.rows(), out.cols(), "logits", logits.rows(), logits.cols());
+  for (Eigen::Index j = 0; j < logits.cols(); ++j) {
+    const float m = logits.col(j).maxCoeff();
+    double s = 0.0;
+    for (Eigen::Index k = 0; k < logits.rows(); ++k) s += std::exp(static_cast<double>(logits(k, j) - m));
+    const float lse = m + static_cast<float>(std::log(s));
+    out.col(j) = logits.col(j).array() - lse;
+  }
+}
+
+double cross_entropy_loss(const Eigen::Ref<const Eigen::MatrixXf>& logits,
+                          const Eigen::Ref<const Eigen::MatrixXf>& target, Eigen::Ref<Eigen::MatrixXf> d_logits,
+                          Eigen::Index batch_total) {
+  check_same("cross_entropy_loss", "logits", logits.rows(), logits.cols(), "target", target.rows(), target.cols());
+  check_same("cross_entropy_loss", "d_logits", d_logits.rows(), d_logits.cols(), "logits", logits.rows(),
+             logits.cols());
+  const double n = resolve_batch("cross_entropy_loss", batch_total, logits.cols());
+  const float inv_n = static_cast<float>(1.0 / n);
+  double sum = 0.0;
+  for (Eigen::Index j = 0; j < logits.cols(); ++j) {
+    const float m = logits.col(j).maxCoeff();
+    double s = 0.0, tsum = 0.0;
+    for (Eigen::Index k = 0; k < logits.rows(); ++k) {
+      s += std::exp(static_cast<double>(logits(k, j) - m));
+      tsum += target(k, j);
+    }
+    const double lse = static_cast<double>(m) + std::log(s);
+    for (Eigen::Index k = 0; k < logits.rows(); ++k) {
+      const double logp = static_cast<double>(logits(k, j)) - lse;
+      sum -= static_cast<double>(target(k, j)) * logp;
+      d_logits(k, j) = static_cast<float>(std::exp(logp) * tsum - target(k, j)) * inv_n;
+    }
+  }
+  return sum / n;
+}
+
+}  // namespace f1ope::nn

@@ -1,0 +1,562 @@
+#include "f1ope/ope/mb/dynamics_model.hpp"
+
+#include <omp.h>
+
+#include <algorithm>
+#include <cmath>
+#include <numeric>
+#include <sstream>
+
+#include "f1ope/core/error.hpp"
+#include "f1ope/core/rng.hpp"
+#include "f1ope/nn/denormals.hpp"
+#include "f1ope/nn/loss.hpp"
+#include "f1ope/nn/parallel.hpp"
+
+namespace f1ope::ope::mb {
+
+using Eigen::Index;
+using Eigen::MatrixXf;
+using Eigen::VectorXf;
+using nn::Mlp;
+using nn::MlpShape;
+
+namespace {
+
+constexpr int kArInput = 3 * kStateDim + kActionDim;  // [s, s', one-hot, a] = 23
+constexpr Index kChunkCols = 128;
+constexpr const char* kKind = "mb-dynamics";
+
+bool is_ll(ModelType t) { return t != ModelType::kNmMse && t != ModelType::kDmMse; }
+bool is_delta(ModelType t) {
+  return t == ModelType::kDmMse || t == ModelType::kDmLl || t == ModelType::kAdm;
+}
+bool is_autoregressive(ModelType t) { return t == ModelType::kAm || t == ModelType::kAdm; }
+
+/// ADM predicts sin and cos jointly at pass 2 and skips pass 3 (§4.1.5).
+std::vector<int> passes(ModelType t) {
+  if (t == ModelType::kAdm) return {0, 1, 2, 4, 5, 6};
+  return {0, 1, 2, 3, 4, 5, 6};
+}
+
+/// Normaliser of §2.3: mean / unbiased std floored at 1e-8; sin, cos rows keep mean 0, std 1.
+nn::Normalizer fit_normalizer(const MatrixXf& X, bool cyclic_rows) {
+  const Eigen::MatrixXd Xd = X.cast<double>();
+  const Eigen::VectorXd mean = Xd.rowwise().mean();
+  const double denom = std::max<double>(1.0, static_cast<double>(X.cols() - 1));
+  const Eigen::VectorXd var = (Xd.colwise() - mean).array().square().rowwise().sum() / denom;
+  nn::Normalizer n{mean.cast<float>(), var.array().sqrt().max(1e-8).cast<float>()};
+  if (cyclic_rows) {
+    n.mean(kSin) = n.mean(kCos) = 0.0f;
+    n.std(kSin) = n.std(kCos) = 1.0f;
+  }
+  return n;
+}
+
+/// [s~; a] for the Delta Model: s with x, y, sin, cos zeroed (Eq. 4.4 s~; THESIS_CODE_NOTES §7.3).
+MatrixXf delta_input(const MatrixXf& s, const MatrixXf& a) {
+  MatrixXf x(kStateDim + kActionDim, s.cols());
+  x.topRows(kStateDim) = s;
+  x.topRows(4).setZero();
+  x.bottomRows(kActionDim) = a;
+  return x;
+}
+
+MatrixXf naive_input(const MatrixXf& s, const MatrixXf& a) {
+  MatrixXf x(kStateDim + kActionDim, s.cols());
+  x << s, a;
+  return x;
+}
+
+/// Eq. 4.4 head: dx = A(.) s + B(.) a with A, B the row-major reshapes of the network outputs
+/// (h*7 x 7 and h*7 x 2, h = 2 for LL); mean = s + dt dx[0:7] with (sin, cos) renormalised;
+/// logvar = dx[7:14] (no dt).
+struct DeltaHead {
+  int h = 1;
+  float dt = 0.05f;
+  // Outputs of forward(): dx (7h x n), pre-renormalisation mean (7 x n), mean (7 x n).
+  MatrixXf dx, pre, mean;
+
+  void forward(const MatrixXf& outA, const MatrixXf& outB, const Eigen::Ref<const MatrixXf>& s,
+               const Eigen::Ref<const MatrixXf>& a) {
+    const Index n = s.cols();
+    const int rows = h * kStateDim;
+    dx.resize(rows, n);
+    for (Index c = 0; c < n; ++c)
+      for (int k = 0; k < rows; ++k) {
+        float acc = 0.0f;
+        for (int j = 0; j < kStateDim; ++j) acc += outA(k * kStateDim + j, c) * s(j, c);
+        for (int j = 0; j < kActionDim; ++j) acc += outB(k * kActionDim + j, c) * a(j, c);
+        dx(k, c) = acc;
+      }
+    pre = s + dt * dx.topRows(kStateDim);
+    mean = pre;
+    for (Index c = 0; c < n; ++c) {
+      const float r = std::sqrt(pre(kSin, c) * pre(kSin, c) + pre(kCos, c) * pre(kCos, c));
+      if (r > 0.0f) {
+        mean(kSin, c) = pre(kSin, c) / r;
+        mean(kCos, c) = pre(kCos, c) / r;
+      }
+    }
+  }
+
+  /// d_mean (7 x n), d_logvar (7h-7 rows, may be empty) -> dOutA, dOutB.
+  void backward(const MatrixXf& d_mean, const MatrixXf* d_logvar, const Eigen::Ref<const MatrixXf>& s,
+                const Eigen::Ref<const MatrixXf>& a, MatrixXf& dA, MatrixXf& dB) const {
+    const Index n = s.cols();
+    const int rows = h * kStateDim;
+    MatrixXf ddx(rows, n);
+    for (Index c = 0; c < n; ++c) {
+      Eigen::Matrix<float, kStateDim, 1> dp = d_mean.col(c);
+      // q = u / |u|: dL/du = (dq - q (q . dq)) / |u|.
+      const float r = std::sqrt(pre(kSin, c) * pre(kSin, c) + pre(kCos, c) * pre(kCos, c));
+      if (r > 0.0f) {
+        const float q0 = mean(kSin, c), q1 = mean(kCos, c);
+        const float g0 = d_mean(kSin, c), g1 = d_mean(kCos, c);
+        const float dot = q0 * g0 + q1 * g1;
+        dp(kSin) = (g0 - q0 * dot) / r;
+        dp(kCos) = (g1 - q1 * dot) / r;
+      }
+      ddx.block<kStateDim, 1>(0, c) = dt * dp;
+      if (h == 2) ddx.block<kStateDim, 1>(kStateDim, c) = d_logvar->col(c);
+    }
+    dA.resize(rows * kStateDim, n);
+    dB.resize(rows * kActionDim, n);
+    for (Index c = 0; c < n; ++c)
+      for (int k = 0; k < rows; ++k) {
+        for (int j = 0; j < kStateDim; ++j) dA(k * kStateDim + j, c) = ddx(k, c) * s(j, c);
+        for (int j = 0; j < kActionDim; ++j) dB(k * kActionDim + j, c) = ddx(k, c) * a(j, c);
+      }
+  }
+};
+
+/// Masked diagonal-Gaussian NLL (log-variance clamped to [-10, 10], zero gradient outside)
+/// summed over the selected dims, divided by batch_total.
+double masked_gauss_nll(const MatrixXf& mean, const MatrixXf& logvar, const Eigen::Ref<const MatrixXf>& y,
+                        const Eigen::Ref<const MatrixXf>& mask, double batch_total, MatrixXf& d_mean,
+                        MatrixXf& d_logvar) {
+  constexpr double kLog2Pi = 1.8378770664093454836;
+  d_mean.setZero(mean.rows(), mean.cols());
+  d_logvar.setZero(mean.rows(), mean.cols());
+  const float inv_n = static_cast<float>(1.0 / batch_total);
+  double sum = 0.0;
+  for (Index c = 0; c < mean.cols(); ++c)
+    for (Index i = 0; i < mean.rows(); ++i) {
+      if (mask(i, c) == 0.0f) continue;
+      const float lv = logvar(i, c);
+      const float lvc = std::min(10.0f, std::max(-10.0f, lv));
+      const float e = y(i, c) - mean(i, c);
+      const float prec = std::exp(-lvc);
+      const float e2p = e * e * prec;
+      sum += 0.5 * (static_cast<double>(lvc) + e2p + kLog2Pi);
+      d_mean(i, c) = -e * prec * inv_n;
+      d_logvar(i, c) = (lv >= -10.0f && lv <= 10.0f) ? 0.5f * (1.0f - e2p) * inv_n : 0.0f;
+    }
+  return sum / batch_total;
+}
+
+/// Per-chunk scratch of the two-network (A, B) delta models.
+struct DeltaChunk {
+  nn::MlpWorkspace wa, wb;
+  VectorXf ga, gb;
+  MatrixXf dA, dB, d_mean, d_logvar;
+  DeltaHead head;
+  double loss = 0.0;
+};
+
+/// Forward + loss + backward of a delta model over columns of X (inputs of A and B), split into
+/// fixed chunks run in parallel; gradients reduced in chunk order (thread-count invariant).
+double delta_forward_backward(const Mlp& A, const Mlp& B, const MatrixXf& X, const MatrixXf& S, const MatrixXf& Act,
+                              const MatrixXf& Y, const MatrixXf& mask, bool ll, float dt, double batch_total,
+                              std::vector<DeltaChunk>& chunks, VectorXf& gA, VectorXf& gB, int threads) {
+  const nn::ChunkPlan plan{X.cols(), kChunkCols};
+  const int nc = plan.num_chunks();
+  chunks.resize(static_cast<size_t>(nc));
+  const int nt = threads > 0 ? threads : omp_get_max_threads();
+  Eigen::setNbThreads(1);
+#pragma omp parallel for num_threads(nt) schedule(static)
+  for (int c = 0; c < nc; ++c) {
+    nn::ScopedFlushDenormals ftz;
+    DeltaChunk& ch = chunks[static_cast<size_t>(c)];
+    const Index c0 = plan.begin(c), cn = plan.size(c);
+    const MatrixXf& oa = nn::forward(A, X.middleCols(c0, cn), ch.wa);
+    const MatrixXf& ob = nn::forward(B, X.middleCols(c0, cn), ch.wb);
+    ch.head.h = ll ? 2 : 1;
+    ch.head.dt = dt;
+    const auto s = S.middleCols(c0, cn);
+    const auto a = Act.middleCols(c0, cn);
+    ch.head.forward(oa, ob, s, a);
+    if (ll) {
+      const MatrixXf logvar = ch.head.dx.bottomRows(kStateDim);
+      ch.loss = masked_gauss_nll(ch.head.mean, logvar, Y.middleCols(c0, cn), mask.middleCols(c0, cn), batch_total,
+                                 ch.d_mean, ch.d_logvar);
+      ch.head.backward(ch.d_mean, &ch.d_logvar, s, a, ch.dA, ch.dB);
+    } else {
+      // MSE, mean over batch and the 7 dims (Eq. 4.1; torch MSELoss).
+      ch.d_mean.resize(kStateDim, cn);
+      ch.loss = nn::mse_loss(ch.head.mean, Y.middleCols(c0, cn), ch.d_mean, static_cast<Index>(batch_total));
+      ch.head.backward(ch.d_mean, nullptr, s, a, ch.dA, ch.dB);
+    }
+    ch.ga.resize(A.num_params());
+    ch.gb.resize(B.num_params());
+    nn::backward(A, ch.dA, ch.wa, ch.ga);
+    nn::backward(B, ch.dB, ch.wb, ch.gb);
+  }
+  double loss = 0.0;
+  gA = chunks[0].ga;
+  gB = chunks[0].gb;
+  loss = chunks[0].loss;
+  for (int c = 1; c < nc; ++c) {
+    gA += chunks[static_cast<size_t>(c)].ga;
+    gB += chunks[static_cast<size_t>(c)].gb;
+    loss += chunks[static_cast<size_t>(c)].loss;
+  }
+  return loss;
+}
+
+MatrixXf gather(const MatrixXf& M, const std::vector<Index>& idx) {
+  MatrixXf out(M.rows(), static_cast<Index>(idx.size()));
+  for (size_t k = 0; k < idx.size(); ++k) out.col(static_cast<Index>(k)) = M.col(idx[k]);
+  return out;
+}
+
+void clamp_rows(MatrixXf& m, const VectorXf& lo, const VectorXf& hi) {
+  m = m.cwiseMax(lo.replicate(1, m.cols())).cwiseMin(hi.replicate(1, m.cols()));
+}
+
+}  // namespace
+
+std::string to_string(ModelType t) {
+  switch (t) {
+    case ModelType::kNmMse: return "nm-mse";
+    case ModelType::kNmLl: return "nm-ll";
+    case ModelType::kDmMse: return "dm-mse";
+    case ModelType::kDmLl: return "dm-ll";
+    case ModelType::kAm: return "am";
+    case ModelType::kAdm: return "adm";
+  }
+  return "?";
+}
+
+ModelType parse_model_type(const std::string& name) {
+  for (ModelType t : {ModelType::kNmMse, ModelType::kNmLl, ModelType::kDmMse, ModelType::kDmLl, ModelType::kAm,
+                      ModelType::kAdm})
+    if (to_string(t) == name) return t;
+  F1OPE_THROW(ConfigError, "ope.E101", "model type '", name, "' is unknown; expected nm-mse, nm-ll, dm-mse, dm-ll, am or adm");
+}
+
+bool DynamicsTrainOptions::validate(std::string* error) const {
+  auto fail = [&](const std::string& msg) {
+    if (error) *error = "Invalid configuration. DynamicsTrainOptions::" + msg;
+    return false;
+  };
+  if (steps < 0) return fail("steps = " + std::to_string(steps) + ". Violated constraint: steps >= 0");
+  if (batch_size < 1) return fail("batch_size = " + std::to_string(batch_size) + ". Violated constraint: batch_size >= 1");
+  if (ensemble < 1) return fail("ensemble = " + std::to_string(ensemble) + ". Violated constraint: ensemble >= 1");
+  for (int h : hidden)
+    if (h < 1) return fail("hidden contains " + std::to_string(h) + ". Violated constraint: every size >= 1");
+  if (!(dt > 0.0f)) return fail("dt = " + std::to_string(dt) + ". Violated constraint: dt > 0");
+  if (!(xy_clamp_margin >= 0.0f)) return fail("xy_clamp_margin. Violated constraint: >= 0");
+  std::string adam_err;
+  if (!adam.validate(&adam_err)) return fail("adam: " + adam_err);
+  return true;
+}
+
+MatrixXf DynamicsModel::autoregressive_input(const Eigen::Ref<const MatrixXf>& s, const Eigen::Ref<const MatrixXf>& s_next,
+                                             const Eigen::Ref<const MatrixXf>& a, int dim, bool delta) {
+  const Index n = s.cols();
+  MatrixXf x = MatrixXf::Zero(kArInput, n);
+  x.topRows(kStateDim) = s;
+  if (delta) x.topRows(4).setZero();  // ADM: the A/B inputs drop the current x, y, sin, cos
+  // Alg. 4.2 line 5: s' with elements from `dim` onwards set to 0.
+  if (dim > 0) x.middleRows(kStateDim, dim) = s_next.topRows(dim);
+  x.row(2 * kStateDim + dim).setOnes();
+  if (delta && dim == kSin) x.row(2 * kStateDim + kCos).setOnes();  // sin and cos jointly
+  x.bottomRows(kActionDim) = a;
+  return x;
+}
+
+DynamicsModel DynamicsModel::train(ModelType type, const Transitions& d, const DynamicsTrainOptions& o) {
+  std::string err;
+  if (!o.validate(&err)) F1OPE_THROW(ConfigError, "ope.E103", err);
+  const Index N = d.states.cols();
+  if (d.states.rows() != kStateDim || d.next_states.rows() != kStateDim || d.actions.rows() != kActionDim ||
+      d.next_states.cols() != N || d.actions.cols() != N)
+    F1OPE_THROW(ShapeError, "ope.E102", "Transitions: states ", d.states.rows(), "x", N, ", actions ", d.actions.rows(),
+                "x", d.actions.cols(), ", next_states ", d.next_states.rows(), "x", d.next_states.cols(),
+                "; expected 7xN, 2xN, 7xN");
+  if (N < 2) F1OPE_THROW(ConfigError, "ope.E103", "Transitions: need at least 2 transitions, got ", N);
+  if (!d.states.allFinite() || !d.actions.allFinite() || !d.next_states.allFinite())
+    F1OPE_THROW(ConfigError, "ope.E105", "Transitions: contain NaN or infinite values");
+
+  DynamicsModel model;
+  model.type_ = type;
+  model.dt_ = o.dt;
+  model.state_norm_ = fit_normalizer(d.states, true);
+  model.action_norm_ = fit_normalizer(d.actions, false);
+  const MatrixXf S = model.state_norm_.normalize(d.states);
+  const MatrixXf Sn = model.state_norm_.normalize(d.next_states);
+  const MatrixXf A = model.action_norm_.normalize(d.actions);
+  // Output clamp: range of the normalised training states, x and y widened (§7.2).
+  model.clamp_lo_ = S.rowwise().minCoeff().cwiseMin(Sn.rowwise().minCoeff());
+  model.clamp_hi_ = S.rowwise().maxCoeff().cwiseMax(Sn.rowwise().maxCoeff());
+  for (int r : {kX, kY}) {
+    model.clamp_lo_(r) -= o.xy_clamp_margin;
+    model.clamp_hi_(r) += o.xy_clamp_margin;
+  }
+
+  const bool ll = is_ll(type), delta = is_delta(type), ar = is_autoregressive(type);
+  const int h = ll ? 2 : 1;
+  const int in_dim = ar ? kArInput : kStateDim + kActionDim;
+  const int members = o.ensemble;
+  model.members_.resize(static_cast<size_t>(members));
+  for (int m = 0; m < members; ++m) {
+    Member& mem = model.members_[static_cast<size_t>(m)];
+    if (delta) {
+      mem.a = Mlp(MlpShape{in_dim, o.hidden, h * kStateDim * kStateDim}, derive_seed(o.seed, 2000 + m, 0), o.init);
+      mem.b = Mlp(MlpShape{in_dim, o.hidden, h * kStateDim * kActionDim}, derive_seed(o.seed, 2000 + m, 1), o.init);
+    } else {
+      const int out = type == ModelType::kAm ? 2 : h * kStateDim;
+      mem.a = Mlp(MlpShape{in_dim, o.hidden, out}, derive_seed(o.seed, 2000 + m, 0), o.init);
+    }
+  }
+
+  const nn::Adam adam(o.adam);
+  std::vector<nn::AdamState> state_a, state_b;
+  for (const Member& mem : model.members_) {
+    state_a.emplace_back(mem.a);
+    if (delta) state_b.emplace_back(mem.b);
+  }
+  // Batches from a reshuffled pass over all transitions (DataLoader with shuffle); members draw
+  // bootstrap resamples of each batch from their own streams (§7.4).
+  Rng data_rng(derive_seed(o.seed, 0));
+  std::vector<Rng> boot_rng;
+  for (int m = 0; m < members; ++m) boot_rng.emplace_back(derive_seed(o.seed, 1000 + m));
+  std::vector<Index> perm(static_cast<size_t>(N));
+  std::iota(perm.begin(), perm.end(), Index{0});
+  size_t cursor = perm.size();
+  const Index bs = std::min<Index>(o.batch_size, N);
+  std::vector<Index> batch(static_cast<size_t>(bs)), idx(static_cast<size_t>(bs));
+  nn::DataParallelWorkspace dp;
+  dp.chunk_cols = kChunkCols;
+  std::vector<DeltaChunk> chunks;
+  VectorXf gA, gB;
+  const std::vector<int> ps = passes(type);
+  const Index np = static_cast<Index>(ps.size());
+
+  for (int step = 0; step < o.steps; ++step) {
+    for (Index k = 0; k < bs; ++k) {
+      if (cursor == perm.size()) {
+        for (size_t i = perm.size() - 1; i > 0; --i) std::swap(perm[i], perm[data_rng.uniform_index(i + 1)]);
+        cursor = 0;
+      }
+      batch[static_cast<size_t>(k)] = perm[cursor++];
+    }
+    double loss_sum = 0.0;
+    for (int m = 0; m < members; ++m) {
+      Member& mem = model.members_[static_cast<size_t>(m)];
+      if (members > 1)
+        for (Index k = 0; k < bs; ++k) idx[static_cast<size_t>(k)] = batch[boot_rng[static_cast<size_t>(m)].uniform_index(bs)];
+      else
+        idx = batch;
+      const MatrixXf s = gather(S, idx), a = gather(A, idx), y = gather(Sn, idx);
+      double loss = 0.0;
+      if (!ar && !delta) {
+        const MatrixXf x = naive_input(s, a);
+        loss = nn::forward_backward_parallel(
+            mem.a, x,
+            [&](const MatrixXf& out, Index c0, Index n, MatrixXf& dout) {
+              if (ll) return nn::gaussian_nll_loss(out, y.middleCols(c0, out.cols()), dout, n);
+              return nn::mse_loss(out, y.middleCols(c0, out.cols()), dout, n);
+            },
+            dp, o.threads);
+        adam.step(mem.a, dp.grad, state_a[static_cast<size_t>(m)]);
+      } else if (type == ModelType::kAm) {
+        // Alg. 4.2: all 7 passes stacked along the batch; loss = sum over dims of the batch-mean NLL.
+        MatrixXf x(kArInput, np * bs), yt(1, np * bs);
+        for (Index p = 0; p < np; ++p) {
+          const int i = ps[static_cast<size_t>(p)];
+          x.middleCols(p * bs, bs) = autoregressive_input(s, y, a, i, false);
+          yt.middleCols(p * bs, bs) = y.row(i);
+        }
+        loss = nn::forward_backward_parallel(
+            mem.a, x,
+            [&](const MatrixXf& out, Index c0, Index, MatrixXf& dout) {
+              return nn::gaussian_nll_loss(out, yt.middleCols(c0, out.cols()), dout, bs);
+            },
+            dp, o.threads);
+        adam.step(mem.a, dp.grad, state_a[static_cast<size_t>(m)]);
+      } else {
+        MatrixXf x, srep, arep, yrep, mask;
+        if (type == ModelType::kAdm) {
+          x.resize(kArInput, np * bs);
+          srep = s.replicate(1, np);
+          arep = a.replicate(1, np);
+          yrep = y.replicate(1, np);
+          mask = MatrixXf::Zero(kStateDim, np * bs);
+          for (Index p = 0; p < np; ++p) {
+            const int i = ps[static_cast<size_t>(p)];
+            x.middleCols(p * bs, bs) = autoregressive_input(s, y, a, i, true);
+            mask.block(i, p * bs, 1, bs).setOnes();
+            if (i == kSin) mask.block(kCos, p * bs, 1, bs).setOnes();
+          }
+        } else {
+          x = delta_input(s, a);
+          srep = s;
+          arep = a;
+          yrep = y;
+          mask = MatrixXf::Ones(kStateDim, bs);
+        }
+        loss = delta_forward_backward(mem.a, mem.b, x, srep, arep, yrep, mask, ll, o.dt, static_cast<double>(bs),
+                                      chunks, gA, gB, o.threads);
+        adam.step(mem.a, gA, state_a[static_cast<size_t>(m)]);
+        adam.step(mem.b, gB, state_b[static_cast<size_t>(m)]);
+      }
+      loss_sum += loss;
+    }
+    if (o.on_step) o.on_step(step, loss_sum / members);
+  }
+  return model;
+}
+
+MatrixXf DynamicsModel::predict_member_normalized(const Member& mem, const MatrixXf& s, const MatrixXf& a) const {
+  const Index n = s.cols();
+  nn::MlpWorkspace wa, wb;
+  MatrixXf out;
+  switch (type_) {
+    case ModelType::kNmMse:
+    case ModelType::kNmLl: {
+      out = nn::forward(mem.a, naive_input(s, a), wa).topRows(kStateDim);
+      break;
+    }
+    case ModelType::kDmMse:
+    case ModelType::kDmLl: {
+      const MatrixXf x = delta_input(s, a);
+      DeltaHead head;
+      head.h = type_ == ModelType::kDmLl ? 2 : 1;
+      head.dt = dt_;
+      const MatrixXf oa = nn::forward(mem.a, x, wa);
+      head.forward(oa, nn::forward(mem.b, x, wb), s, a);
+      out = head.mean;
+      break;
+    }
+    case ModelType::kAm: {
+      // Alg. 4.1: fill s' one dimension at a time, each conditioned on the dims already predicted.
+      out = MatrixXf::Zero(kStateDim, n);
+      for (int i = 0; i < kStateDim; ++i) {
+        const MatrixXf& y = nn::forward(mem.a, autoregressive_input(s, out, a, i, false), wa);
+        out.row(i) = y.row(0).cwiseMax(clamp_lo_(i)).cwiseMin(clamp_hi_(i));
+      }
+      break;
+    }
+    case ModelType::kAdm: {
+      out = MatrixXf::Zero(kStateDim, n);
+      DeltaHead head;
+      head.h = 2;
+      head.dt = dt_;
+      for (int i : passes(type_)) {
+        const MatrixXf x = autoregressive_input(s, out, a, i, true);
+        const MatrixXf oa = nn::forward(mem.a, x, wa);
+        head.forward(oa, nn::forward(mem.b, x, wb), s, a);
+        out.row(i) = head.mean.row(i).cwiseMax(clamp_lo_(i)).cwiseMin(clamp_hi_(i));
+        if (i == kSin) out.row(kCos) = head.mean.row(kCos).cwiseMax(clamp_lo_(kCos)).cwiseMin(clamp_hi_(kCos));
+      }
+      break;
+    }
+  }
+  clamp_rows(out, clamp_lo_, clamp_hi_);
+  return out;
+}
+
+namespace {
+void check_predict_args(const Eigen::Ref<const MatrixXf>& s, const Eigen::Ref<const MatrixXf>& a) {
+  if (s.rows() != kStateDim || a.rows() != kActionDim || a.cols() != s.cols())
+    F1OPE_THROW(ShapeError, "ope.E104", "DynamicsModel::predict: states ", s.rows(), "x", s.cols(), ", actions ",
+                a.rows(), "x", a.cols(), "; expected 7xn and 2xn");
+}
+}  // namespace
+
+MatrixXf DynamicsModel::predict_member(int member, const Eigen::Ref<const MatrixXf>& states,
+                                       const Eigen::Ref<const MatrixXf>& actions) const {
+  check_predict_args(states, actions);
+  if (member < 0 || member >= ensemble_size())
+    F1OPE_THROW(ShapeError, "ope.E106", "DynamicsModel::predict_member: member ", member, " of ", ensemble_size());
+  nn::ScopedFlushDenormals ftz;
+  const MatrixXf s = state_norm_.normalize(states), a = action_norm_.normalize(actions);
+  return state_norm_.denormalize(predict_member_normalized(members_[static_cast<size_t>(member)], s, a));
+}
+
+MatrixXf DynamicsModel::predict(const Eigen::Ref<const MatrixXf>& states, const Eigen::Ref<const MatrixXf>& actions) const {
+  check_predict_args(states, actions);
+  nn::ScopedFlushDenormals ftz;
+  const MatrixXf s = state_norm_.normalize(states), a = action_norm_.normalize(actions);
+  MatrixXf sum = MatrixXf::Zero(kStateDim, states.cols());
+  for (const Member& m : members_) sum += predict_member_normalized(m, s, a);  // fixed member order
+  return state_norm_.denormalize(sum / static_cast<float>(members_.size()));
+}
+
+void DynamicsModel::save(const std::filesystem::path& path) const {
+  nn::ModelBundle b;
+  b.kind = kKind;
+  b.set_attribute("model", to_string(type_));
+  b.set_attribute("ensemble", std::to_string(members_.size()));
+  std::ostringstream dt;
+  dt.precision(9);
+  dt << dt_;
+  b.set_attribute("dt", dt.str());
+  b.set_normalizer("state", state_norm_);
+  b.set_normalizer("action", action_norm_);
+  b.set_vector("clamp.lo", clamp_lo_);
+  b.set_vector("clamp.hi", clamp_hi_);
+  for (size_t m = 0; m < members_.size(); ++m) {
+    b.add_net("m" + std::to_string(m) + ".a", members_[m].a);
+    if (is_delta(type_)) b.add_net("m" + std::to_string(m) + ".b", members_[m].b);
+  }
+  nn::save_bundle(path, b);
+}
+
+DynamicsModel DynamicsModel::load(const std::filesystem::path& path) {
+  const nn::ModelBundle b = nn::load_bundle(path);
+  const std::string src = path.string();
+  if (b.kind != kKind)
+    F1OPE_THROW(IoError, "ope.E107", "model file ", src, ": holds a '", b.kind, "' model, expected '", kKind, "'");
+  DynamicsModel m;
+  try {
+    m.type_ = parse_model_type(b.attribute("model", src));
+  } catch (const ConfigError&) {
+    F1OPE_THROW(IoError, "ope.E108", "model file ", src, ": unknown model type '", b.attribute("model", src), "'");
+  }
+  int members = 0;
+  try {
+    members = std::stoi(b.attribute("ensemble", src));
+    m.dt_ = std::stof(b.attribute("dt", src));
+  } catch (const std::logic_error&) {
+    F1OPE_THROW(IoError, "ope.E108", "model file ", src, ": attributes 'ensemble'/'dt' are not numbers");
+  }
+  if (members < 1) F1OPE_THROW(IoError, "ope.E108", "model file ", src, ": ensemble size ", members);
+  m.state_norm_ = b.normalizer("state", src);
+  m.action_norm_ = b.normalizer("action", src);
+  m.clamp_lo_ = b.vector("clamp.lo", src);
+  m.clamp_hi_ = b.vector("clamp.hi", src);
+  if (m.state_norm_.dim() != kStateDim || m.action_norm_.dim() != kActionDim || m.clamp_lo_.size() != kStateDim ||
+      m.clamp_hi_.size() != kStateDim)
+    F1OPE_THROW(IoError, "ope.E108", "model file ", src, ": normaliser/clamp dimensions are not 7/2/7/7");
+  const bool ll = is_ll(m.type_), delta = is_delta(m.type_), ar = is_autoregressive(m.type_);
+  const int h = ll ? 2 : 1;
+  const int in_dim = ar ? kArInput : kStateDim + kActionDim;
+  for (int k = 0; k < members; ++k) {
+    Member mem;
+    const Mlp& na = b.net("m" + std::to_string(k) + ".a", src);
+    const int out_a = delta ? h * kStateDim * kStateDim : (m.type_ == ModelType::kAm ? 2 : h * kStateDim);
+    MlpShape want_a{in_dim, na.shape().hidden, out_a};
+    mem.a = b.net("m" + std::to_string(k) + ".a", src, &want_a);
+    if (delta) {
+      MlpShape want_b{in_dim, na.shape().hidden, h * kStateDim * kActionDim};
+      mem.b = b.net("m" + std::to_string(k) + ".b", src, &want_b);
+    }
+    m.members_.push_back(std::move(mem));
+  }
+  return m;
+}
+
+}  // namespace f1ope::ope::mb

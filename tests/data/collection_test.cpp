@@ -1,0 +1,282 @@
+// Tests of the §3.3 collection protocol. Mechanics on an in-memory ring track; the sim-vs-real
+// behaviour on the lab map (Infsaal3, ../shared) with figures printed for the README.
+#include "f1ope/data/collection.hpp"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdio>
+#include <vector>
+
+#include "f1ope/agents/agent_spec.hpp"
+#include "f1ope/core/error.hpp"
+#include "f1ope/core/math.hpp"
+#include "f1ope/map/distance_field.hpp"
+#include "f1ope/map/track_map.hpp"
+#include "f1ope/sim/termination.hpp"
+#include "support/test_util.hpp"
+
+namespace f1ope::data {
+namespace {
+
+constexpr double kCx = 3.5, kCy = 3.5, kRin = 1.4, kRout = 2.8, kR = 2.1;
+
+// Ring corridor 1.4..2.8 m around (3.5, 3.5); centerline r = 2.1 m clockwise with v = 2 m/s.
+std::shared_ptr<const map::TrackMap> ring_track() {
+  static std::shared_ptr<const map::TrackMap> tm = [] {
+    auto grid = std::make_shared<map::OccupancyGrid>();
+    grid->geometry.width = 140;
+    grid->geometry.height = 140;
+    grid->geometry.resolution = 0.05;
+    grid->cells.resize(140 * 140);
+    for (int r = 0; r < 140; ++r)
+      for (int c = 0; c < 140; ++c) {
+        double x, y;
+        grid->geometry.cell_to_world(c, r, &x, &y);
+        const double d = std::hypot(x - kCx, y - kCy);
+        grid->cells[static_cast<size_t>(grid->geometry.index(c, r))] =
+            (d >= kRin && d <= kRout) ? map::Occupancy::kFree : map::Occupancy::kOccupied;
+      }
+    auto t = std::make_shared<map::TrackMap>();
+    t->dist = std::make_shared<map::DistanceField>(map::compute_distance_field(*grid));
+    t->grid = grid;
+    const int n = 200;
+    map::Raceline c;
+    c.name = "centerline";
+    c.x.resize(n);
+    c.y.resize(n);
+    c.v = Eigen::VectorXd::Constant(n, 2.0);
+    for (int i = 0; i < n; ++i) {
+      const double a = -kTwoPi * i / n;
+      c.x[i] = kCx + kR * std::cos(a);
+      c.y[i] = kCy + kR * std::sin(a);
+    }
+    t->track = map::Track::from_points(c.x, c.y);
+    t->racelines.push_back(c);
+    return std::shared_ptr<const map::TrackMap>(t);
+  }();
+  return tm;
+}
+
+sim::WorldConfig world_cfg(const char* name) {
+  sim::WorldConfig c = sim::load_world_config(test::source_path(std::string("worlds/") + name + ".yaml"));
+  return c;
+}
+
+std::unique_ptr<agents::StochasticAgent> make(const std::string& name, const map::TrackMap& tm) {
+  return agents::make_agent(agents::parse_agent_name(name),
+                            [&](const std::string& n) -> const map::Raceline& { return tm.raceline(n); });
+}
+
+const char* kPpRing = "pure_pursuit2_0.6_1.0_centerline_0.3_0.5";
+const char* kFtg = "StochasticContinousFTGAgent_0.5_2_0.7_0.03_0.1_5.0_0.3_0.5";
+
+TEST(Collection, ProtocolLogsConsistentRows) {
+  auto tm = ring_track();
+  auto w = sim::make_world(world_cfg("sim"), tm);
+  auto agent = make(kPpRing, *tm);
+  const EpisodeLog log = run_episode(*w, *agent, 3, 77);
+  ASSERT_EQ(log.length(), 250);  // a moderate PP laps the ring without terminating
+  EXPECT_EQ(log.end, EpisodeEnd::kTruncated);
+  EXPECT_EQ(log.start_index, 3);
+  EXPECT_EQ(log.agent_name, agent->name());
+  // Start: the agent is engaged ~0.5 m (1 s at 0.5 m/s) after start point 3.
+  const Pose2 sp = tm->track.start_points(10)[3];
+  const double s0 = tm->track.project(log.true_pose(0, 0), log.true_pose(0, 1)).s_m;
+  double ds = s0 - tm->track.project(sp.x, sp.y).s_m;
+  if (ds < -0.5 * tm->track.length()) ds += tm->track.length();
+  EXPECT_GT(ds, 0.3);
+  EXPECT_LT(ds, 0.8);
+  EXPECT_DOUBLE_EQ(log.obs.prev_steer[0], 0.0);
+  EXPECT_DOUBLE_EQ(log.obs.prev_speed[0], 0.5);
+  for (Eigen::Index t = 0; t < log.length(); ++t) {
+    EXPECT_EQ(log.obs.timestep[t], t);
+    EXPECT_DOUBLE_EQ(log.abs_actions(t, 0), log.obs.prev_steer[t] + log.delta_actions(t, 0));
+    if (t > 0) {
+      EXPECT_DOUBLE_EQ(log.obs.prev_steer[t], log.abs_actions(t - 1, 0));
+      EXPECT_DOUBLE_EQ(log.obs.prev_speed[t], log.abs_actions(t - 1, 1));
+      EXPECT_NEAR(log.t_state[t] - log.t_state[t - 1], 0.05, 1e-9);  // sim: exact state each tick
+    }
+    EXPECT_EQ(log.t_action[t], log.t_state[t]);  // sim: no latency
+  }
+  // Logged log-probs are the agent's exact density of the logged deltas (independent call).
+  agents::LogProbsX lp;
+  agent->log_prob(log.obs, log.delta_actions, &lp);
+  for (Eigen::Index t = 0; t < log.length(); ++t) {
+    EXPECT_DOUBLE_EQ(lp(t, 0), log.log_prob(t, 0));
+    EXPECT_DOUBLE_EQ(lp(t, 1), log.log_prob(t, 1));
+  }
+}
+
+TEST(Collection, DeterministicAndThreadCountIndependent) {
+  auto tm = ring_track();
+  auto agent = make(kFtg, *tm);
+  std::vector<EpisodeRequest> req;
+  for (int i = 0; i < 6; ++i) req.push_back({i % 10, derive_seed(123, static_cast<std::uint64_t>(i))});
+  CollectionOptions opt;
+  opt.max_steps = 60;
+  for (const char* wname : {"sim", "real"}) {
+    const auto a = run_episodes(world_cfg(wname), tm, *agent, req, opt, 1);
+    const auto b = run_episodes(world_cfg(wname), tm, *agent, req, opt, 3);
+    ASSERT_EQ(a.size(), b.size());
+    for (size_t i = 0; i < a.size(); ++i) {
+      ASSERT_EQ(a[i].length(), b[i].length()) << wname << " " << i;
+      EXPECT_TRUE(a[i].obs.scans == b[i].obs.scans) << wname << " " << i;
+      EXPECT_TRUE(a[i].obs.x == b[i].obs.x);
+      EXPECT_TRUE(a[i].delta_actions == b[i].delta_actions);
+      EXPECT_TRUE(a[i].log_prob == b[i].log_prob);
+      EXPECT_TRUE(a[i].t_action == b[i].t_action);
+      EXPECT_TRUE(a[i].true_pose == b[i].true_pose);
+    }
+  }
+}
+
+TEST(Collection, ConeTerminationEndsAtFirstViolatingRow) {
+  // An agent that drives far too fast for the ring: PP at full speed scale with a short lookahead
+  // on a 2 m/s profile is fine, so use a fast FTG (k = 4 m) in the real world with poor grip.
+  auto tm = ring_track();
+  sim::WorldConfig cfg = world_cfg("real");
+  cfg.tyre.mu_scale = 0.3;
+  auto w = sim::make_world(cfg, tm);
+  auto agent = make("StochasticContinousFTGAgent_0.4_0_0.8_0.03_0.1_5.0_0.3_0.5", *tm);
+  int ended = 0;
+  for (int e = 0; e < 5; ++e) {
+    const EpisodeLog log = run_episode(*w, *agent, e, derive_seed(9, static_cast<std::uint64_t>(e)));
+    if (log.end != EpisodeEnd::kConeSafety) continue;
+    ++ended;
+    const Eigen::Index T = log.length();
+    EXPECT_TRUE(sim::cone_terminated(log.obs.scans.row(T - 1).data()));
+    for (Eigen::Index t = 0; t + 1 < T; ++t) EXPECT_FALSE(sim::cone_terminated(log.obs.scans.row(t).data())) << t;
+  }
+  EXPECT_GT(ended, 0);
+}
+
+TEST(Collection, BadStartIndex) {
+  auto tm = ring_track();
+  auto w = sim::make_world(world_cfg("sim"), tm);
+  auto agent = make(kFtg, *tm);
+  EXPECT_THROW_MSG(run_episode(*w, *agent, 10, 1), ConfigError, "[f1ope.data.E601] start index 10 out of range [0, 9]");
+  CollectionOptions o;
+  o.hold_steps = -1;
+  EXPECT_THROW_MSG(run_episode(*w, *agent, 0, 1, o), ConfigError, "CollectionOptions::hold_steps = -1: must be >= 0");
+}
+
+TEST(Collection, EpisodeStatsByHand) {
+  EpisodeLog log;
+  log.obs.resize(4);
+  log.abs_actions.resize(4, 2);
+  log.abs_actions << 0.1, 1.0, -0.1, 2.0, 0.0, 3.0, 0.2, 2.0;  // signs + - 0 + : 2 changes
+  log.true_pose.resize(4, 3);
+  // Points at radius 2.1 + offsets 0.1, -0.1, 0.1, -0.1 (outside = right of a clockwise line).
+  for (int t = 0; t < 4; ++t) {
+    const double a = -0.1 * t, r = kR + (t % 2 ? -0.1 : 0.1);
+    log.true_pose.row(t) << kCx + r * std::cos(a), kCy + r * std::sin(a), 0.0;
+  }
+  const EpisodeStats s = episode_stats(log, ring_track()->track, 0.05);
+  EXPECT_DOUBLE_EQ(s.duration_s, 0.2);
+  EXPECT_DOUBLE_EQ(s.steer_sign_changes_per_s, 2 / 0.2);
+  EXPECT_NEAR(s.lateral_error_rms_m, 0.1, 2e-3);  // polygon chord error of the 200-gon ~1e-3
+  EXPECT_DOUBLE_EQ(s.mean_speed, 2.0);
+  EXPECT_NEAR(s.progress_m, 0.3 * kR, 0.02);
+}
+
+// ---- lab map: the sim-to-real gap (figures for the README) -----------------------------------
+
+struct Summary {
+  int episodes = 0, terminated = 0;
+  double sign_changes = 0, lat_rms = 0, speed = 0, progress = 0;
+};
+
+Summary summarize(const std::vector<EpisodeLog>& logs, const map::Track& ref) {
+  Summary s;
+  for (const auto& l : logs) {
+    const EpisodeStats st = episode_stats(l, ref);
+    ++s.episodes;
+    s.terminated += l.terminal() ? 1 : 0;
+    s.sign_changes += st.steer_sign_changes_per_s;
+    s.lat_rms += st.lateral_error_rms_m;
+    s.speed += st.mean_speed;
+    s.progress += st.progress_m;
+  }
+  s.sign_changes /= s.episodes;
+  s.lat_rms /= s.episodes;
+  s.speed /= s.episodes;
+  s.progress /= s.episodes;
+  return s;
+}
+
+void print(const char* what, const char* world, const Summary& s) {
+  std::printf("[figures] %-48s %-4s episodes %d terminated %d  sign-changes/s %.2f  lat-RMS %.3f m  "
+              "speed %.2f m/s  progress %.1f m\n",
+              what, world, s.episodes, s.terminated, s.sign_changes, s.lat_rms, s.speed, s.progress);
+}
+
+std::vector<EpisodeRequest> requests(int n, std::uint64_t seed) {
+  std::vector<EpisodeRequest> r;
+  for (int i = 0; i < n; ++i) r.push_back({i % 10, derive_seed(seed, static_cast<std::uint64_t>(i))});
+  return r;
+}
+
+class LabMap : public ::testing::Test {
+ protected:
+  static std::shared_ptr<const map::TrackMap> load() {
+    const auto p = test::shared_path("maps/Infsaal3/Infsaal3_map.yaml");
+    if (p.empty()) return nullptr;
+    static auto tm = std::make_shared<const map::TrackMap>(map::load_track_map(p));
+    return tm;
+  }
+  static map::Track track_of(const map::Raceline& r) { return map::Track::from_points(r.x, r.y); }
+};
+
+TEST_F(LabMap, ModeratePurePursuitLapsInSimWithoutTerminating) {
+  auto tm = load();
+  if (!tm) GTEST_SKIP() << "../shared/maps/Infsaal3 is absent";
+  const char* name = "pure_pursuit2_0.6_1.0_centerline_0.3_0.5";
+  auto agent = make(name, *tm);
+  const Summary s = summarize(run_episodes(world_cfg("sim"), tm, *agent, requests(20, 5)), tm->track);
+  print(name, "sim", s);
+  EXPECT_EQ(s.terminated, 0);
+  EXPECT_GT(s.progress, tm->track.length());  // more than a lap in 12.5 s
+}
+
+TEST_F(LabMap, ModerateFtgMostlyLapsInSim) {
+  auto tm = load();
+  if (!tm) GTEST_SKIP() << "../shared/maps/Infsaal3 is absent";
+  const char* name = "StochasticContinousFTGAgent_0.8_4_0.4_0.03_0.1_5.0_0.3_0.5";
+  auto agent = make(name, *tm);
+  const Summary s = summarize(run_episodes(world_cfg("sim"), tm, *agent, requests(20, 5)), tm->track);
+  print(name, "sim", s);
+  EXPECT_LE(s.terminated, 6);  // known: the Eq. 3.5 cone is tight on this lab map (see report)
+}
+
+TEST_F(LabMap, ShortLookaheadPurePursuitOscillatesMoreInReal) {
+  auto tm = load();
+  if (!tm) GTEST_SKIP() << "../shared/maps/Infsaal3 is absent";
+  const char* name = "pure_pursuit2_0.6_0.4_centerline_0.3_0.5";
+  auto agent = make(name, *tm);
+  const map::Track ref = track_of(tm->raceline("centerline"));
+  const Summary s = summarize(run_episodes(world_cfg("sim"), tm, *agent, requests(20, 6)), ref);
+  const Summary r = summarize(run_episodes(world_cfg("real"), tm, *agent, requests(20, 6)), ref);
+  print(name, "sim", s);
+  print(name, "real", r);
+  EXPECT_GT(r.sign_changes, 1.2 * s.sign_changes);
+  EXPECT_GT(r.lat_rms, 1.2 * s.lat_rms);
+  EXPECT_GT(r.terminated, s.terminated);
+}
+
+TEST_F(LabMap, VeryFastFtgBehavesDifferentlyInReal) {
+  auto tm = load();
+  if (!tm) GTEST_SKIP() << "../shared/maps/Infsaal3 is absent";
+  const char* name = "StochasticContinousFTGAgent_0.4_0_0.8_0.03_0.1_5.0_0.3_0.5";
+  auto agent = make(name, *tm);
+  const Summary s = summarize(run_episodes(world_cfg("sim"), tm, *agent, requests(20, 7)), tm->track);
+  const Summary r = summarize(run_episodes(world_cfg("real"), tm, *agent, requests(20, 7)), tm->track);
+  print(name, "sim", s);
+  print(name, "real", r);
+  const bool differs = r.terminated != s.terminated || std::abs(r.progress - s.progress) > 0.15 * s.progress ||
+                       std::abs(r.lat_rms - s.lat_rms) > 0.2 * s.lat_rms;
+  EXPECT_TRUE(differs);
+}
+
+}  // namespace
+}  // namespace f1ope::data

@@ -1,0 +1,120 @@
+// Data-parallel training: chunked gradients equal the single-pass gradient, are bit-identical for
+// any thread count, and a tiny regression trains to low loss.
+#include "f1ope/nn/parallel.hpp"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "f1ope/core/error.hpp"
+#include "f1ope/nn/adam.hpp"
+#include "f1ope/nn/loss.hpp"
+#include "support/test_util.hpp"
+
+namespace f1ope::nn {
+namespace {
+
+MatrixXf random_matrix(int r, int c, std::uint64_t seed) {
+  Rng rng(seed);
+  MatrixXf m(r, c);
+  for (int j = 0; j < c; ++j)
+    for (int i = 0; i < r; ++i) m(i, j) = static_cast<float>(rng.normal());
+  return m;
+}
+
+TEST(ChunkPlan, Partition) {
+  const ChunkPlan p{300, 128};
+  EXPECT_EQ(p.num_chunks(), 3);
+  EXPECT_EQ(p.begin(2), 256);
+  EXPECT_EQ(p.size(2), 44);
+  EXPECT_EQ((ChunkPlan{0, 128}.num_chunks()), 0);
+}
+
+auto mse_fn(const MatrixXf& Y) {
+  return [&Y](const MatrixXf& out, Eigen::Index c0, Eigen::Index n, MatrixXf& d) {
+    return mse_loss(out, Y.middleCols(c0, out.cols()), d, n);
+  };
+}
+
+TEST(ForwardBackwardParallel, MatchesSinglePassAndIsThreadCountInvariant) {
+  const Mlp net(MlpShape{6, {40, 40}, 5}, 3);
+  const int n = 301;  // 3 chunks of 100 + a 1-column chunk
+  const MatrixXf X = random_matrix(6, n, 4), Y = random_matrix(5, n, 5);
+  // Reference: one pass over the whole batch.
+  MlpWorkspace ws;
+  const MatrixXf out = forward(net, X, ws);
+  MatrixXf d(5, n);
+  const double l_ref = mse_loss(out, Y, d);
+  VectorXf g_ref(net.num_params());
+  backward(net, d, ws, g_ref);
+
+  VectorXf g1;
+  double l1 = 0;
+  for (int threads : {1, 2, 3}) {
+    DataParallelWorkspace dp;
+    dp.chunk_cols = 100;
+    const double l = forward_backward_parallel(net, X, mse_fn(Y), dp, threads);
+    EXPECT_NEAR(l, l_ref, 1e-6 * l_ref);
+    EXPECT_TRUE(dp.grad.isApprox(g_ref, 1e-4f));
+    if (threads == 1) {
+      g1 = dp.grad;
+      l1 = l;
+    } else {
+      EXPECT_EQ(dp.grad, g1) << threads << " threads";  // bit-identical
+      EXPECT_EQ(l, l1);
+    }
+    // Reusing the workspace gives the same result again.
+    EXPECT_EQ(forward_backward_parallel(net, X, mse_fn(Y), dp, threads), l);
+    EXPECT_EQ(dp.grad, g1);
+  }
+}
+
+TEST(ForwardBackwardParallel, Errors) {
+  const Mlp net(MlpShape{3, {4}, 1}, 1);
+  const MatrixXf Y = MatrixXf::Zero(1, 4);
+  DataParallelWorkspace dp;
+  EXPECT_THROW_MSG(forward_backward_parallel(net, MatrixXf::Zero(2, 4), mse_fn(Y), dp), ShapeError, "[f1ope.nn.E030]");
+  dp.chunk_cols = 0;
+  EXPECT_THROW_MSG(forward_backward_parallel(net, MatrixXf::Zero(3, 4), mse_fn(Y), dp), ConfigError, "[f1ope.nn.E031]");
+}
+
+// y = sin(2 x1) + 0.5 x2^2 on [-1.5, 1.5]^2 learnt by a 2-32-32-1 net with Adam: the loss falls
+// from the variance of y (~0.55) to below 2e-3; training twice gives identical parameters.
+TEST(Training, TinyRegressionReachesLowLossDeterministically) {
+  const int n = 512;
+  Rng rng(9);
+  MatrixXf X(2, n), Y(1, n);
+  for (int j = 0; j < n; ++j) {
+    X(0, j) = static_cast<float>(rng.uniform(-1.5, 1.5));
+    X(1, j) = static_cast<float>(rng.uniform(-1.5, 1.5));
+    Y(0, j) = std::sin(2.0f * X(0, j)) + 0.5f * X(1, j) * X(1, j);
+  }
+  auto train = [&](int threads, double* first_loss) {
+    Mlp net(MlpShape{2, {32, 32}, 1}, 1);
+    AdamOptions o;
+    o.lr = 3e-3;
+    const Adam adam(o);
+    AdamState s(net);
+    DataParallelWorkspace dp;
+    dp.chunk_cols = 64;
+    double l = 0;
+    for (int step = 0; step < 3000; ++step) {
+      l = forward_backward_parallel(net, X, mse_fn(Y), dp, threads);
+      if (step == 0) *first_loss = l;
+      adam.step(net, dp.grad, s);
+    }
+    MlpWorkspace ws;
+    MatrixXf d(1, n);
+    const double final_loss = mse_loss(forward(net, X, ws), Y, d);
+    EXPECT_LT(final_loss, 2e-3) << "after 3000 steps (" << l << " at the last step)";
+    return net;
+  };
+  double l0a = 0, l0b = 0;
+  const Mlp a = train(1, &l0a);
+  const Mlp b = train(2, &l0b);
+  EXPECT_GT(l0a, 0.1);
+  EXPECT_EQ(a.params(), b.params());
+}
+
+}  // namespace
+}  // namespace f1ope::nn

@@ -1,0 +1,255 @@
+// Model-based dynamics models: a Delta Model recovers a known linear system; the autoregressive
+// input masking of Alg. 4.2; ensembles; determinism across thread counts; save/load; errors.
+#include "f1ope/ope/mb/dynamics_model.hpp"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "f1ope/core/error.hpp"
+#include "f1ope/core/rng.hpp"
+#include "support/test_util.hpp"
+
+namespace f1ope::ope::mb {
+namespace {
+
+using Eigen::MatrixXf;
+
+constexpr float kDt = 0.05f;
+
+// A linear system in world units, heading fixed (sin 0.6, cos 0.8):
+//   x' = x + dt vx, y' = y + dt vy, vx' = vx + dt (-0.5 vx + 2 speed),
+//   vy' = vy + dt (-vy + 0.3 omega), omega' = omega + dt (-2 omega + 3 steer).
+Eigen::Matrix<float, 7, 7> system_m() {
+  Eigen::Matrix<float, 7, 7> M = Eigen::Matrix<float, 7, 7>::Zero();
+  M(kX, kVx) = 1.0f;
+  M(kY, kVy) = 1.0f;
+  M(kVx, kVx) = -0.5f;
+  M(kVy, kVy) = -1.0f;
+  M(kVy, kOmega) = 0.3f;
+  M(kOmega, kOmega) = -2.0f;
+  return M;
+}
+Eigen::Matrix<float, 7, 2> system_n() {
+  Eigen::Matrix<float, 7, 2> N = Eigen::Matrix<float, 7, 2>::Zero();
+  N(kVx, 1) = 2.0f;
+  N(kOmega, 0) = 3.0f;
+  return N;
+}
+
+Transitions linear_system(int n, std::uint64_t seed) {
+  Rng rng(seed);
+  Transitions t;
+  t.states.resize(7, n);
+  t.actions.resize(2, n);
+  for (int j = 0; j < n; ++j) {
+    t.states.col(j) << static_cast<float>(rng.uniform(-5, 5)), static_cast<float>(rng.uniform(-3, 3)), 0.6f, 0.8f,
+        static_cast<float>(rng.uniform(0, 4)), static_cast<float>(rng.uniform(-0.5, 0.5)),
+        static_cast<float>(rng.uniform(-2, 2));
+    t.actions.col(j) << static_cast<float>(rng.uniform(-0.4, 0.4)), static_cast<float>(rng.uniform(0.5, 5));
+  }
+  t.next_states = t.states + kDt * (system_m() * t.states + system_n() * t.actions);
+  return t;
+}
+
+DynamicsTrainOptions small_options(int steps) {
+  DynamicsTrainOptions o;
+  o.steps = steps;
+  o.batch_size = 128;
+  o.hidden = {32, 32};
+  o.seed = 5;
+  o.dt = kDt;
+  return o;
+}
+
+TEST(DynamicsModel, DeltaModelRecoversLinearSystem) {
+  const Transitions train = linear_system(4000, 1), test = linear_system(300, 2);
+  DynamicsTrainOptions o = small_options(3000);
+  o.hidden = {64, 64};
+  o.adam.weight_decay = 0.0;
+  double first = 0, last = 0;
+  o.on_step = [&](int step, double loss) {
+    if (step == 0) first = loss;
+    last = loss;
+  };
+  const DynamicsModel m = DynamicsModel::train(ModelType::kDmMse, train, o);
+  EXPECT_LT(last, 0.05 * first);
+  const MatrixXf pred = m.predict(test.states, test.actions);
+  // The one-step change is predicted to within 5% (RMS) in every dimension that changes.
+  const MatrixXf true_delta = test.next_states - test.states, err = pred - test.next_states;
+  for (int r : {kX, kY, kVx, kVy, kOmega}) {
+    const double rms_delta = std::sqrt(true_delta.row(r).squaredNorm() / 300.0);
+    const double rms_err = std::sqrt(err.row(r).squaredNorm() / 300.0);
+    EXPECT_LT(rms_err, 0.05 * rms_delta) << "row " << r;
+  }
+  EXPECT_NEAR(pred.row(kSin).cwiseAbs().maxCoeff(), 0.6f, 1e-4f);  // renormalised, unchanged heading
+  // The learnt dynamics: central-difference Jacobian of predict at a test state vs I + dt M, dt N.
+  const Eigen::Matrix<float, 7, 7> J_true = Eigen::Matrix<float, 7, 7>::Identity() + kDt * system_m();
+  const Eigen::Matrix<float, 7, 2> Ja_true = kDt * system_n();
+  MatrixXf s0 = test.states.col(0), a0 = test.actions.col(0);
+  const float h = 0.05f;
+  for (int j : {kX, kY, kVx, kVy, kOmega}) {
+    MatrixXf sp = s0, sm = s0;
+    sp(j, 0) += h;
+    sm(j, 0) -= h;
+    const MatrixXf col = (m.predict(sp, a0) - m.predict(sm, a0)) / (2 * h);
+    for (int i : {kX, kY, kVx, kVy, kOmega}) EXPECT_NEAR(col(i, 0), J_true(i, j), 0.03) << "dF_" << i << "/ds_" << j;
+  }
+  for (int j = 0; j < 2; ++j) {
+    MatrixXf ap = a0, am = a0;
+    ap(j, 0) += h;
+    am(j, 0) -= h;
+    const MatrixXf col = (m.predict(s0, ap) - m.predict(s0, am)) / (2 * h);
+    for (int i : {kX, kY, kVx, kVy, kOmega}) EXPECT_NEAR(col(i, 0), Ja_true(i, j), 0.03) << "dF_" << i << "/da_" << j;
+  }
+}
+
+TEST(DynamicsModel, AutoregressiveInputMasksLaterDimensions) {
+  MatrixXf s(7, 2), sn(7, 2), a(2, 2);
+  for (int j = 0; j < 2; ++j)
+    for (int i = 0; i < 7; ++i) {
+      s(i, j) = 1.0f + i + 10.0f * j;
+      sn(i, j) = 100.0f + i + 10.0f * j;
+    }
+  a << 7, 8, 9, 10;
+  for (int dim = 0; dim < 7; ++dim) {
+    const MatrixXf x = DynamicsModel::autoregressive_input(s, sn, a, dim, false);
+    ASSERT_EQ(x.rows(), 23);
+    for (int j = 0; j < 2; ++j) {
+      for (int i = 0; i < 7; ++i) {
+        EXPECT_EQ(x(i, j), s(i, j));
+        // Alg. 4.2 line 5: s' with elements from dim onwards set to 0.
+        EXPECT_EQ(x(7 + i, j), i < dim ? sn(i, j) : 0.0f) << "dim " << dim << " row " << i;
+        EXPECT_EQ(x(14 + i, j), i == dim ? 1.0f : 0.0f);
+      }
+      EXPECT_EQ(x(21, j), a(0, j));
+      EXPECT_EQ(x(22, j), a(1, j));
+    }
+  }
+  // ADM: current x, y, sin, cos zeroed; sin and cos predicted jointly at dim 2.
+  const MatrixXf x = DynamicsModel::autoregressive_input(s, sn, a, kSin, true);
+  for (int i = 0; i < 4; ++i) EXPECT_EQ(x(i, 1), 0.0f);
+  for (int i = 4; i < 7; ++i) EXPECT_EQ(x(i, 1), s(i, 1));
+  EXPECT_EQ(x(7 + kY, 0), sn(kY, 0));
+  EXPECT_EQ(x(7 + kSin, 0), 0.0f);
+  EXPECT_EQ(x(7 + kCos, 0), 0.0f);
+  EXPECT_EQ(x(14 + kSin, 0), 1.0f);
+  EXPECT_EQ(x(14 + kCos, 0), 1.0f);
+  EXPECT_EQ(x.block(14, 0, 7, 1).sum(), 2.0f);
+}
+
+TEST(DynamicsModel, EveryModelTrainsAndPredictsInsideTheClamp) {
+  const Transitions train = linear_system(1000, 3), test = linear_system(50, 4);
+  for (ModelType t : {ModelType::kNmMse, ModelType::kNmLl, ModelType::kDmMse, ModelType::kDmLl, ModelType::kAm,
+                      ModelType::kAdm}) {
+    DynamicsTrainOptions o = small_options(400);
+    double first = 0, last = 0;
+    o.on_step = [&](int step, double loss) {
+      if (step < 10) first += loss / 10;
+      if (step >= 390) last += loss / 10;
+    };
+    const DynamicsModel m = DynamicsModel::train(t, train, o);
+    EXPECT_LT(last, first) << to_string(t);
+    const MatrixXf p = m.predict(test.states, test.actions);
+    ASSERT_TRUE(p.allFinite()) << to_string(t);
+    const MatrixXf pn = m.state_normalizer().normalize(p);
+    for (int r = 0; r < 7; ++r) {
+      EXPECT_GE(pn.row(r).minCoeff(), m.clamp_lo()(r) - 1e-4f) << to_string(t);
+      EXPECT_LE(pn.row(r).maxCoeff(), m.clamp_hi()(r) + 1e-4f) << to_string(t);
+    }
+    // Prediction beats "no change" on the velocity rows after a short training.
+    const double err = (p - test.next_states).bottomRows(3).squaredNorm();
+    const double base = (test.states - test.next_states).bottomRows(3).squaredNorm();
+    EXPECT_LT(err, base) << to_string(t);
+  }
+}
+
+TEST(DynamicsModel, OutputClampRange) {
+  const Transitions train = linear_system(500, 7);
+  DynamicsTrainOptions o = small_options(1);
+  const DynamicsModel m = DynamicsModel::train(ModelType::kNmMse, train, o);
+  const MatrixXf sn = m.state_normalizer().normalize(train.states);
+  const MatrixXf nn_ = m.state_normalizer().normalize(train.next_states);
+  const float lo_x = std::min(sn.row(kX).minCoeff(), nn_.row(kX).minCoeff());
+  EXPECT_FLOAT_EQ(m.clamp_lo()(kX), lo_x - 2.0f);  // x, y widened by 2 normalised units
+  const float hi_vx = std::max(sn.row(kVx).maxCoeff(), nn_.row(kVx).maxCoeff());
+  EXPECT_FLOAT_EQ(m.clamp_hi()(kVx), hi_vx);
+  // sin and cos are not normalised (mean 0, std 1).
+  EXPECT_EQ(m.state_normalizer().mean(kSin), 0.0f);
+  EXPECT_EQ(m.state_normalizer().std(kCos), 1.0f);
+  // Far-out inputs are clamped.
+  MatrixXf s = train.states.col(0), a = train.actions.col(0);
+  s(kVx, 0) = 1e4f;
+  const MatrixXf p = m.state_normalizer().normalize(m.predict(s, a));
+  EXPECT_LE(p(kVx, 0), m.clamp_hi()(kVx) + 1e-5f);
+}
+
+TEST(DynamicsModel, EnsembleMembersDifferAndAverageIsDeterministic) {
+  const Transitions train = linear_system(600, 5), test = linear_system(20, 6);
+  DynamicsTrainOptions o = small_options(100);
+  o.ensemble = 3;
+  o.threads = 1;
+  const DynamicsModel a = DynamicsModel::train(ModelType::kDmLl, train, o);
+  o.threads = 2;
+  const DynamicsModel b = DynamicsModel::train(ModelType::kDmLl, train, o);
+  ASSERT_EQ(a.ensemble_size(), 3);
+  EXPECT_NE(a.member(0).a.params(), a.member(1).a.params());
+  const MatrixXf p0 = a.predict_member(0, test.states, test.actions);
+  const MatrixXf p1 = a.predict_member(1, test.states, test.actions);
+  const MatrixXf p2 = a.predict_member(2, test.states, test.actions);
+  EXPECT_GT((p0 - p1).cwiseAbs().maxCoeff(), 1e-4f);
+  const MatrixXf avg = a.predict(test.states, test.actions);
+  EXPECT_TRUE(avg.isApprox((p0 + p1 + p2) / 3.0f, 1e-4f));
+  EXPECT_EQ(avg, b.predict(test.states, test.actions));  // bit-identical for 1 and 2 threads
+  for (int k = 0; k < 3; ++k) EXPECT_EQ(a.member(k).b.params(), b.member(k).b.params());
+  o.seed = 6;
+  const DynamicsModel c = DynamicsModel::train(ModelType::kDmLl, train, o);
+  EXPECT_NE(avg, c.predict(test.states, test.actions));
+}
+
+TEST(DynamicsModel, SaveLoadReproducesPredictions) {
+  const Transitions train = linear_system(300, 8), test = linear_system(15, 9);
+  const auto dir = test::temp_dir("mb_model");
+  for (ModelType t : {ModelType::kNmLl, ModelType::kAm, ModelType::kAdm}) {
+    DynamicsTrainOptions o = small_options(20);
+    o.ensemble = 2;
+    const DynamicsModel m = DynamicsModel::train(t, train, o);
+    const auto file = dir / (to_string(t) + ".bin");
+    m.save(file);
+    const DynamicsModel r = DynamicsModel::load(file);
+    EXPECT_EQ(r.type(), t);
+    EXPECT_EQ(r.ensemble_size(), 2);
+    EXPECT_EQ(r.predict(test.states, test.actions), m.predict(test.states, test.actions)) << to_string(t);
+  }
+  nn::ModelBundle other;
+  other.kind = "mlp";
+  nn::save_bundle(dir / "other.bin", other);
+  EXPECT_THROW_MSG(DynamicsModel::load(dir / "other.bin"), IoError, "[f1ope.ope.E107] model file");
+  EXPECT_THROW_MSG(DynamicsModel::load(dir / "absent.bin"), IoError, "[f1ope.nn.E051]");
+}
+
+TEST(DynamicsModel, Errors) {
+  EXPECT_EQ(parse_model_type("adm"), ModelType::kAdm);
+  EXPECT_THROW_MSG(parse_model_type("dm"), ConfigError, "[f1ope.ope.E101] model type 'dm' is unknown");
+  Transitions t = linear_system(10, 1);
+  DynamicsTrainOptions o = small_options(1);
+  o.ensemble = 0;
+  EXPECT_THROW_MSG(DynamicsModel::train(ModelType::kAm, t, o), ConfigError,
+                   "[f1ope.ope.E103] Invalid configuration. DynamicsTrainOptions::ensemble = 0");
+  o = small_options(1);
+  o.adam.lr = -1;
+  EXPECT_THROW_MSG(DynamicsModel::train(ModelType::kAm, t, o), ConfigError, "DynamicsTrainOptions::adam");
+  o = small_options(1);
+  Transitions bad = t;
+  bad.actions.resize(3, 10);
+  EXPECT_THROW_MSG(DynamicsModel::train(ModelType::kAm, bad, o), ShapeError, "[f1ope.ope.E102] Transitions: states 7x10, actions 3x10");
+  bad = t;
+  bad.states(4, 3) = NAN;
+  EXPECT_THROW_MSG(DynamicsModel::train(ModelType::kAm, bad, o), ConfigError, "[f1ope.ope.E105]");
+  const DynamicsModel m = DynamicsModel::train(ModelType::kNmMse, t, o);
+  EXPECT_THROW_MSG(m.predict(MatrixXf(6, 2), MatrixXf(2, 2)), ShapeError, "[f1ope.ope.E104]");
+  EXPECT_THROW_MSG(m.predict_member(1, t.states, t.actions), ShapeError, "[f1ope.ope.E106]");
+}
+
+}  // namespace
+}  // namespace f1ope::ope::mb

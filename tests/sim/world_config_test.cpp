@@ -1,0 +1,122 @@
+// Tests of the world YAML loader: bundled files equal the documented defaults; every bad input
+// gives an error naming the file and key.
+#include "f1ope/sim/world_config.hpp"
+
+#include <gtest/gtest.h>
+
+#include "f1ope/core/error.hpp"
+#include "support/test_util.hpp"
+
+namespace f1ope::sim {
+namespace {
+
+TEST(WorldConfig, BundledSimYamlEqualsGymDefaults) {
+  const WorldConfig c = load_world_config(test::source_path("worlds/sim.yaml"));
+  EXPECT_EQ(c.type, WorldType::kSim);
+  EXPECT_DOUBLE_EQ(c.physics_dt_s, 0.01);
+  EXPECT_EQ(c.substeps, 5);
+  EXPECT_DOUBLE_EQ(c.agent_period_s(), 0.05);
+  EXPECT_EQ(c.max_steps, 250);
+  EXPECT_DOUBLE_EQ(c.vehicle.mu, 1.0489);
+  EXPECT_DOUBLE_EQ(c.vehicle.C_Sr, 5.4562);
+  EXPECT_DOUBLE_EQ(c.vehicle.length, 0.58);
+  EXPECT_EQ(c.lidar.num_beams, 1080);
+  EXPECT_NEAR(c.lidar.angle_min_rad, -2.35, 1e-12);
+  EXPECT_NEAR(c.lidar.angle_increment_rad * 1079, 4.7, 1e-12);
+  EXPECT_DOUBLE_EQ(c.lidar.range_noise_std_m, 0.01);
+  EXPECT_EQ(c.cone.rule, ConeRule::kThesis);
+  EXPECT_DOUBLE_EQ(c.cone.threshold_m, 0.3);
+  EXPECT_TRUE(c.body_collision);
+}
+
+TEST(WorldConfig, BundledRealYamlEqualsRealDefaults) {
+  const WorldConfig c = load_world_config(test::source_path("worlds/real.yaml"));
+  const WorldConfig d = WorldConfig::real_defaults();
+  EXPECT_EQ(c.type, WorldType::kReal);
+  EXPECT_DOUBLE_EQ(c.physics_dt_s, d.physics_dt_s);
+  EXPECT_EQ(c.substeps, d.substeps);
+  EXPECT_DOUBLE_EQ(c.latency.median_s, d.latency.median_s);
+  EXPECT_DOUBLE_EQ(c.latency.spike_prob, d.latency.spike_prob);
+  EXPECT_DOUBLE_EQ(c.sensors.lidar_hz, d.sensors.lidar_hz);
+  EXPECT_DOUBLE_EQ(c.sensors.odom_slip_gain, d.sensors.odom_slip_gain);
+  EXPECT_EQ(c.sensors.omega_from_imu, d.sensors.omega_from_imu);
+  EXPECT_DOUBLE_EQ(c.actuators.speed_tau_s, d.actuators.speed_tau_s);
+  EXPECT_EQ(c.tyre.model, TyreModel::kPacejka);
+  EXPECT_DOUBLE_EQ(c.tyre.mu_scale, d.tyre.mu_scale);
+  EXPECT_EQ(c.localization.model, LocalizationConfig::Model::kMcl);
+  EXPECT_EQ(c.localization.mcl.num_particles, d.localization.mcl.num_particles);
+  EXPECT_DOUBLE_EQ(c.lidar.range_noise_std_m, d.lidar.range_noise_std_m);
+  EXPECT_DOUBLE_EQ(c.car_spread.mu_rel, d.car_spread.mu_rel);
+}
+
+TEST(WorldConfig, OverridesAreRead) {
+  const WorldConfig c = parse_world_config(
+      "type: real\nlatency: {median_s: 0.08, spike_prob: 0}\nlocalization: {model: noise}\n"
+      "sensors: {omega_source: imu}\ntyre: {model: linear}\ncar_instance: 3\ntermination: {cone: thesis-code}\n",
+      "t.yaml");
+  EXPECT_DOUBLE_EQ(c.latency.median_s, 0.08);
+  EXPECT_DOUBLE_EQ(c.latency.spike_prob, 0.0);
+  EXPECT_EQ(c.localization.model, LocalizationConfig::Model::kNoise);
+  EXPECT_TRUE(c.sensors.omega_from_imu);
+  EXPECT_EQ(c.tyre.model, TyreModel::kLinear);
+  EXPECT_EQ(c.car_instance, 3);
+  EXPECT_EQ(c.cone.rule, ConeRule::kThesisCode);
+}
+
+TEST(WorldConfig, BadFilesNameFileAndKey) {
+  EXPECT_THROW_MSG(parse_world_config("physics: {dt_s: 0.01}\n", "w.yaml"), ConfigError,
+                   "[f1ope.sim.E106] w.yaml: missing required key 'type'");
+  EXPECT_THROW_MSG(parse_world_config("type: mars\n", "w.yaml"), ConfigError,
+                   "[f1ope.sim.E107] w.yaml: type: unknown world type 'mars'");
+  EXPECT_THROW_MSG(parse_world_config("type: real\nlatency: {median_s: -1}\n", "worlds/real.yaml"), ConfigError,
+                   "[f1ope.sim.E104] worlds/real.yaml: latency.median_s must be > 0, got -1");
+  EXPECT_THROW_MSG(parse_world_config("type: sim\nphysics: {dt_s: 0.01, substep: 5}\n", "w.yaml"), ConfigError,
+                   "[f1ope.sim.E101] w.yaml: unknown key 'physics.substep'");
+  EXPECT_THROW_MSG(parse_world_config("type: sim\nfoo: 1\n", "w.yaml"), ConfigError,
+                   "[f1ope.sim.E101] w.yaml: unknown key 'foo'");
+  EXPECT_THROW_MSG(parse_world_config("type: sim\nlatency: {median_s: 0.1}\n", "w.yaml"), ConfigError,
+                   "[f1ope.sim.E101] w.yaml: key 'latency' is only valid for type real");
+  EXPECT_THROW_MSG(parse_world_config("type: sim\nvehicle: {mu: fast}\n", "w.yaml"), ConfigError,
+                   "[f1ope.sim.E103] w.yaml: vehicle.mu has the wrong type (expected number)");
+  EXPECT_THROW_MSG(parse_world_config("type: sim\nvehicle: {m: 0}\n", "w.yaml"), ConfigError,
+                   "[f1ope.sim.E105] w.yaml: vehicle: VehicleParams::m = 0: must be > 0");
+  EXPECT_THROW_MSG(parse_world_config("type: real\nlatency: {spike_min_s: 0.3, spike_max_s: 0.1}\n", "w.yaml"),
+                   ConfigError, "latency.spike_max_s must be >= latency.spike_min_s, got 0.1");
+  EXPECT_THROW_MSG(parse_world_config("type: real\nsensors: {dropout_max_prob: 1.5}\n", "w.yaml"), ConfigError,
+                   "sensors.dropout_max_prob must be in [0, 1], got 1.5");
+  EXPECT_THROW_MSG(parse_world_config("type: real\nlocalization: {model: gps}\n", "w.yaml"), ConfigError,
+                   "[f1ope.sim.E108] w.yaml: localization.model: unknown value 'gps'");
+  EXPECT_THROW_MSG(parse_world_config("type: real\ncar_instance: -2\n", "w.yaml"), ConfigError,
+                   "car_instance must be >= 0, got -2");
+  EXPECT_THROW_MSG(parse_world_config("type: sim\ntermination: {cone: wide}\n", "w.yaml"), ConfigError,
+                   "[f1ope.sim.E010] w.yaml: termination.cone: unknown cone rule 'wide'");
+  EXPECT_THROW_MSG(parse_world_config("type: sim\nphysics: [1, 2]\n", "w.yaml"), ConfigError,
+                   "[f1ope.sim.E102] w.yaml: physics must be a mapping");
+  EXPECT_THROW_MSG(parse_world_config("type: [sim\n", "w.yaml"), ConfigError, "[f1ope.sim.E102] w.yaml: YAML syntax error");
+  EXPECT_THROW_MSG(load_world_config("/nonexistent/w.yaml"), IoError, "[f1ope.sim.E100] /nonexistent/w.yaml");
+}
+
+TEST(WorldConfig, CarInstancesDifferDeterministically) {
+  WorldConfig c = WorldConfig::real_defaults();
+  const CarInstance nominal = make_car_instance(c);
+  EXPECT_DOUBLE_EQ(nominal.vehicle.mu, 1.0489 * 0.75);
+  EXPECT_DOUBLE_EQ(nominal.steer_offset_rad, 0.0);
+  c.car_instance = 1;
+  const CarInstance a1 = make_car_instance(c), a1b = make_car_instance(c);
+  c.car_instance = 2;
+  const CarInstance a2 = make_car_instance(c);
+  EXPECT_EQ(a1.vehicle.mu, a1b.vehicle.mu);
+  EXPECT_EQ(a1.steer_offset_rad, a1b.steer_offset_rad);
+  EXPECT_NE(a1.vehicle.mu, a2.vehicle.mu);
+  EXPECT_NE(a1.vehicle.C_Sf, a2.vehicle.C_Sf);
+  // Within the documented spreads.
+  for (const CarInstance* a : {&a1, &a2}) {
+    EXPECT_LE(std::abs(a->vehicle.mu / nominal.vehicle.mu - 1.0), c.car_spread.mu_rel);
+    EXPECT_LE(std::abs(a->vehicle.m / nominal.vehicle.m - 1.0), c.car_spread.mass_rel);
+    EXPECT_LE(std::abs(a->steer_offset_rad), c.car_spread.steer_offset_rad);
+    EXPECT_LE(std::abs(a->steer_tau_s / nominal.steer_tau_s - 1.0), c.car_spread.tau_rel);
+  }
+}
+
+}  // namespace
+}  // namespace f1ope::sim

@@ -1,0 +1,74 @@
+# The emulated real F1TENTH car. The sim-to-real gap emerges from the effects below (thesis
+# §3.1.2, Fig. 3.4, §5.2.1); nothing is scripted. Every key is optional except `type`; the values
+# below are the defaults (include/f1ope/sim/world_config.hpp documents each field).
+type: real
+physics:
+  dt_s: 0.005       # [s] finer physics step: sensor events and emissions fall between ticks
+  substeps: 10      # agent at 20 Hz
+episode:
+  max_steps: 250
+lidar:              # Hokuyo-like scan, cast on the map
+  num_beams: 1080
+  angle_min_deg: -134.64508185574346  # = -2.35 rad
+  angle_increment_deg: 0.2495738310579119  # = 4.7 rad / 1079
+  max_range_m: 30.0
+  range_noise_std_m: 0.02   # (d) range noise [m]
+termination:
+  cone: thesis
+  threshold_m: 0.3
+  half_angle_deg: 50
+  body_collision: true
+latency:            # (a) state estimate -> action emission
+  median_s: 0.040   # lognormal median [s]
+  sigma_log: 0.30   # std of log latency
+  spike_prob: 0.02  # chance per step of a large spike
+  spike_min_s: 0.15 # spike ~ U(min, max) [s]
+  spike_max_s: 0.30
+sensors:            # (b, d) best-effort sensors; observations hold the latest sample of each
+  lidar_hz: 35.0
+  lidar_jitter_s: 0.004     # each scan period +- U(jitter)
+  imu_hz: 100.0
+  odom_hz: 50.0
+  dropout_max_prob: 0.003   # beam returns max range
+  dropout_zero_prob: 0.002  # beam returns 0
+  gyro_std: 0.02            # [rad/s]
+  gyro_bias_std: 0.01       # [rad/s] per episode
+  odom_speed_std: 0.02      # [m/s]
+  odom_speed_scale_std: 0.02  # wheel-radius error per episode (relative)
+  odom_slip_gain: 0.02      # [s] wheel over-read per m/s^2 (slip)
+  omega_source: odom        # odom (v tan(servo)/wheelbase, odometry-like, DECISIONS.md) | imu
+actuators:          # (e) first-order lags in front of the gym controller
+  steer_tau_s: 0.05
+  speed_tau_s: 0.12
+tyre:               # (f) saturating lateral tyre force, lower grip
+  model: pacejka    # pacejka | linear
+  mu_scale: 0.75    # mu = 0.75 * 1.0489
+  C: 1.3
+  D: 1.0
+  E: 0.3
+localization:       # (c) pose estimate
+  model: mcl        # mcl (particle filter on lidar + odometry) | noise (correlated-noise fallback)
+  pos_std_m: 0.03   # noise model: OU std [m] at standstill
+  yaw_std_rad: 0.02
+  corr_time_s: 0.3
+  speed_gain: 0.3   # std * (1 + gain * |v|)
+  mcl:
+    num_particles: 96
+    num_beams_used: 18
+    sigma_hit_m: 0.4
+    squash_factor: 2.2
+    alpha1: 0.05
+    alpha2: 0.05
+    alpha3: 0.05
+    alpha4: 0.01
+    init_std_xy_m: 0.15
+    init_std_theta_rad: 0.1
+car_instance: 0     # 0 = nominal car; k >= 1: parameters drawn around it from seed k
+car_spread:         # relative spreads of the car instances (uniform +-)
+  mu_rel: 0.08
+  cs_rel: 0.10
+  mass_rel: 0.05
+  inertia_rel: 0.10
+  steer_offset_rad: 0.015
+  tau_rel: 0.25
+  odom_scale_rel: 0.03
