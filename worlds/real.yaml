@@ -30,7 +30,7 @@ sensors:            # (b, d) best-effort sensors; observations hold the latest s
   imu_hz: 100.0
   odom_hz: 50.0
   dropout_max_prob: 0.003   # beam returns max range
-  dropout_zero_prob: 0.002  # beam returns 0
+  dropout_zero_prob: 0.00001  # beam returns 0 (a 0 inside the safety cone stops the car: ~5% of episodes)
   gyro_std: 0.02            # [rad/s]
   gyro_bias_std: 0.01       # [rad/s] per episode
   odom_speed_std: 0.02      # [m/s]

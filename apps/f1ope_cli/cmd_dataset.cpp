@@ -2,7 +2,10 @@
 // inspect it (Table 3.4 composition, per-agent returns), flatten it to CSV and draw it (Fig. 3.8).
 #include <yaml-cpp/yaml.h>
 
+#include <omp.h>
+
 #include <chrono>
+#include <exception>
 #include <cmath>
 #include <cstdio>
 #include <fstream>
@@ -281,32 +284,67 @@ struct BuildArgs {
   bool quiet = false;
 };
 
-data::Dataset collect_split(const data::SplitPlan& split, const sim::WorldConfig& cfg,
-                            const std::shared_ptr<const map::TrackMap>& tm, int jobs, ProgressBar& bar,
-                            data::DatasetMetadata meta) {
-  std::vector<data::EpisodeLog> episodes;
-  episodes.reserve(split.episodes.size());
-  std::vector<data::AgentRecord> records;
-  data::CollectionOptions copt;
+/// Runs every episode of the plan (both splits) in one OpenMP loop over episodes, one world per
+/// thread. An episode depends only on (world config, track, agent, start, seed), so the logs are
+/// bit-identical for any thread count. Errors are rethrown after the loop (first by index).
+std::vector<data::EpisodeLog> collect(const std::vector<const data::SplitPlan*>& splits, const sim::WorldConfig& cfg,
+                                      const std::shared_ptr<const map::TrackMap>& tm, int jobs, ProgressBar& bar) {
   agents::RacelineResolver resolver = [tm](const std::string& name) -> const map::Raceline& {
     return tm->raceline(name);
   };
-  for (size_t a = 0; a < split.agents.size(); ++a) {
-    const data::PlannedAgent& pa = split.agents[a];
-    records.push_back(data::agent_record(pa.spec, split.role));
-    std::vector<data::EpisodeRequest> req;
-    for (const auto& e : split.episodes)
-      if (e.agent == static_cast<int>(a)) req.push_back({e.start_index, e.seed});
-    const auto agent = agents::make_agent(pa.spec, resolver);
-    std::vector<data::EpisodeLog> logs = data::run_episodes(cfg, tm, *agent, req, copt, jobs);
-    for (auto& l : logs) {
-      l.agent_name = pa.name;
-      episodes.push_back(std::move(l));
-    }
-    bar.tick(static_cast<long long>(req.size()), pa.name);
+  struct Job {
+    const agents::StochasticAgent* agent;
+    const std::string* name;
+    data::PlannedEpisode ep;
+  };
+  std::vector<std::unique_ptr<agents::StochasticAgent>> owned;
+  std::vector<Job> jobs_list;
+  for (const data::SplitPlan* split : splits) {
+    const size_t first = owned.size();
+    for (const auto& pa : split->agents) owned.push_back(agents::make_agent(pa.spec, resolver));
+    for (const auto& e : split->episodes)
+      jobs_list.push_back({owned[first + static_cast<size_t>(e.agent)].get(),
+                           &split->agents[static_cast<size_t>(e.agent)].name, e});
   }
-  data::Dataset ds = data::Dataset::from_episodes(episodes, std::move(records), std::move(meta));
-  data::compute_dataset_rewards(ds, tm->track);
+  const long long n = static_cast<long long>(jobs_list.size());
+  std::vector<data::EpisodeLog> logs(static_cast<size_t>(n));
+  std::vector<std::exception_ptr> errors(static_cast<size_t>(n));
+  const data::CollectionOptions copt;
+  const int threads = jobs > 0 ? jobs : omp_get_max_threads();
+#pragma omp parallel num_threads(threads)
+  {
+    std::unique_ptr<sim::World> world;
+    try {
+      world = sim::make_world(cfg, tm);
+    } catch (...) {
+#pragma omp critical
+      if (!errors[0]) errors[0] = std::current_exception();
+    }
+#pragma omp for schedule(dynamic, 1)
+    for (long long i = 0; i < n; ++i) {
+      if (!world) continue;
+      const Job& j = jobs_list[static_cast<size_t>(i)];
+      try {
+        logs[static_cast<size_t>(i)] = data::run_episode(*world, *j.agent, j.ep.start_index, j.ep.seed, copt);
+        logs[static_cast<size_t>(i)].agent_name = *j.name;
+        logs[static_cast<size_t>(i)].start_index = j.ep.start_index;
+      } catch (...) {
+        errors[static_cast<size_t>(i)] = std::current_exception();
+      }
+      bar.tick(1);
+    }
+  }
+  for (const auto& e : errors)
+    if (e) std::rethrow_exception(e);
+  return logs;
+}
+
+data::Dataset make_split(const data::SplitPlan& split, std::vector<data::EpisodeLog> logs, const map::Track& track,
+                         data::DatasetMetadata meta) {
+  std::vector<data::AgentRecord> records;
+  for (const auto& pa : split.agents) records.push_back(data::agent_record(pa.spec, split.role));
+  data::Dataset ds = data::Dataset::from_episodes(logs, std::move(records), std::move(meta));
+  data::compute_dataset_rewards(ds, track);
   return ds;
 }
 
@@ -338,9 +376,12 @@ void build(const BuildArgs& a) {
   data::DatasetMetadata mt = meta, me = meta;
   mt.split = "train";
   me.split = "eval";
-  data::Dataset train = collect_split(plan.train, cfg, tm, a.jobs, bar, mt);
-  data::Dataset eval = collect_split(plan.eval, cfg, tm, a.jobs, bar, me);
+  std::vector<data::EpisodeLog> logs = collect({&plan.train, &plan.eval}, cfg, tm, a.jobs, bar);
   bar.finish();
+  const auto split_at = logs.begin() + static_cast<std::ptrdiff_t>(plan.train.episodes.size());
+  data::Dataset train = make_split(plan.train, std::vector<data::EpisodeLog>(logs.begin(), split_at), tm->track, mt);
+  data::Dataset eval = make_split(plan.eval, std::vector<data::EpisodeLog>(split_at, logs.end()), tm->track, me);
+  logs.clear();
   const auto t1 = std::chrono::steady_clock::now();
   const std::string comp = data::composition_table_json(train.composition(), eval.composition());
   train.meta.composition_json = comp;

@@ -6,6 +6,7 @@
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
+#include <cstring>
 #include <set>
 
 #include "f1ope/core/atomic_file.hpp"
@@ -169,14 +170,24 @@ const char* family_name(AgentFamily f) { return f == AgentFamily::kFollowTheGap 
 std::string format_number(double v) {
   if (std::isnan(v)) return "nan";
   if (std::isinf(v)) return v > 0 ? "inf" : "-inf";
+  if (v == 0.0) return std::signbit(v) ? "-0.0" : "0.0";
+  // Shortest round-trip significant digits, then Python repr's layout: fixed notation for
+  // 1e-4 <= |v| < 1e16, exponent notation otherwise.
   char buf[64];
-  for (int prec = 1; prec <= 17; ++prec) {
-    std::snprintf(buf, sizeof buf, "%.*g", prec, v);
+  int prec = 1;
+  for (; prec <= 17; ++prec) {
+    std::snprintf(buf, sizeof buf, "%.*e", prec - 1, v);
     if (std::strtod(buf, nullptr) == v) break;
   }
-  std::string s = buf;
-  if (s.find_first_of(".e") == std::string::npos) s += ".0";
-  return s;
+  const int exponent = std::atoi(std::strchr(buf, 'e') + 1);
+  if (exponent >= -4 && exponent < 16) {
+    std::snprintf(buf, sizeof buf, "%.*f", std::max(prec - 1 - exponent, 0), v);
+    std::string s = buf;
+    if (s.find('.') == std::string::npos) s += ".0";
+    return s;
+  }
+  std::snprintf(buf, sizeof buf, "%.*g", prec, v);
+  return buf;
 }
 
 void validate_agent_spec(const AgentSpec& spec, const std::string& source) {

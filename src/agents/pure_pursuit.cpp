@@ -19,6 +19,9 @@ RacelineIndex::RacelineIndex(const Eigen::VectorXd& x, const Eigen::VectorXd& y,
   if (n == 0 || y_.size() != n)
     F1OPE_THROW(ConfigError, "agents.E060", "RacelineIndex: need n >= 1 points with x and y of equal length, got ",
                 x_.size(), " and ", y_.size());
+  for (size_t i = 0; i < n; ++i)
+    if (!std::isfinite(x_[i]) || !std::isfinite(y_[i]))
+      F1OPE_THROW(ConfigError, "agents.E060", "RacelineIndex: raceline coordinates must be finite (point ", i, ")");
   const auto [xmin, xmax] = std::minmax_element(x_.begin(), x_.end());
   const auto [ymin, ymax] = std::minmax_element(y_.begin(), y_.end());
   ox_ = *xmin;
@@ -64,6 +67,7 @@ Eigen::Index RacelineIndex::brute_force_nearest(double qx, double qy) const {
 }
 
 Eigen::Index RacelineIndex::nearest(double qx, double qy) const {
+  if (x_.empty()) return 0;  // default-constructed index
   if (!std::isfinite(qx) || !std::isfinite(qy)) return brute_force_nearest(qx, qy);
   constexpr double kLim = 1e12;  // keeps cell arithmetic in range for absurd queries
   const long long qcx = static_cast<long long>(std::clamp(std::floor((qx - ox_) / cell_), -kLim, kLim));

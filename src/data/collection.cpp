@@ -216,12 +216,17 @@ std::vector<EpisodeLog> run_episodes(const sim::WorldConfig& cfg, std::shared_pt
   return out;
 }
 
-EpisodeStats episode_stats(const EpisodeLog& log, const map::Track& reference, double agent_period_s) {
+EpisodeStats episode_stats(const EpisodeLog& log, const map::Track& reference, double agent_period_s,
+                           double reversal_gap_rad) {
   EpisodeStats st;
   const Eigen::Index n = log.length();
   if (n == 0) return st;
   st.duration_s = static_cast<double>(n) * agent_period_s;
   int changes = 0, last_sign = 0;
+  // Reversal counting: follow the running extreme in the current direction; a move of at least
+  // the gap back from it is one reversal and flips the direction (dir 0: no direction yet).
+  int reversals = 0, dir = 0;
+  double hi = log.abs_actions(0, 0), lo = hi;
   double sq = 0.0, speed = 0.0, travelled = 0.0, prev_s = 0.0;
   for (Eigen::Index t = 0; t < n; ++t) {
     const double steer = log.abs_actions(t, 0);
@@ -230,6 +235,33 @@ EpisodeStats episode_stats(const EpisodeLog& log, const map::Track& reference, d
       if (last_sign != 0 && sign != last_sign) ++changes;
       last_sign = sign;
     }
+    if (dir == 0) {
+      hi = std::max(hi, steer);
+      lo = std::min(lo, steer);
+      if (steer - lo >= reversal_gap_rad) {
+        dir = 1;
+        hi = steer;
+      } else if (hi - steer >= reversal_gap_rad) {
+        dir = -1;
+        lo = steer;
+      }
+    } else if (dir > 0) {
+      if (steer > hi) {
+        hi = steer;
+      } else if (hi - steer >= reversal_gap_rad) {
+        ++reversals;
+        dir = -1;
+        lo = steer;
+      }
+    } else {
+      if (steer < lo) {
+        lo = steer;
+      } else if (steer - lo >= reversal_gap_rad) {
+        ++reversals;
+        dir = 1;
+        hi = steer;
+      }
+    }
     const auto p = reference.project(log.true_pose(t, 0), log.true_pose(t, 1));
     sq += p.lateral_m * p.lateral_m;
     speed += log.abs_actions(t, 1);
@@ -237,6 +269,7 @@ EpisodeStats episode_stats(const EpisodeLog& log, const map::Track& reference, d
     prev_s = p.s_m;
   }
   st.steer_sign_changes_per_s = changes / st.duration_s;
+  st.steer_reversals_per_s = reversals / st.duration_s;
   st.lateral_error_rms_m = std::sqrt(sq / static_cast<double>(n));
   st.mean_speed = speed / static_cast<double>(n);
   st.progress_m = travelled;

@@ -5,6 +5,7 @@
 #include <fstream>
 #include <iomanip>
 #include <sstream>
+#include <Eigen/Sparse>
 
 #include "csv_util.hpp"
 #include "f1ope/core/atomic_file.hpp"
@@ -25,7 +26,7 @@ bool RacelineOptions::validate(std::string* error) const {
   if (!(v_max >= v_min)) return fail("v_max must be >= v_min");
   if (!(spacing_m > 0)) return fail("spacing_m must be > 0");
   if (!(safety_margin_m >= 0)) return fail("safety_margin_m must be >= 0");
-  if (min_curvature_iterations < 1) return fail("min_curvature_iterations must be >= 1");
+  if (qp_max_iterations < 1) return fail("qp_max_iterations must be >= 1");
   if (!(max_offset_m > 0)) return fail("max_offset_m must be > 0");
   return true;
 }
@@ -116,53 +117,121 @@ Eigen::VectorXd resample_periodic(const Eigen::VectorXd& v, int m) {
   return out;
 }
 
-/// Projected Gauss-Seidel on the lateral offsets d (p_i = c_i + d_i n_i) for
-///   E(d) = w2 sum_i |p_{i-1} - 2 p_i + p_{i+1}|^2 + w1 sum_i |p_{i+1} - p_i|^2
-/// subject to lo_i <= d_i <= hi_i. w2 = 1, w1 = 0 is the discrete minimum-curvature problem
-/// (sum kappa^2 ds with kappa ~ |second difference| / ds^2); w1 = 1, w2 = 0 the shortest path.
-/// Each coordinate step minimises the convex quadratic exactly and clips, so E never increases.
-void solve_offsets(const Corridor& c, double w2, double w1, int iterations, Eigen::VectorXd& d) {
+/// Box-constrained QP on the lateral offsets d (p_i = c_i + d_i n_i):
+///   min_d  w2 sum_i |p_{i-1} - 2 p_i + p_{i+1}|^2 + w1 sum_i |p_{i+1} - p_i|^2,  lo <= d <= hi.
+/// w2 = 1, w1 = 0 is the discrete minimum-curvature problem (sum kappa^2 ds, kappa ~ |second
+/// difference| / ds^2, as in the TUM optimiser the thesis used, Heilmeier et al. 2019); w1 = 1,
+/// w2 = 0 the shortest path. Solved exactly by a primal active-set method (Nocedal & Wright 2006,
+/// Alg. 16.3) with sparse LDL^T solves of the free block; `d` is the feasible warm start.
+void solve_offsets(const Corridor& c, double w2, double w1, int max_iterations, Eigen::VectorXd& d) {
+  using Sp = Eigen::SparseMatrix<double>;
   const int n = c.size();
-  Eigen::VectorXd px(n), py(n);
+  auto periodic_diff = [n](int order) {
+    std::vector<Eigen::Triplet<double>> t;
+    for (int i = 0; i < n; ++i) {
+      if (order == 2) {
+        t.emplace_back(i, (i + n - 1) % n, 1.0);
+        t.emplace_back(i, i, -2.0);
+        t.emplace_back(i, (i + 1) % n, 1.0);
+      } else {
+        t.emplace_back(i, i, -1.0);
+        t.emplace_back(i, (i + 1) % n, 1.0);
+      }
+    }
+    Sp m(n, n);
+    m.setFromTriplets(t.begin(), t.end());
+    return m;
+  };
+  Sp H(n, n);
+  Eigen::VectorXd g0 = Eigen::VectorXd::Zero(n);
+  const Sp NX = Sp(c.nx.asDiagonal()), NY = Sp(c.ny.asDiagonal());
+  for (int order : {1, 2}) {
+    const double w = order == 2 ? w2 : w1;
+    if (w <= 0) continue;
+    const Sp D = periodic_diff(order);
+    const Sp AX = D * NX, AY = D * NY;
+    H += w * (Sp(AX.transpose() * AX) + Sp(AY.transpose() * AY));
+    g0 += w * (AX.transpose() * (D * c.cx) + AY.transpose() * (D * c.cy));
+  }
+  // Tiny ridge: the Hessian is positive definite but ill-conditioned on nearly straight parts.
+  for (int i = 0; i < n; ++i) H.coeffRef(i, i) += 1e-12;
+  H.makeCompressed();
+  // Active set: -1 at lower, +1 at upper bound, 0 free; fixed points (lo == hi) stay active.
+  std::vector<int> state(static_cast<size_t>(n), 0);
   for (int i = 0; i < n; ++i) {
     d[i] = std::clamp(d[i], c.lo[i], c.hi[i]);
-    px[i] = c.cx[i] + d[i] * c.nx[i];
-    py[i] = c.cy[i] + d[i] * c.ny[i];
+    if (c.lo[i] == c.hi[i] || d[i] <= c.lo[i]) state[static_cast<size_t>(i)] = -1;
+    else if (d[i] >= c.hi[i]) state[static_cast<size_t>(i)] = 1;
   }
-  auto idx = [n](int i) { return ((i % n) + n) % n; };
-  for (int it = 0; it < iterations; ++it) {
-    double max_change = 0.0;
-    for (int j = 0; j < n; ++j) {
-      if (c.lo[j] == c.hi[j]) continue;
-      const int jm2 = idx(j - 2), jm1 = idx(j - 1), jp1 = idx(j + 1), jp2 = idx(j + 2);
-      const double x0 = c.cx[j], y0 = c.cy[j];  // p_j with d_j = 0
-      double A = 0.0, B = 0.0;
-      if (w2 > 0) {
-        const double ax = px[jm2] - 2 * px[jm1] + x0, ay = py[jm2] - 2 * py[jm1] + y0;
-        const double bx = px[jm1] - 2 * x0 + px[jp1], by = py[jm1] - 2 * y0 + py[jp1];
-        const double qx = x0 - 2 * px[jp1] + px[jp2], qy = y0 - 2 * py[jp1] + py[jp2];
-        A += 6.0 * w2;
-        B += w2 * (c.nx[j] * (ax - 2 * bx + qx) + c.ny[j] * (ay - 2 * by + qy));
+  std::vector<int> free_idx, pos(static_cast<size_t>(n));
+  for (int it = 0; it < max_iterations; ++it) {
+    free_idx.clear();
+    for (int i = 0; i < n; ++i)
+      if (state[static_cast<size_t>(i)] == 0) {
+        pos[static_cast<size_t>(i)] = static_cast<int>(free_idx.size());
+        free_idx.push_back(i);
       }
-      if (w1 > 0) {
-        const double ex = x0 - px[jm1], ey = y0 - py[jm1];
-        const double fx = px[jp1] - x0, fy = py[jp1] - y0;
-        A += 2.0 * w1;
-        B += w1 * (c.nx[j] * (ex - fx) + c.ny[j] * (ey - fy));
+    const int nf = static_cast<int>(free_idx.size());
+    Eigen::VectorXd step = Eigen::VectorXd::Zero(n);
+    if (nf > 0) {
+      // Newton step on the free block: H_FF (d_F + p_F) = -(g0 + H d)_F restricted, i.e.
+      // H_FF p_F = -grad_F with grad = H d + g0.
+      const Eigen::VectorXd grad = H * d + g0;
+      std::vector<Eigen::Triplet<double>> t;
+      Eigen::VectorXd rhs(nf);
+      for (int k = 0; k < nf; ++k) rhs[k] = -grad[free_idx[static_cast<size_t>(k)]];
+      for (int col = 0; col < H.outerSize(); ++col) {
+        if (state[static_cast<size_t>(col)] != 0) continue;
+        for (Sp::InnerIterator e(H, col); e; ++e)
+          if (state[static_cast<size_t>(e.row())] == 0)
+            t.emplace_back(pos[static_cast<size_t>(e.row())], pos[static_cast<size_t>(col)], e.value());
       }
-      const double dn = std::clamp(-B / A, c.lo[j], c.hi[j]);
-      max_change = std::max(max_change, std::abs(dn - d[j]));
-      d[j] = dn;
-      px[j] = x0 + dn * c.nx[j];
-      py[j] = y0 + dn * c.ny[j];
+      Sp HF(nf, nf);
+      HF.setFromTriplets(t.begin(), t.end());
+      Eigen::SimplicialLDLT<Sp> ldlt(HF);
+      if (ldlt.info() != Eigen::Success) break;
+      const Eigen::VectorXd pf = ldlt.solve(rhs);
+      for (int k = 0; k < nf; ++k) step[free_idx[static_cast<size_t>(k)]] = pf[k];
     }
-    if (max_change < 1e-7) break;
+    if (step.lpNorm<Eigen::Infinity>() > 1e-12) {
+      // Longest feasible step along p (<= 1); a blocking bound joins the active set.
+      double alpha = 1.0;
+      int block = -1;
+      for (int i : free_idx) {
+        const double p = step[i];
+        if (p < 0 && d[i] + p < c.lo[i]) {
+          const double a = (c.lo[i] - d[i]) / p;
+          if (a < alpha) alpha = a, block = i;
+        } else if (p > 0 && d[i] + p > c.hi[i]) {
+          const double a = (c.hi[i] - d[i]) / p;
+          if (a < alpha) alpha = a, block = i;
+        }
+      }
+      d += alpha * step;
+      if (block >= 0) {
+        state[static_cast<size_t>(block)] = step[block] < 0 ? -1 : 1;
+        d[block] = step[block] < 0 ? c.lo[block] : c.hi[block];
+        continue;
+      }
+    }
+    // Stationary on the free set: release the active bound with the most wrong-signed multiplier.
+    const Eigen::VectorXd grad = H * d + g0;
+    int release = -1;
+    double worst = 1e-10 * (1.0 + grad.lpNorm<Eigen::Infinity>());
+    for (int i = 0; i < n; ++i) {
+      const int st = state[static_cast<size_t>(i)];
+      if (st == 0 || c.lo[i] == c.hi[i]) continue;
+      const double v = st < 0 ? -grad[i] : grad[i];  // > 0: moving inwards lowers E
+      if (v > worst) worst = v, release = i;
+    }
+    if (release < 0) break;  // KKT point = global optimum (convex QP)
+    state[static_cast<size_t>(release)] = 0;
   }
+  for (int i = 0; i < n; ++i) d[i] = std::clamp(d[i], c.lo[i], c.hi[i]);
 }
 
 /// Coarse-to-fine solve: levels of spacing spacing*2^k (coarsest with >= 24 points), each
-/// initialised from the previous level, which removes the slow low-frequency convergence of
-/// plain Gauss-Seidel on the bi-Laplacian.
+/// warm-started from the previous level (few active-set changes on the fine levels).
 Eigen::VectorXd solve_multilevel(const Track& track, const DistanceField& dist, double spacing, double margin,
                                  double max_offset, double w2, double w1, int iterations, Corridor* fine_out) {
   std::vector<double> levels;
@@ -178,6 +247,60 @@ Eigen::VectorXd solve_multilevel(const Track& track, const DistanceField& dist, 
   }
   if (fine_out) *fine_out = c;
   return d;
+}
+
+/// Offsets along the normals of corridor c where they cross the closed polyline (x, y): the
+/// crossing nearest to the corridor point within [lo, hi] (+ a cell of slack), clipped.
+Eigen::VectorXd offsets_on(const Corridor& c, const Eigen::VectorXd& x, const Eigen::VectorXd& y,
+                           const Eigen::VectorXd& fallback) {
+  const int n = c.size(), m = static_cast<int>(x.size());
+  Eigen::VectorXd d = fallback;
+  for (int i = 0; i < n; ++i) {
+    double best = 1e18;
+    for (int j = 0; j < m; ++j) {
+      const int k = (j + 1) % m;
+      // Solve c_i + t n_i = p_j + u (p_k - p_j), u in [0, 1].
+      const double ex = x[k] - x[j], ey = y[k] - y[j];
+      const double den = c.nx[i] * (-ey) - c.ny[i] * (-ex);
+      if (std::abs(den) < 1e-12) continue;
+      const double rx = x[j] - c.cx[i], ry = y[j] - c.cy[i];
+      const double t = (rx * (-ey) - ry * (-ex)) / den;
+      const double u = (c.nx[i] * ry - c.ny[i] * rx) / den;
+      if (u < 0 || u > 1 || t < c.lo[i] - 0.05 || t > c.hi[i] + 0.05) continue;
+      if (std::abs(t) < std::abs(best)) best = t;
+    }
+    if (best < 1e17) d[i] = std::clamp(best, c.lo[i], c.hi[i]);
+  }
+  return d;
+}
+
+/// An optimised line: its own points plus its offsets on the centerline's fine corridor.
+struct OptimisedLine {
+  Eigen::VectorXd x, y;  ///< points of the last QP pass (smooth)
+  Eigen::VectorXd d;     ///< the same line as offsets along the centerline corridor's normals
+  Corridor corridor;     ///< centerline corridor of that margin
+};
+
+/// Optimised line with re-linearisation: the fixed-normal QP measures curvature by second
+/// differences of points whose spacing shrinks on the inside of turns, so the solution is used
+/// as the new reference line and the QP solved again around it (`passes` times).
+OptimisedLine solve_relinearised(const Track& track, const DistanceField& dist, double spacing, double margin,
+                                 double max_offset, double w2, double w1, int iterations, int passes) {
+  OptimisedLine out;
+  const Eigen::VectorXd d0 =
+      solve_multilevel(track, dist, spacing, margin, max_offset, w2, w1, iterations, &out.corridor);
+  const Corridor& c0 = out.corridor;
+  out.x = c0.cx + d0.cwiseProduct(c0.nx);
+  out.y = c0.cy + d0.cwiseProduct(c0.ny);
+  for (int p = 0; p < passes; ++p) {
+    const Track ref = Track::from_points(out.x, out.y).resampled(spacing);
+    Corridor c;
+    const Eigen::VectorXd d = solve_multilevel(ref, dist, spacing, margin, max_offset, w2, w1, iterations, &c);
+    out.x = c.cx + d.cwiseProduct(c.nx);
+    out.y = c.cy + d.cwiseProduct(c.ny);
+  }
+  out.d = passes > 0 ? offsets_on(c0, out.x, out.y, d0) : d0;
+  return out;
 }
 
 /// Periodic Laplacian smoothing of offsets with clipping to the corridor.
@@ -198,12 +321,12 @@ Raceline line_from_offsets(const Corridor& c, const Eigen::VectorXd& d, const st
     x[i] = c.cx[i] + d[i] * c.nx[i];
     y[i] = c.cy[i] + d[i] * c.ny[i];
   }
-  // Re-space uniformly along the new line (offsets stretch or compress the spacing).
-  const Track t = Track::from_points(x, y).resampled(o.spacing_m);
+  // Kept at the corridor samples (no re-spacing: linear resampling would put kinks into the
+  // optimised curvature); the spacing varies with the offset by the factor (1 - d kappa).
   Raceline r;
   r.name = name;
-  r.x = t.x();
-  r.y = t.y();
+  r.x = x;
+  r.y = y;
   compute_speed_profile(r, o);
   return r;
 }
@@ -312,24 +435,33 @@ Raceline centerline_raceline(const Track& track, const RacelineOptions& o) {
 std::vector<Raceline> generate_racelines(const Track& track, const DistanceField& dist, const RacelineOptions& o) {
   check_options(o);
   if (dist.dist_m.empty()) F1OPE_THROW(ConfigError, "map.E603", "generate_racelines: empty distance field");
-  const int it = o.min_curvature_iterations;
+  const int it = o.qp_max_iterations;
   const double m = o.safety_margin_m;
-  Corridor c;
-  const Eigen::VectorXd d_mc = solve_multilevel(track, dist, o.spacing_m, m, o.max_offset_m, 1.0, 0.0, it, &c);
-  const Eigen::VectorXd d_sp = solve_multilevel(track, dist, o.spacing_m, m, o.max_offset_m, 0.0, 1.0, it, nullptr);
-  Corridor cw;
-  const Eigen::VectorXd d_wide = solve_multilevel(track, dist, o.spacing_m, m + 0.3, o.max_offset_m, 1.0, 0.0, it, &cw);
+  const OptimisedLine mc = solve_relinearised(track, dist, o.spacing_m, m, o.max_offset_m, 1.0, 0.0, it, 2);
+  const OptimisedLine sp = solve_relinearised(track, dist, o.spacing_m, m, o.max_offset_m, 0.0, 1.0, it, 0);
+  const OptimisedLine wide = solve_relinearised(track, dist, o.spacing_m, m + 0.3, o.max_offset_m, 1.0, 0.0, it, 2);
+  const Corridor& c = mc.corridor;
   const int n = c.size();
   auto clipped = [&](Eigen::VectorXd d) {
     for (int i = 0; i < n; ++i) d[i] = std::clamp(d[i], c.lo[i], c.hi[i]);
     return d;
   };
+  auto from_points = [&](const OptimisedLine& l, const std::string& name) {
+    Raceline r;
+    r.name = name;
+    r.x = l.x;
+    r.y = l.y;
+    compute_speed_profile(r, o);
+    return r;
+  };
   std::vector<Raceline> out;
-  out.push_back(line_from_offsets(c, d_mc, "raceline1", o));                              // minimum curvature
-  out.push_back(line_from_offsets(c, d_sp, "raceline2", o));                              // shortest path
-  out.push_back(line_from_offsets(cw, d_wide, "raceline3", o));                           // min curvature, wide margin
-  out.push_back(line_from_offsets(c, clipped(0.5 * (d_mc + d_sp)), "raceline4", o));      // compromise
-  Eigen::VectorXd d5 = clipped(0.5 * d_mc);                                              // half corner cut
+  out.push_back(from_points(mc, "raceline1"));                                     // minimum curvature
+  out.push_back(line_from_offsets(c, sp.d, "raceline2", o));                       // shortest path
+  out.push_back(from_points(wide, "raceline3"));                                   // min curvature, wide margin
+  Eigen::VectorXd d4 = clipped(0.5 * (mc.d + sp.d));                               // compromise
+  smooth_offsets(c, 10, d4);
+  out.push_back(line_from_offsets(c, d4, "raceline4", o));
+  Eigen::VectorXd d5 = clipped(0.5 * mc.d);                                        // half corner cut
   smooth_offsets(c, 20, d5);
   out.push_back(line_from_offsets(c, d5, "raceline5", o));
   Eigen::VectorXd dl(n), dr(n);
@@ -341,7 +473,7 @@ std::vector<Raceline> generate_racelines(const Track& track, const DistanceField
   smooth_offsets(c, 200, dr);
   out.push_back(line_from_offsets(c, dl, "raceline6", o));
   out.push_back(line_from_offsets(c, dr, "raceline7", o));
-  Eigen::VectorXd d8 = clipped(0.5 * d_sp);                                              // half shortcut
+  Eigen::VectorXd d8 = clipped(0.5 * sp.d);                                             // half shortcut
   smooth_offsets(c, 20, d8);
   out.push_back(line_from_offsets(c, d8, "raceline8", o));
   return out;

@@ -221,7 +221,7 @@ float RayMarchCaster::cast(float x, float y, float angle) const {
   const MarchParams p{safe_.data(), stride_, pad_max_x_, pad_max_y_, static_cast<float>(cx + 1.0),
                       static_cast<float>(cy + 1.0), max_cells};
   const float t = march_one(p, dx, dy);
-  return t >= max_cells ? max_range_m_ : static_cast<float>(t * g.resolution);
+  return t >= max_cells ? max_range_m_ : t * static_cast<float>(g.resolution);  // as cast_fan
 }
 
 void RayMarchCaster::cast_fan(float x, float y, float theta, const float* cos_a, const float* sin_a, int n,

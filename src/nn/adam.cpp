@@ -2,6 +2,7 @@
 
 #include <omp.h>
 
+#include <algorithm>
 #include <cmath>
 #include <sstream>
 
@@ -55,28 +56,32 @@ void Adam::step(Eigen::Ref<VectorXf> params, const Eigen::Ref<const VectorXf>& g
   const float decay = static_cast<float>(1.0 - opt_.lr * opt_.weight_decay);
   const bool decoupled = opt_.decoupled_weight_decay;
   const Eigen::Index n = params.size();
-  float* p = params.data();
-  const float* g = grad.data();
-  float* m = s.m_.data();
-  float* v = s.v_.data();
-  // Elementwise, so splitting over threads cannot change the result; FTZ/DAZ on every thread.
+  // Vectorised Eigen array expressions over cache-sized blocks (a scalar loop with std::sqrt
+  // does not vectorise without -fno-math-errno). Elementwise, so the blocking and the thread
+  // split cannot change the result; FTZ/DAZ on every thread.
+  constexpr Eigen::Index kBlock = 4096;
+  const Eigen::Index nblocks = (n + kBlock - 1) / kBlock;
 #pragma omp parallel if (n >= 65536 && !omp_in_parallel())
   {
     ScopedFlushDenormals ftz;
-#pragma omp for simd schedule(static)
-  for (Eigen::Index i = 0; i < n; ++i) {
-    float gi = g[i];
-    float pi = p[i];
-    if (decoupled)
-      pi *= decay;  // AdamW: p *= 1 - lr * wd
-    else
-      gi += wd * pi;  // Adam: L2 weight decay in the gradient
-    const float mi = m[i] + one_minus_b1 * (gi - m[i]);  // torch: exp_avg.lerp_(grad, 1 - beta1)
-    const float vi = b2 * v[i] + one_minus_b2 * gi * gi;
-    m[i] = mi;
-    v[i] = vi;
-    p[i] = pi - step_size * mi / (std::sqrt(vi) / sqrt_bc2 + eps);
-  }
+#pragma omp for schedule(static)
+    for (Eigen::Index blk = 0; blk < nblocks; ++blk) {
+      const Eigen::Index off = blk * kBlock, len = std::min(kBlock, n - off);
+      auto P = params.segment(off, len).array();
+      const auto G = grad.segment(off, len).array();
+      auto M = s.m_.segment(off, len).array();
+      auto V = s.v_.segment(off, len).array();
+      if (decoupled) {
+        P *= decay;  // AdamW: p *= 1 - lr * wd
+        M += one_minus_b1 * (G - M);  // torch: exp_avg.lerp_(grad, 1 - beta1)
+        V = b2 * V + one_minus_b2 * G.square();
+      } else {
+        // Adam: L2 weight decay in the gradient, g' = g + wd p.
+        M += one_minus_b1 * ((G + wd * P) - M);
+        V = b2 * V + one_minus_b2 * (G + wd * P).square();
+      }
+      P -= step_size * M / (V.sqrt() / sqrt_bc2 + eps);
+    }
   }
 }
 

@@ -24,14 +24,11 @@ constexpr double kInf = std::numeric_limits<double>::infinity();
 constexpr double kExpLo = -708.0;
 const double kLogMax = std::log(std::numeric_limits<double>::max());
 
-/// Maximum of a dense expression (plain loop: Eigen's AVX-512 maxCoeff trips GCC 12's
-/// -Wmaybe-uninitialized); -inf for an empty input.
+/// Maximum of a dense expression; -inf for an empty input (vectorised maxCoeff).
 template <typename Derived>
 double max_of(const Eigen::DenseBase<Derived>& expr) {
-  const Derived& x = expr.derived();  // plain objects only (data() access)
-  double m = -std::numeric_limits<double>::infinity();
-  for (Index k = 0; k < x.size(); ++k) m = std::max(m, x.data()[k]);
-  return m;
+  if (expr.size() == 0) return -std::numeric_limits<double>::infinity();
+  return expr.maxCoeff();
 }
 
 /// exp(x - m) elementwise with exact zeros for x = -inf (m finite).
@@ -88,34 +85,51 @@ struct Prepared {
   int t_max = -1;
 };
 
-Prepared prepare(const TrajectoryBatch& b) {
-  b.validate();
-  Prepared p;
-  const Index n = b.size(), h = b.horizon();
+/// Fills the calling thread's workspace (kept between calls: the n x H matrices are ~1 MB each,
+/// and a fresh allocation per call costs more in page faults than the estimator itself). The
+/// reference stays valid until the next prepare() on the same thread.
+Prepared& prepare(const TrajectoryBatch& b) {
+  thread_local Prepared workspace;
+  const Index n = b.size();
+  // Cheap shape/parameter checks here; the value checks are fused into the sweep below and the
+  // full validate() (with its precise message) only runs when something is wrong.
+  if (b.log_ratio.rows() != n || b.rewards.rows() != n || b.rewards.cols() != b.log_ratio.cols() ||
+      !(b.gamma > 0.0 && b.gamma <= 1.0) || (n > 0 && (b.termination_index.minCoeff() < 0 ||
+                                                         b.termination_index.maxCoeff() >= b.horizon())))
+    b.validate();
+  Prepared& p = workspace;
   p.t_max = b.max_termination();
   const Index hu = p.t_max + 1;  // columns that matter
   p.c.resize(n, std::max<Index>(hu, 0));
   p.g.resize(n, std::max<Index>(hu, 0));
-  (void)h;
-  const Eigen::ArrayXi& T = b.termination_index.array();
+  const int* T = b.termination_index.data();
+  p.ret = ArrayXd::Zero(n);
+  p.ret_excl.resize(n);
+  p.c_end.resize(n);
   double disc = 1.0;
+  // One column-sequential sweep (column-major storage): c, g, R and c(i,T) together.
   for (Index t = 0; t < hu; ++t) {
-    const auto alive = T >= static_cast<int>(t);
-    const ArrayXd lr = alive.select(b.log_ratio.col(t).array(), 0.0);  // Eq. 2.10, fill 0 after T
-    if (t == 0)
-      p.c.col(0) = lr.matrix();
-    else
-      p.c.col(t) = (p.c.col(t - 1).array() + lr).matrix();
-    p.g.col(t) = alive.select(disc * b.rewards.col(t).array(), 0.0).matrix();
+    const double* lr = b.log_ratio.col(t).data();
+    const double* rw = b.rewards.col(t).data();
+    const double* cprev = t > 0 ? p.c.col(t - 1).data() : nullptr;
+    double* c = p.c.col(t).data();
+    double* g = p.g.col(t).data();
+    const int ti = static_cast<int>(t);
+    for (Index i = 0; i < n; ++i) {
+      const bool alive = T[i] >= ti;
+      const double inc = alive ? lr[i] : 0.0;  // Eq. 2.10 in log space; log_ratio := 0 after T
+      c[i] = (cprev ? cprev[i] : 0.0) + inc;
+      g[i] = alive ? disc * rw[i] : 0.0;
+      p.ret(i) += g[i];
+      if (T[i] == ti) {
+        p.c_end(i) = c[i];
+        p.ret_excl(i) = p.ret(i) - g[i];
+      }
+    }
     disc *= b.gamma;
   }
-  p.ret = p.g.rowwise().sum().array();
-  p.c_end.resize(n);
-  p.ret_excl.resize(n);
-  for (Index i = 0; i < n; ++i) {
-    p.c_end(i) = p.c(i, T(i));
-    p.ret_excl(i) = p.ret(i) - p.g(i, T(i));
-  }
+  // NaN or +inf at a valid step propagates into c; a non-finite reward into g.
+  if (p.c.array().isNaN().any() || (p.c.array() == kInf).any() || !p.g.allFinite()) b.validate();
   return p;
 }
 
@@ -148,19 +162,24 @@ void set_value(EstimateResult& r, double v) {
   r.log_abs_value = v == 0.0 ? -kInf : std::log(std::abs(v));
 }
 
-/// Per-decision weighted sum over the columns of x (n x (t_max+1), -inf = excluded):
-/// sum_t sum_i g(i,t) w(i,t) / sum_i w(i,t). Counts zero normalisers.
-double per_decision_weighted(const MatrixXd& x, const MatrixXd& g, int& degenerate, int& nonzero_steps) {
+/// Per-decision weighted sum sum_t sum_i g(i,t) w(i,t) / sum_i w(i,t) with w = exp(c(i,t)) over
+/// all trajectories, or over the alive ones {T >= t} when alive_only. Counts zero normalisers.
+double per_decision_weighted(const MatrixXd& c, const MatrixXd& g, const Eigen::VectorXi& term, bool alive_only,
+                             int& degenerate, int& nonzero_steps) {
   double v = 0.0;
-  for (Index t = 0; t < x.cols(); ++t) {
-    const ArrayXd col = x.col(t).array();
-    const double m = max_of(col);
+  ArrayXd x(c.rows()), w(c.rows());
+  for (Index t = 0; t < c.cols(); ++t) {
+    if (alive_only)
+      x = (term.array() >= static_cast<int>(t)).select(c.col(t).array(), -kInf);
+    else
+      x = c.col(t).array();
+    const double m = max_of(x);
     if (m == -kInf) {
       ++degenerate;
       continue;
     }
     ++nonzero_steps;
-    const ArrayXd w = shifted_exp(col, m);
+    w = ((x - m) > kExpLo).select((x - m).exp(), 0.0);
     v += (w * g.col(t).array()).sum() / w.sum();
   }
   return v;
@@ -175,16 +194,8 @@ void finish_degenerate(EstimateResult& r, int degenerate, int nonzero_steps) {
     r.status = Status::kPartialZeroWeight;
 }
 
-/// x with entries of trajectories not alive at t (T < t) set to -inf.
-MatrixXd alive_only(const MatrixXd& c, const Eigen::VectorXi& T) {
-  MatrixXd x(c.rows(), c.cols());
-  for (Index t = 0; t < c.cols(); ++t)
-    x.col(t) = (T.array() >= static_cast<int>(t)).select(c.col(t).array(), -kInf).matrix();
-  return x;
-}
-
 EstimateResult phwis_impl(const TrajectoryBatch& b, Variant v, bool heuristic) {
-  const Prepared p = prepare(b);
+  const Prepared& p = prepare(b);
   EstimateResult r = base_result(b, p);
   if (r.n == 0) return r;
   const Eigen::VectorXi& T = b.termination_index;
@@ -289,7 +300,7 @@ std::string to_string(Status s) {
 }
 
 EstimateResult ordinary_is(const TrajectoryBatch& b) {
-  const Prepared p = prepare(b);
+  const Prepared& p = prepare(b);
   EstimateResult r = base_result(b, p);
   if (r.n == 0) return r;
   // Eq. 2.11: (1/n) sum R p_{1:T}, evaluated as exp(M) * sum R exp(c_T - M) / n.
@@ -306,7 +317,7 @@ EstimateResult ordinary_is(const TrajectoryBatch& b) {
 }
 
 EstimateResult pdis(const TrajectoryBatch& b) {
-  const Prepared p = prepare(b);
+  const Prepared& p = prepare(b);
   EstimateResult r = base_result(b, p);
   if (r.n == 0) return r;
   // Eq. 2.12: (1/n) sum_tau sum_{t<=T} gamma^t r_t p_{1:t}; g = 0 after T.
@@ -316,16 +327,15 @@ EstimateResult pdis(const TrajectoryBatch& b) {
     set_value(r, 0.0);
     return r;
   }
-  const ArrayXd d = (p.c.array() - m).reshaped();
-  const ArrayXd w = (d > kExpLo).select(d.exp(), 0.0);
-  const double s = (w * p.g.array().reshaped()).sum();
+  const auto d = p.c.array() - m;
+  const double s = ((d > kExpLo).select(d.exp(), 0.0) * p.g.array()).sum();
   set_from_log(r, s == 0.0 ? -kInf : m + std::log(std::abs(s)) - std::log(static_cast<double>(r.n)),
                s > 0 ? 1.0 : (s < 0 ? -1.0 : 0.0));
   return r;
 }
 
 EstimateResult wis(const TrajectoryBatch& b) {
-  const Prepared p = prepare(b);
+  const Prepared& p = prepare(b);
   EstimateResult r = base_result(b, p);
   if (r.n == 0) return r;
   // Eq. 2.13–2.14: sum R p_{1:T} / sum p_{1:T}.
@@ -344,19 +354,19 @@ EstimateResult phwis(const TrajectoryBatch& b, Variant v) { return phwis_impl(b,
 EstimateResult hphwis(const TrajectoryBatch& b, Variant v) { return phwis_impl(b, v, true); }
 
 EstimateResult pdwis_constant(const TrajectoryBatch& b) {
-  const Prepared p = prepare(b);
+  const Prepared& p = prepare(b);
   EstimateResult r = base_result(b, p);
   if (r.n == 0) return r;
   // Eq. 4.12 with p_t = 1 after T (PDWIS (C)): every trajectory in every normaliser.
   int degenerate = 0, nonzero = 0;
-  set_value(r, per_decision_weighted(p.c, p.g, degenerate, nonzero));
+  set_value(r, per_decision_weighted(p.c, p.g, b.termination_index, false, degenerate, nonzero));
   finish_degenerate(r, degenerate, nonzero);
   return r;
 }
 
 EstimateResult pdwis_mean(const TrajectoryBatch& b, int t_start) {
   if (t_start < 0) F1OPE_THROW(ConfigError, "ope.E012", "pdwis_mean: t_start = ", t_start, ": must be >= 0");
-  Prepared p = prepare(b);
+  Prepared& p = prepare(b);
   EstimateResult r = base_result(b, p);
   if (r.n == 0) return r;
   // §4.3.4 PDWIS (Mean): after T extend with the mean log-ratio over steps t_start..T; T < t_start
@@ -372,24 +382,24 @@ EstimateResult pdwis_mean(const TrajectoryBatch& b, int t_start) {
       p.c(i, t) = (fill == -kInf || ce == -kInf) ? -kInf : ce + static_cast<double>(t - te) * fill;
   }
   int degenerate = 0, nonzero = 0;
-  set_value(r, per_decision_weighted(p.c, p.g, degenerate, nonzero));
+  set_value(r, per_decision_weighted(p.c, p.g, b.termination_index, false, degenerate, nonzero));
   finish_degenerate(r, degenerate, nonzero);
   return r;
 }
 
 EstimateResult pdwis_zero(const TrajectoryBatch& b) {
-  const Prepared p = prepare(b);
+  const Prepared& p = prepare(b);
   EstimateResult r = base_result(b, p);
   if (r.n == 0) return r;
   // Eq. 4.13–4.14: normalise over {T >= t} only.
   int degenerate = 0, nonzero = 0;
-  set_value(r, per_decision_weighted(alive_only(p.c, b.termination_index), p.g, degenerate, nonzero));
+  set_value(r, per_decision_weighted(p.c, p.g, b.termination_index, true, degenerate, nonzero));
   finish_degenerate(r, degenerate, nonzero);
   return r;
 }
 
 EstimateResult tpdwis(const TrajectoryBatch& b, Variant v) {
-  const Prepared p = prepare(b);
+  const Prepared& p = prepare(b);
   EstimateResult r = base_result(b, p);
   if (r.n == 0) return r;
   const Eigen::ArrayXi T = b.termination_index.array();
@@ -397,16 +407,16 @@ EstimateResult tpdwis(const TrajectoryBatch& b, Variant v) {
   double value = 0.0;
   double log_s = 0.0;  // equations: log S_t, Eq. 4.16 in log space
   double s_code = 1.0; // thesis code: S_t in linear space
+  ArrayXd x(r.n), w(r.n);
   for (Index t = 0; t <= p.t_max; ++t) {
-    const auto alive = T >= static_cast<int>(t);
-    const ArrayXd x = alive.select(p.c.col(t).array(), -kInf);
+    x = (T >= static_cast<int>(t)).select(p.c.col(t).array(), -kInf);
     const double m = max_of(x);
     if (m == -kInf) {  // no weight among the alive: step contributes 0, S unchanged
       ++degenerate;
       continue;
     }
     ++nonzero;
-    const ArrayXd w = shifted_exp(x, m);
+    w = ((x - m) > kExpLo).select((x - m).exp(), 0.0);
     const double wsum = w.sum();
     const double vt = (w * p.g.col(t).array()).sum() / wsum;  // Eq. 4.14 inner sum
     const double survivors = (T > static_cast<int>(t)).select(w, 0.0).sum();
@@ -443,7 +453,7 @@ EstimateResult estimate(Method m, const TrajectoryBatch& b, const Options& opt) 
 }
 
 Eigen::MatrixXd cumulative_log_ratio(const TrajectoryBatch& b) {
-  const Prepared p = prepare(b);
+  const Prepared& p = prepare(b);
   MatrixXd out(b.size(), b.horizon());
   const Index hu = p.c.cols();
   if (hu > 0) out.leftCols(hu) = p.c;
@@ -452,7 +462,7 @@ Eigen::MatrixXd cumulative_log_ratio(const TrajectoryBatch& b) {
 }
 
 StepDiagnostics step_diagnostics(const TrajectoryBatch& b, Variant v) {
-  const Prepared p = prepare(b);
+  const Prepared& p = prepare(b);
   StepDiagnostics d;
   const Index hu = p.t_max + 1;
   d.n_alive.setZero(hu);

@@ -115,6 +115,12 @@ TEST(AgentSpec, FormatsNumbersLikePython) {
   EXPECT_EQ(format_number(0.1 + 0.2), "0.30000000000000004");
   EXPECT_EQ(format_number(12.0), "12.0");
   EXPECT_EQ(format_number(0.44), "0.44");
+  EXPECT_EQ(format_number(10.0), "10.0");
+  EXPECT_EQ(format_number(100000.0), "100000.0");
+  EXPECT_EQ(format_number(0.0), "0.0");
+  EXPECT_EQ(format_number(-7.0), "-7.0");
+  EXPECT_EQ(format_number(0.0001), "0.0001");
+  EXPECT_EQ(format_number(1.5e-5), "1.5e-05");
 }
 
 TEST(AgentSpec, LoadsTheExampleYamlFiles) {

@@ -263,6 +263,17 @@ TEST(PurePursuit, RejectsBadRacelines) {
   auto bad = straight_line();
   bad.v.resize(3);
   EXPECT_THROW_MSG((void)PurePursuit(pp_params(0.5, 1.0), bad), f1ope::ConfigError, "x, y, v of equal length");
+  PurePursuitParams no_points = pp_params(0.5, 1.0);
+  no_points.lookahead_points = 0;
+  EXPECT_THROW_MSG((void)PurePursuit(no_points, straight_line()), f1ope::ConfigError,
+                   "[f1ope.agents.E060] pure pursuit: lookahead_points = 0 must be >= 1");
+  Eigen::VectorXd x(3), y(2);
+  x << 0, 1, 2;
+  y << 0, 1;
+  EXPECT_THROW_MSG((void)RacelineIndex(x, y), f1ope::ConfigError, "[f1ope.agents.E060] RacelineIndex: need n >= 1 points");
+  Eigen::VectorXd y3(3);
+  y3 << 0, std::nan(""), 1;
+  EXPECT_THROW_MSG((void)RacelineIndex(x, y3), f1ope::ConfigError, "coordinates must be finite");
 }
 
 }  // namespace

@@ -371,6 +371,8 @@ TEST(StochasticAgent, ShapeAndConfigErrors) {
   EXPECT_THROW_MSG(agent->targets(obs, &t), f1ope::ShapeError, "prev_speed rows");
   EXPECT_THROW_MSG(make_agent(parse_agent_name("pure_pursuit2_0.6_1.0_raceline2_0.3_0.5")), f1ope::ConfigError,
                    "[f1ope.agents.E030] agent 'pure_pursuit2_0.6_1.0_raceline2_0.3_0.5': Pure Pursuit needs a raceline resolver");
+  EXPECT_THROW_MSG(FollowTheGapAgent(parse_agent_name("pure_pursuit2_0.6_1.0_raceline2_0.3_0.5")), f1ope::ConfigError,
+                   "[f1ope.agents.E030] FollowTheGapAgent: spec family is pure_pursuit");
   EXPECT_EQ(agent->name(), "StochasticContinousFTGAgent_0.5_2_0.7_0.03_0.1_5.0_0.3_0.5");
   const auto line = circle(2.0, 100);
   EXPECT_EQ(pp_agent(line)->name(), "pure_pursuit2_0.6_1.0_raceline2_0.3_0.5");

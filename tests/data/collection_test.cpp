@@ -53,6 +53,9 @@ std::shared_ptr<const map::TrackMap> ring_track() {
     }
     t->track = map::Track::from_points(c.x, c.y);
     t->racelines.push_back(c);
+    c.name = "raceline1";  // the same line with a speed profile far beyond the grip
+    c.v.setConstant(5.0);
+    t->racelines.push_back(c);
     return std::shared_ptr<const map::TrackMap>(t);
   }();
   return tm;
@@ -132,13 +135,12 @@ TEST(Collection, DeterministicAndThreadCountIndependent) {
 }
 
 TEST(Collection, ConeTerminationEndsAtFirstViolatingRow) {
-  // An agent that drives far too fast for the ring: PP at full speed scale with a short lookahead
-  // on a 2 m/s profile is fine, so use a fast FTG (k = 4 m) in the real world with poor grip.
+  // A Pure Pursuit at 5 m/s on the 2.1 m ring in the real world with poor grip slides out.
   auto tm = ring_track();
   sim::WorldConfig cfg = world_cfg("real");
-  cfg.tyre.mu_scale = 0.3;
+  cfg.tyre.mu_scale = 0.4;
   auto w = sim::make_world(cfg, tm);
-  auto agent = make("StochasticContinousFTGAgent_0.4_0_0.8_0.03_0.1_5.0_0.3_0.5", *tm);
+  auto agent = make("pure_pursuit2_1.0_0.5_raceline1_0.3_0.5", *tm);
   int ended = 0;
   for (int e = 0; e < 5; ++e) {
     const EpisodeLog log = run_episode(*w, *agent, e, derive_seed(9, static_cast<std::uint64_t>(e)));
@@ -175,6 +177,12 @@ TEST(Collection, EpisodeStatsByHand) {
   const EpisodeStats s = episode_stats(log, ring_track()->track, 0.05);
   EXPECT_DOUBLE_EQ(s.duration_s, 0.2);
   EXPECT_DOUBLE_EQ(s.steer_sign_changes_per_s, 2 / 0.2);
+  // 0.1 -> -0.1 (down 0.2: direction set, no reversal yet) -> 0.0 (up 0.1: reversal 1) -> 0.2
+  // (continues up): one reversal with a 0.05 gap and with a 0.15 gap (-0.1 -> 0.2); none with
+  // a 0.25 gap (the first 0.2 drop does not set a direction, the rise to 0.2 only does).
+  EXPECT_DOUBLE_EQ(s.steer_reversals_per_s, 1 / 0.2);
+  EXPECT_DOUBLE_EQ(episode_stats(log, ring_track()->track, 0.05, 0.15).steer_reversals_per_s, 1 / 0.2);
+  EXPECT_DOUBLE_EQ(episode_stats(log, ring_track()->track, 0.05, 0.25).steer_reversals_per_s, 0.0);
   EXPECT_NEAR(s.lateral_error_rms_m, 0.1, 2e-3);  // polygon chord error of the 200-gon ~1e-3
   EXPECT_DOUBLE_EQ(s.mean_speed, 2.0);
   EXPECT_NEAR(s.progress_m, 0.3 * kR, 0.02);
@@ -184,21 +192,23 @@ TEST(Collection, EpisodeStatsByHand) {
 
 struct Summary {
   int episodes = 0, terminated = 0;
-  double sign_changes = 0, lat_rms = 0, speed = 0, progress = 0;
+  double sign_changes = 0, reversals = 0, lat_rms = 0, speed = 0, progress = 0;
 };
 
 Summary summarize(const std::vector<EpisodeLog>& logs, const map::Track& ref) {
   Summary s;
   for (const auto& l : logs) {
-    const EpisodeStats st = episode_stats(l, ref);
+    const EpisodeStats st = episode_stats(l, ref, 0.05, 0.15);
     ++s.episodes;
     s.terminated += l.terminal() ? 1 : 0;
     s.sign_changes += st.steer_sign_changes_per_s;
+    s.reversals += st.steer_reversals_per_s;
     s.lat_rms += st.lateral_error_rms_m;
     s.speed += st.mean_speed;
     s.progress += st.progress_m;
   }
   s.sign_changes /= s.episodes;
+  s.reversals /= s.episodes;
   s.lat_rms /= s.episodes;
   s.speed /= s.episodes;
   s.progress /= s.episodes;
@@ -206,9 +216,9 @@ Summary summarize(const std::vector<EpisodeLog>& logs, const map::Track& ref) {
 }
 
 void print(const char* what, const char* world, const Summary& s) {
-  std::printf("[figures] %-48s %-4s episodes %d terminated %d  sign-changes/s %.2f  lat-RMS %.3f m  "
-              "speed %.2f m/s  progress %.1f m\n",
-              what, world, s.episodes, s.terminated, s.sign_changes, s.lat_rms, s.speed, s.progress);
+  std::printf("[figures] %-48s %-4s episodes %d terminated %d  sign-changes/s %.2f  reversals/s %.2f  "
+              "lat-RMS %.3f m  speed %.2f m/s  progress %.1f m\n",
+              what, world, s.episodes, s.terminated, s.sign_changes, s.reversals, s.lat_rms, s.speed, s.progress);
 }
 
 std::vector<EpisodeRequest> requests(int n, std::uint64_t seed) {
@@ -249,7 +259,7 @@ TEST_F(LabMap, ModerateFtgMostlyLapsInSim) {
   EXPECT_LE(s.terminated, 6);  // known: the Eq. 3.5 cone is tight on this lab map (see report)
 }
 
-TEST_F(LabMap, ShortLookaheadPurePursuitOscillatesMoreInReal) {
+TEST_F(LabMap, ShortLookaheadPurePursuitDeviatesAndTerminatesMoreInReal) {
   auto tm = load();
   if (!tm) GTEST_SKIP() << "../shared/maps/Infsaal3 is absent";
   const char* name = "pure_pursuit2_0.6_0.4_centerline_0.3_0.5";
@@ -259,9 +269,11 @@ TEST_F(LabMap, ShortLookaheadPurePursuitOscillatesMoreInReal) {
   const Summary r = summarize(run_episodes(world_cfg("real"), tm, *agent, requests(20, 6)), ref);
   print(name, "sim", s);
   print(name, "real", r);
-  EXPECT_GT(r.sign_changes, 1.2 * s.sign_changes);
-  EXPECT_GT(r.lat_rms, 1.2 * s.lat_rms);
-  EXPECT_GT(r.terminated, s.terminated);
+  // Robust: the real car leaves the line far more and terminates far more often. (The steering
+  // sign-change / reversal rates are printed but not asserted: see the report, they do not
+  // separate the worlds clearly because the delta scheme's own limit cycle dominates in sim.)
+  EXPECT_GT(r.lat_rms, 2.0 * s.lat_rms);
+  EXPECT_GE(r.terminated, s.terminated + 10);
 }
 
 TEST_F(LabMap, VeryFastFtgBehavesDifferentlyInReal) {

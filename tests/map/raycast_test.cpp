@@ -251,3 +251,22 @@ TEST(Raycast, BadInput) {
   auto e = std::make_shared<const OccupancyGrid>();
   EXPECT_THROW_MSG(BresenhamCaster(e, 1.0f), f1ope::ConfigError, "empty or inconsistent");
 }
+
+TEST(Raycast, SimdFanBitIdenticalToScalarMarch) {
+  // With theta = 0 and origin yaw = 0 the fan's direction is exactly (cos a, sin a) as cast()
+  // computes it, so the 16-lane kernel must reproduce the scalar march bit for bit.
+  F1OPE_REQUIRE_SHARED(yaml, "maps/Infsaal3/Infsaal3_map.yaml");
+  const Casters c = make(load_occupancy_grid(yaml), 30.0f);
+  f1ope::Rng rng(5);
+  std::vector<float> ang(100), ca(100), sa(100), out(100);
+  for (int i = 0; i < 50; ++i) {
+    const float x = static_cast<float>(rng.uniform(0.5, 11.0)), y = static_cast<float>(rng.uniform(0.5, 8.0));
+    for (size_t k = 0; k < 100; ++k) {
+      ang[k] = static_cast<float>(rng.uniform(-kPi, kPi));
+      ca[k] = static_cast<float>(std::cos(static_cast<double>(ang[k])));
+      sa[k] = static_cast<float>(std::sin(static_cast<double>(ang[k])));
+    }
+    c.march->cast_fan(x, y, 0.0f, ca.data(), sa.data(), 100, out.data());
+    for (size_t k = 0; k < 100; ++k) ASSERT_EQ(c.march->cast(x, y, ang[k]), out[k]) << i << "," << k;
+  }
+}

@@ -37,12 +37,15 @@ DistanceField naive_distance_field(const OccupancyGrid& g) {
   d.geometry = g.geometry;
   const int w = g.geometry.width, h = g.geometry.height;
   std::vector<std::pair<int, int>> blocked;
+  // The nearest blocked cell of a free cell is always a blocked cell with a free 4-neighbour.
   for (int r = 0; r < h; ++r)
     for (int c = 0; c < w; ++c)
-      if (g.blocked(c, r)) blocked.emplace_back(c, r);
+      if (g.blocked(c, r) && (!g.blocked(c + 1, r) || !g.blocked(c - 1, r) || !g.blocked(c, r + 1) || !g.blocked(c, r - 1)))
+        blocked.emplace_back(c, r);
   d.dist_m.assign(static_cast<size_t>(w) * h, 0.0f);
   for (int r = 0; r < h; ++r)
     for (int c = 0; c < w; ++c) {
+      if (g.blocked(c, r)) continue;
       double best = 1e18;
       for (auto [bc, br] : blocked) best = std::min(best, double((bc - c) * (bc - c) + (br - r) * (br - r)));
       d.dist_m[static_cast<size_t>(r * w + c)] = static_cast<float>(std::sqrt(best) * g.geometry.resolution);
@@ -113,11 +116,12 @@ TEST(Track, ProgressAndLateralByHand) {
 
 TEST(Track, ProgressAcrossStartFinishSeam) {
   const Track t = rectangle();
-  // Closing segment 3 runs from (0, 2) to (0, 0); the seam is at the origin.
-  const double before = t.progress(0.1, 0.01);  // on segment 3, 0.01 m before the seam
-  const double after = t.progress(0.01, 0.1);   // on segment 0, 0.01 m after
-  EXPECT_NEAR(before, (12.0 - 0.01) / 12.0, 1e-12);
-  EXPECT_NEAR(after, 0.01 / 12.0, 1e-12);
+  // Closing segment 3 runs from (0, 2) down to (0, 0); the seam is at the origin.
+  const double before = t.progress(0.01, 0.1);  // foot (0, 0.1) on segment 3: s = 10 + 1.9
+  const double after = t.progress(0.1, 0.01);   // foot (0.1, 0) on segment 0: s = 0.1
+  EXPECT_NEAR(before, 11.9 / 12.0, 1e-12);
+  EXPECT_NEAR(after, 0.1 / 12.0, 1e-12);
+  EXPECT_NEAR(t.project(0.01, 0.1).lateral_m, 0.01, 1e-12);  // driving -y: +x is left
   EXPECT_LT(before, 1.0);
   EXPECT_GE(after, 0.0);
   // Exactly at the seam: progress 0, never 1.
@@ -126,7 +130,7 @@ TEST(Track, ProgressAcrossStartFinishSeam) {
   // Unwrapped difference across the seam is the small forward step.
   double d = after - before;
   if (d < -0.5) d += 1.0;
-  EXPECT_NEAR(d * 12.0, 0.02, 1e-9);
+  EXPECT_NEAR(d * 12.0, 0.2, 1e-9);
 }
 
 TEST(Track, WindowedProjectionFollowsHint) {

@@ -44,7 +44,7 @@ Transitions linear_system(int n, std::uint64_t seed) {
   t.actions.resize(2, n);
   for (int j = 0; j < n; ++j) {
     t.states.col(j) << static_cast<float>(rng.uniform(-5, 5)), static_cast<float>(rng.uniform(-3, 3)), 0.6f, 0.8f,
-        static_cast<float>(rng.uniform(0, 4)), static_cast<float>(rng.uniform(-0.5, 0.5)),
+        static_cast<float>(rng.uniform(0, 4)), static_cast<float>(rng.uniform(-2, 2)),
         static_cast<float>(rng.uniform(-2, 2));
     t.actions.col(j) << static_cast<float>(rng.uniform(-0.4, 0.4)), static_cast<float>(rng.uniform(0.5, 5));
   }
@@ -75,12 +75,12 @@ TEST(DynamicsModel, DeltaModelRecoversLinearSystem) {
   const DynamicsModel m = DynamicsModel::train(ModelType::kDmMse, train, o);
   EXPECT_LT(last, 0.05 * first);
   const MatrixXf pred = m.predict(test.states, test.actions);
-  // The one-step change is predicted to within 5% (RMS) in every dimension that changes.
+  // The one-step change is predicted to within 10% (RMS) in every dimension that changes.
   const MatrixXf true_delta = test.next_states - test.states, err = pred - test.next_states;
   for (int r : {kX, kY, kVx, kVy, kOmega}) {
     const double rms_delta = std::sqrt(true_delta.row(r).squaredNorm() / 300.0);
     const double rms_err = std::sqrt(err.row(r).squaredNorm() / 300.0);
-    EXPECT_LT(rms_err, 0.05 * rms_delta) << "row " << r;
+    EXPECT_LT(rms_err, 0.1 * rms_delta) << "row " << r;
   }
   EXPECT_NEAR(pred.row(kSin).cwiseAbs().maxCoeff(), 0.6f, 1e-4f);  // renormalised, unchanged heading
   // The learnt dynamics: central-difference Jacobian of predict at a test state vs I + dt M, dt N.

@@ -14,7 +14,13 @@
 
 #include "f1ope/core/error.hpp"
 #include "f1ope/core/math.hpp"
+#include "f1ope/map/distance_field.hpp"
+#include "f1ope/map/lidar.hpp"
+#include "f1ope/map/map_io.hpp"
 #include "support/test_util.hpp"
+
+#include <fstream>
+#include <sstream>
 
 namespace f1ope::sim {
 namespace {
@@ -228,7 +234,7 @@ TEST_F(MclTest, WrongScanAndParticleShapesAreRejected) {
                    "[f1ope.sim.E504] MonteCarloLocalizer: scan has 100 ranges, expected 1081");
   PosesX p = PosesX::Zero(5, 3);
   EXPECT_THROW_MSG(mcl.set_particles(p), ShapeError,
-                   "[f1ope.sim.E505] MonteCarloLocalizer::set_particles: expected 96 rows");
+                   "[f1ope.sim.E505] MonteCarloLocalizer::set_particles: expected 64 rows");
   Eigen::VectorXd out(4);
   Eigen::VectorXf scan = Eigen::VectorXf::Constant(1081, 5.0f);
   EXPECT_THROW_MSG(mcl.log_likelihoods(p, scan, out), ShapeError, "[f1ope.sim.E504]");
@@ -550,8 +556,9 @@ TEST_F(MclTest, BitIdenticalForTheSameSeedAndAnyThreadCount) {
     }
     return mcl;
   };
+  const int threads_before = omp_get_max_threads();
   const auto a = run(1), b = run(2), c = run(1);
-  omp_set_num_threads(omp_get_num_procs());
+  omp_set_num_threads(threads_before);
   ASSERT_EQ(a.particles().rows(), b.particles().rows());
   EXPECT_TRUE((a.particles().array() == b.particles().array()).all());
   EXPECT_TRUE((a.weights().array() == b.weights().array()).all());
@@ -580,6 +587,74 @@ TEST_F(MclTest, ErrorGrowsWithSpeedAndOdometrySlip) {
   EXPECT_GT(rms[1], 1.3 * rms[0]) << "slow " << rms[0] << " medium " << rms[1];
   EXPECT_GT(rms[2], 2.0 * rms[1]) << "medium " << rms[1] << " fast " << rms[2];
   EXPECT_GT(mx[2], 2.0 * mx[0]) << "slow max " << mx[0] << " fast max " << mx[2];
+}
+
+// The lab map with the lidar model the worlds use (map::Lidar, 1080 beams over 4.7 rad, 2 cm
+// noise): a lap along the centreline at ~2 m/s with noisy odometry stays tracked.
+TEST_F(MclTest, TracksALapOfTheLabMapWithTheWorldsLidar) {
+  F1OPE_REQUIRE_SHARED(yaml, "maps/Infsaal3/Infsaal3_map.yaml");
+  F1OPE_REQUIRE_SHARED(csv, "maps/Infsaal3/Infsaal3_centerline.csv");
+  auto grid = std::make_shared<const map::OccupancyGrid>(map::load_occupancy_grid(yaml));
+  auto field = std::make_shared<const map::DistanceField>(map::compute_distance_field(*grid));
+  map::LidarConfig lc;
+  lc.num_beams = 1080;
+  lc.angle_min_rad = -2.35;
+  lc.angle_increment_rad = 4.7 / 1079.0;
+  lc.max_range_m = 30.0;
+  lc.range_noise_std_m = 0.02;
+  const map::Lidar lidar(lc, grid, field);
+  // One scan per call: a parallel region per scan only costs time on a shared machine.
+  const int threads_before = omp_get_max_threads();
+  omp_set_num_threads(1);
+  std::ifstream in(csv);
+  std::vector<double> xs, ys;
+  std::string line;
+  while (std::getline(in, line)) {
+    std::stringstream ss(line);
+    double x, y;
+    char c;
+    if (ss >> x >> c >> y) xs.push_back(x), ys.push_back(y);
+  }
+  ASSERT_GT(xs.size(), 100u);
+  // Resample the centreline every ~6 cm (2 m/s at 35 Hz).
+  std::vector<Pose2> path;
+  double acc = 0.0;
+  for (size_t i = 1; i + 1 < xs.size(); ++i) {
+    acc += std::hypot(xs[i] - xs[i - 1], ys[i] - ys[i - 1]);
+    if (acc < 0.057) continue;
+    acc = 0.0;
+    path.push_back(Pose2{xs[i], ys[i], wrap_to_2pi(std::atan2(ys[i + 1] - ys[i - 1], xs[i + 1] - xs[i - 1]))});
+  }
+  MonteCarloLocalizer mcl(MclConfig{}, grid, field, lc);
+  Rng rng(404);
+  mcl.reset(path[0], rng);
+  PosesX pose(1, 3);
+  RangesXf scan(1, lc.num_beams);
+  Pose2 odom{0, 0, 0};
+  double sse = 0.0, mx = 0.0;
+  for (size_t k = 1; k < path.size(); ++k) {
+    const Pose2 &a = path[k - 1], &b = path[k];
+    // Odometry sees the car-frame increment with 3 % scale and 5 % yaw-rate noise.
+    const double c = std::cos(a.theta), sn = std::sin(a.theta);
+    const double fx = c * (b.x - a.x) + sn * (b.y - a.y), fy = -sn * (b.x - a.x) + c * (b.y - a.y);
+    const double sc = 1.0 + 0.03 * rng.normal(), dth = wrap_to_pi(b.theta - a.theta) * (1.0 + 0.05 * rng.normal());
+    const Pose2 o = odom;
+    odom.x += sc * (fx * std::cos(o.theta) - fy * std::sin(o.theta));
+    odom.y += sc * (fx * std::sin(o.theta) + fy * std::cos(o.theta));
+    odom.theta += dth;
+    mcl.predict(o, odom, rng);
+    pose.row(0) << b.x, b.y, b.theta;
+    lidar.scan_noisy(pose, derive_seed(404, k), scan);
+    (void)mcl.update(scan.row(0).transpose(), rng);
+    const double e = pos_err(mcl.estimate(), b);
+    sse += e * e;
+    mx = std::max(mx, e);
+  }
+  omp_set_num_threads(threads_before);
+  const double rms = std::sqrt(sse / static_cast<double>(path.size() - 1));
+  RecordProperty("lab_rms_m", std::to_string(rms));
+  EXPECT_LT(rms, 0.08) << "rms " << rms << " max " << mx << " over " << path.size() << " scans";
+  EXPECT_LT(mx, 0.30) << "rms " << rms << " max " << mx;
 }
 
 }  // namespace

@@ -66,13 +66,17 @@ std::vector<EpisodeLog> run_episodes(const sim::WorldConfig& cfg, std::shared_pt
 struct EpisodeStats {
   double duration_s = 0.0;              ///< length / 20 Hz
   double steer_sign_changes_per_s = 0;  ///< sign changes of the absolute steering command per second
+  /// Steering reversal rate (driver-behaviour metric, e.g. McDonald & Hoffman 1980): reversals of
+  /// the steering command's direction by at least `reversal_gap_rad` (0.05 rad), per second.
+  double steer_reversals_per_s = 0;
   double lateral_error_rms_m = 0.0;     ///< RMS signed offset of the TRUE pose from `reference`
   double mean_speed = 0.0;              ///< [m/s] mean absolute speed command
   double progress_m = 0.0;              ///< [m] arc length travelled along `reference` (true pose, unwrapped)
 };
 /// Diagnostics of a log against a reference line (the raceline a PP follows, or the centerline).
 /// agent_period_s is the step period (0.05 s).
-EpisodeStats episode_stats(const EpisodeLog& log, const map::Track& reference, double agent_period_s = 0.05);
+EpisodeStats episode_stats(const EpisodeLog& log, const map::Track& reference, double agent_period_s = 0.05,
+                           double reversal_gap_rad = 0.05);
 
 /// CSV of a log: one row per step, header
 /// t,x,y,theta,vx,vy,omega,prev_steer,prev_speed,d_steer,d_speed,steer,speed,logp_steer,logp_speed,

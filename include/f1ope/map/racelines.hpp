@@ -24,7 +24,7 @@ struct RacelineOptions {
   double spacing_m = 0.05;      ///< [m] point spacing of generated lines
   double safety_margin_m = 0.25;///< [m] min distance of a generated line to any wall (car half-width 0.155 m + margin)
   double max_offset_m = 1.5;    ///< [m] max lateral offset of a generated line from the centerline (open halls)
-  int min_curvature_iterations = 3000;  ///< Gauss-Seidel sweeps per level of the optimised lines
+  int qp_max_iterations = 5000;  ///< active-set iterations per level of the optimised lines (QP)
 
   /// False with a message naming the field if a value is invalid.
   [[nodiscard]] bool validate(std::string* error) const;

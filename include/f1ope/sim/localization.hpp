@@ -20,9 +20,10 @@
 // particle, normalisation serial), so results are bit-identical for any thread count.
 //
 // Budget: the real world updates at the lidar rate (~35 Hz) in every episode. The defaults
-// (96 particles x 18 beams = 1728 casts) cost about 30-60 us per update on one core; see
-// bench/localization_benchmark.cpp. The car's own configuration (4000 particles x 60 beams) is
-// available by setting the fields, but far too slow for dataset generation.
+// (64 particles x 16 beams = 1024 casts, ~37 ns per cast with the ray marcher's fan on the lab
+// map) cost ~50-60 us per predict+update on one core; see bench/localization_benchmark.cpp. The
+// car's own configuration (4000 particles x 60 beams) is available by setting the fields, but
+// is ~500x slower.
 #pragma once
 
 #include <Eigen/Core>
@@ -40,11 +41,15 @@
 namespace f1ope::sim {
 
 /// Parameters of the particle filter. Defaults: the car's beam-model constants (mit-racecar
-/// particle_filter: z_hit 0.75, z_short 0.01, z_max 0.07, z_rand 0.12, sigma_hit 8 px = 0.4 m on
-/// a 0.05 m map, squash 2.2, max range 10 m) with a particle/beam budget reduced for speed.
+/// particle_filter: z_hit 0.75, z_short 0.01, z_max 0.07, z_rand 0.12, squash 2.2, max range
+/// 10 m) with a particle/beam budget reduced for speed (car: 4000 particles, every 18th beam ~ 60
+/// beams). With 64 particles x 16 beams the car's sigma_hit (8 px = 0.4 m on its 0.05 m map) is
+/// too flat to pin the pose (static error ~6 cm); sigma_hit 0.1 m gives ~2-3 cm, see the tests.
 struct MclConfig {
-  int num_particles = 96;         ///< N, >= 1.
-  int num_beams_used = 18;        ///< beams of the full scan used per update, evenly spread, >= 1.
+  int num_particles = 64;         ///< N, >= 1.
+  /// Beams of the full scan used per update, evenly spread by index, >= 1. Multiples of 16 use
+  /// the ray marcher's 16-lane fan fully (18 beams cost as much as 32).
+  int num_beams_used = 16;
   double range_max_m = 10.0;      ///< [m] readings >= this (or non-finite / <= 0) count as "max".
   double lidar_offset_x_m = 0.0;  ///< [m] lidar position ahead of the pose reference point.
   /// Caster for the expected ranges: ray marching on the distance field (range_libc "RM", the
@@ -57,7 +62,7 @@ struct MclConfig {
   double z_short = 0.01;
   double z_max = 0.07;
   double z_rand = 0.12;
-  double sigma_hit_m = 0.4;       ///< [m] std of the hit Gaussian around the cast range.
+  double sigma_hit_m = 0.1;       ///< [m] std of the hit Gaussian around the cast range.
   double lambda_short = 0.25;     ///< [1/m] rate of the exponential "short" component.
   double squash_factor = 2.2;     ///< scan likelihood raised to 1/squash_factor, >= 1.
 

@@ -56,7 +56,7 @@ struct SensorConfig {
   double imu_hz = 100.0;           ///< IMU rate [Hz]
   double odom_hz = 50.0;           ///< wheel-odometry (VESC) rate [Hz]
   double dropout_max_prob = 0.003; ///< per beam: returns max range (no echo)
-  double dropout_zero_prob = 0.002;///< per beam: returns 0 (invalid echo)
+  double dropout_zero_prob = 1e-5; ///< per beam: returns 0 (invalid echo); a 0 in the cone stops the car
   double gyro_std = 0.02;          ///< [rad/s] white gyro noise
   double gyro_bias_std = 0.01;     ///< [rad/s] constant per-episode gyro bias ~ N(0, std)
   double odom_speed_std = 0.02;    ///< [m/s] white wheel-speed noise

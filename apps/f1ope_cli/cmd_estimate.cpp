@@ -1,0 +1,341 @@
+// `f1ope_cli estimate`: off-policy estimates of evaluation agents from the training dataset.
+//
+// Structure (extensible): every estimator family registers named methods in method_registry()
+// (name -> function of an EstimateContext returning an AgentOutput). This file registers the IS
+// family (is, pdis, wis, phwis, hphwis, pdwis-c, pdwis-mean, pdwis-zero, tpdwis); model-based,
+// FQE and DR methods add their names the same way (add_method(...)) from their own code and reuse
+// the start grouping (ope/start_groups.hpp) built once per target in the context.
+//
+// Per target agent (§4.3.6): target log-probs = the target's exact truncated-normal log density of
+// every logged training (observation, delta action); start groups = training trajectories starting
+// within --radius of each of the target's evaluation starts; estimate = mean over eval starts;
+// bootstrap CI by resampling trajectories within groups (--bootstrap B --seed S).
+#include <cmath>
+#include <fstream>
+#include <functional>
+#include <iomanip>
+#include <iostream>
+#include <map>
+#include <memory>
+#include <optional>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "cli_common.hpp"
+#include "command_registry.hpp"
+#include "f1ope/agents/agent_spec.hpp"
+#include "f1ope/agents/stochastic_agent.hpp"
+#include "f1ope/core/atomic_file.hpp"
+#include "f1ope/core/error.hpp"
+#include "f1ope/data/dataset.hpp"
+#include "f1ope/data/hdf5_io.hpp"
+#include "f1ope/eval/metrics.hpp"
+#include "f1ope/map/track_map.hpp"
+#include "f1ope/ope/is/estimators.hpp"
+#include "f1ope/ope/is/evaluation.hpp"
+#include "f1ope/ope/start_groups.hpp"
+#include "f1ope/ope/trajectory_batch.hpp"
+
+namespace {
+
+using namespace f1ope;
+namespace fs = std::filesystem;
+
+struct EstimateArgs {
+  std::string method, data, eval, reward, variant = "equations", logprob_clip, out, diagnostics, dump_weights, map;
+  std::vector<std::string> targets;
+  bool all_eval = false;
+  double gamma = data::kDefaultGamma;
+  int bootstrap = 0;
+  std::uint64_t seed = 0;
+  double level = 0.95;
+  double radius = 1.0;
+  int min_group = 5;
+  std::string group_fallback = "error";
+  int t_start = 15;
+};
+
+/// Everything a method needs for one target agent.
+struct EstimateContext {
+  const EstimateArgs& args;
+  const data::Dataset& train;
+  const data::Dataset& eval;
+  std::string target;
+  const agents::StochasticAgent& agent;
+  data::Reward reward;
+  std::vector<ope::RowSet> groups;  ///< per eval start of the target: training trajectory numbers
+  Eigen::MatrixXd target_log_prob;  ///< N_train x 2 per-dim log pi_target(a_t | s_t) on the training rows
+};
+
+/// What a method returns per agent.
+struct AgentOutput {
+  eval::AgentEstimateEntry entry;
+  std::string diagnostics_csv;  ///< rows for --diagnostics (may be empty)
+  std::string weights_csv;      ///< rows for --dump-weights (may be empty)
+};
+
+using MethodFn = std::function<AgentOutput(EstimateContext&)>;
+
+std::map<std::string, MethodFn>& method_registry() {
+  static std::map<std::string, MethodFn> registry;
+  return registry;
+}
+void add_method(const std::string& name, MethodFn fn) { method_registry()[name] = std::move(fn); }
+
+std::string fmt(double v) {
+  std::ostringstream os;
+  os << std::setprecision(17) << v;
+  return os.str();
+}
+
+ope::TrajectoryBatch build_batch(const EstimateContext& ctx) {
+  std::optional<ope::LogProbClip> clip;
+  if (!ctx.args.logprob_clip.empty()) {
+    const auto v = cli::parse_doubles(ctx.args.logprob_clip, "--logprob-clip", 2);
+    clip = ope::LogProbClip{v[0], v[1]};
+  }
+  Eigen::VectorXi lengths(ctx.train.num_trajectories());
+  for (Eigen::Index i = 0; i < lengths.size(); ++i)
+    lengths(i) = static_cast<int>(ctx.train.trajectories[static_cast<std::size_t>(i)].length);
+  return ope::build_trajectory_batch(ctx.target_log_prob, ctx.train.log_probs, ctx.train.rewards[ctx.reward], lengths,
+                                     ctx.args.gamma, clip);
+}
+
+AgentOutput run_is(ope::is::Method m, EstimateContext& ctx) {
+  namespace is = ope::is;
+  const ope::TrajectoryBatch batch = build_batch(ctx);
+  is::Options opt;
+  opt.variant = is::parse_variant(ctx.args.variant);
+  opt.mean_t_start = ctx.args.t_start;
+  std::optional<ope::BootstrapOptions> boot;
+  if (ctx.args.bootstrap > 0) boot = ope::BootstrapOptions{ctx.args.bootstrap, ctx.args.seed, ctx.args.level};
+  const is::AgentEstimate a = is::estimate_agent(m, batch, ctx.groups, opt, boot);
+
+  AgentOutput out;
+  eval::AgentEstimateEntry& e = out.entry;
+  e.agent = ctx.target;
+  e.mean = a.value;
+  e.n_starts = a.n_starts;
+  e.n_excluded = a.n_excluded;
+  e.status = is::to_string(a.status);
+  if (a.status == is::Status::kOverflow) {
+    e.mean = std::numeric_limits<double>::infinity();
+    double best = -std::numeric_limits<double>::infinity();
+    for (const auto& r : a.per_start) best = std::max(best, r.log_abs_value);
+    e.log_abs_value = best;
+  }
+  if (a.bootstrap) {
+    e.std = a.bootstrap->std;
+    e.ci_low = a.bootstrap->ci_low;
+    e.ci_high = a.bootstrap->ci_high;
+  }
+  if (!ctx.args.diagnostics.empty()) {
+    std::ostringstream os;
+    std::map<ope::RowSet, is::StepDiagnostics> cache;
+    for (std::size_t s = 0; s < ctx.groups.size(); ++s) {
+      auto it = cache.find(ctx.groups[s]);
+      if (it == cache.end())
+        it = cache.emplace(ctx.groups[s], is::step_diagnostics(batch.subset(ctx.groups[s]), opt.variant)).first;
+      const is::StepDiagnostics& d = it->second;
+      for (Eigen::Index t = 0; t < d.n_alive.size(); ++t)
+        os << ctx.target << ',' << s << ',' << ctx.groups[s].size() << ',' << t << ',' << d.n_alive(t) << ','
+           << fmt(d.ess_alive(t)) << ',' << fmt(d.ess_constant(t)) << ',' << fmt(d.alive_mass(t)) << ','
+           << fmt(d.hazard(t)) << ',' << fmt(d.survival(t)) << '\n';
+    }
+    out.diagnostics_csv = os.str();
+  }
+  if (!ctx.args.dump_weights.empty()) {
+    std::ostringstream os;
+    const Eigen::MatrixXd c = is::cumulative_log_ratio(batch);
+    for (Eigen::Index i = 0; i < batch.size(); ++i) {
+      const auto& info = ctx.train.trajectories[static_cast<std::size_t>(i)];
+      os << ctx.target << ',' << i << ',' << ctx.train.agents[static_cast<std::size_t>(info.agent_id)].name << ','
+         << batch.termination_index(i);
+      for (Eigen::Index t = 0; t < batch.horizon(); ++t) {
+        os << ',';
+        if (t <= batch.termination_index(i)) os << fmt(c(i, t));
+      }
+      os << '\n';
+    }
+    out.weights_csv = os.str();
+  }
+  return out;
+}
+
+void register_is_methods() {
+  for (ope::is::Method m : ope::is::all_methods())
+    add_method(ope::is::to_string(m), [m](EstimateContext& ctx) { return run_is(m, ctx); });
+}
+
+Eigen::MatrixXd trajectory_starts(const data::Dataset& ds, const std::vector<Eigen::Index>& trajectories) {
+  Eigen::MatrixXd s(static_cast<Eigen::Index>(trajectories.size()), 2);
+  for (std::size_t k = 0; k < trajectories.size(); ++k) {
+    const Eigen::Index r = ds.trajectories[static_cast<std::size_t>(trajectories[k])].start;
+    s(static_cast<Eigen::Index>(k), 0) = ds.obs.x(r);
+    s(static_cast<Eigen::Index>(k), 1) = ds.obs.y(r);
+  }
+  return s;
+}
+
+void run_estimate(const EstimateArgs& a) {
+  auto& reg = method_registry();
+  const auto mit = reg.find(a.method);
+  if (mit == reg.end()) {
+    std::string names;
+    for (const auto& [k, v] : reg) names += (names.empty() ? "" : "|") + k;
+    F1OPE_THROW(ConfigError, "cli.E501", "--method '", a.method, "': unknown (valid: ", names, ")");
+  }
+  if (a.targets.empty() == !a.all_eval)
+    F1OPE_THROW(ConfigError, "cli.E502", "estimate: pass either --target NAME (repeatable) or --all-eval");
+  (void)ope::is::parse_variant(a.variant);  // validate early
+  const data::Reward reward = data::parse_reward(a.reward);
+  ope::StartGroupOptions gopt;
+  gopt.radius = a.radius;
+  gopt.min_size = a.min_group;
+  if (a.group_fallback == "error")
+    gopt.fallback = ope::GroupFallback::kError;
+  else if (a.group_fallback == "nearest")
+    gopt.fallback = ope::GroupFallback::kNearest;
+  else
+    F1OPE_THROW(ConfigError, "cli.E503", "--group-fallback '", a.group_fallback, "': must be error|nearest");
+
+  const data::Dataset train = data::read_dataset(a.data);
+  const data::Dataset eval = data::read_dataset(a.eval);
+  std::vector<std::string> targets = a.targets;
+  if (a.all_eval) {
+    targets = eval.agent_names(data::AgentRole::kEval);
+    if (targets.empty())
+      F1OPE_THROW(ConfigError, "cli.E504", "--all-eval: ", a.eval, " has no agent with role 'eval'");
+  }
+  // Training starts, once.
+  std::vector<Eigen::Index> all_train(static_cast<std::size_t>(train.num_trajectories()));
+  for (std::size_t i = 0; i < all_train.size(); ++i) all_train[i] = static_cast<Eigen::Index>(i);
+  const Eigen::MatrixXd train_starts = trajectory_starts(train, all_train);
+
+  std::shared_ptr<const map::TrackMap> track;  // loaded on the first Pure Pursuit target
+  const agents::RacelineResolver resolver = [&](const std::string& name) -> const map::Raceline& {
+    if (!track) {
+      const std::string path = !a.map.empty() ? a.map : eval.meta.map_path;
+      if (path.empty())
+        F1OPE_THROW(ConfigError, "cli.E505", "estimate: a Pure Pursuit target needs its raceline: pass --map");
+      track = std::make_shared<const map::TrackMap>(map::load_track_map(path));
+    }
+    return track->raceline(name);
+  };
+
+  std::cout << "estimate: method " << a.method << " (variant " << a.variant << "), reward " << a.reward << ", gamma "
+            << a.gamma << ", " << train.num_trajectories() << " training trajectories, " << targets.size()
+            << " target agent(s)";
+  if (a.bootstrap > 0) std::cout << ", bootstrap " << a.bootstrap << " (seed " << a.seed << ")";
+  std::cout << "\n";
+
+  eval::EstimatesFile file;
+  file.method = a.method;
+  file.variant = a.variant;
+  file.reward = a.reward;
+  file.gamma = a.gamma;
+  if (a.bootstrap > 0) {
+    file.bootstrap_resamples = a.bootstrap;
+    file.bootstrap_seed = a.seed;
+    file.bootstrap_level = a.level;
+  }
+  std::string diag_csv = "agent,start,group_size,t,n_alive,ess_alive,ess_constant,alive_mass,hazard,survival\n";
+  std::string weights_csv = "agent,trajectory,behaviour_agent,termination_index";
+  Eigen::Index max_len = 0;
+  for (const auto& t : train.trajectories) max_len = std::max(max_len, t.length);
+  for (Eigen::Index t = 0; t < max_len; ++t) weights_csv += ",c" + std::to_string(t);
+  weights_csv += "\n";
+
+  for (const std::string& name : targets) {
+    if (eval.agent_index(name) < 0)
+      F1OPE_THROW(ConfigError, "cli.E506", "--target '", name, "': not an agent of ", a.eval);
+    const std::vector<Eigen::Index> eval_traj = eval.agent_trajectories(name);
+    if (eval_traj.empty())
+      F1OPE_THROW(EstimationError, "cli.E507", "--target '", name, "': no evaluation trajectories in ", a.eval);
+    const agents::AgentSpec spec = agents::resolve_agent_spec(name);
+    const std::unique_ptr<agents::StochasticAgent> agent = agents::make_agent(spec, resolver);
+    EstimateContext ctx{a, train, eval, name, *agent, reward, {}, {}};
+    try {
+      ctx.groups = ope::group_by_start(train_starts, trajectory_starts(eval, eval_traj), gopt);
+    } catch (const EstimationError& e) {
+      F1OPE_THROW(EstimationError, "cli.E508", "target '", name, "': ", e.what());
+    }
+    agents::LogProbsX lp;
+    agent->log_prob(train.obs, train.actions, &lp);
+    ctx.target_log_prob = lp;
+    if (ctx.target_log_prob.hasNaN())
+      F1OPE_THROW(EstimationError, "cli.E509", "target '", name, "': NaN target log-prob on the training data of ",
+                  a.data);
+    AgentOutput o = mit->second(ctx);
+    diag_csv += o.diagnostics_csv;
+    weights_csv += o.weights_csv;
+    const auto& e = o.entry;
+    std::cout << "  " << std::left << std::setw(62) << name << std::right << std::setw(14) << std::setprecision(6)
+              << e.mean;
+    if (e.ci_low) std::cout << "  [" << *e.ci_low << ", " << *e.ci_high << "]";
+    std::cout << "  (" << e.n_starts << " starts";
+    if (e.n_excluded) std::cout << ", " << e.n_excluded << " excluded";
+    if (e.status != "ok") std::cout << ", " << e.status;
+    std::cout << ")\n";
+    file.agents.push_back(o.entry);
+  }
+
+  if (!a.out.empty()) {
+    if (fs::path(a.out).extension() == ".csv") {
+      std::ostringstream os;
+      os << "agent,mean,std,ci_low,ci_high,n_starts,n_excluded,status\n";
+      for (const auto& e : file.agents)
+        os << e.agent << ',' << (std::isfinite(e.mean) ? fmt(e.mean) : std::string()) << ',' << fmt(e.std) << ','
+           << (e.ci_low ? fmt(*e.ci_low) : std::string()) << ',' << (e.ci_high ? fmt(*e.ci_high) : std::string())
+           << ',' << e.n_starts << ',' << e.n_excluded << ',' << e.status << '\n';
+      write_file_atomically(a.out, os.str());
+    } else {
+      eval::write_estimates(a.out, file);
+    }
+    std::cout << "wrote " << a.out << "\n";
+  }
+  if (!a.diagnostics.empty()) {
+    write_file_atomically(a.diagnostics, diag_csv);
+    std::cout << "wrote " << a.diagnostics << "\n";
+  }
+  if (!a.dump_weights.empty()) {
+    write_file_atomically(a.dump_weights, weights_csv);
+    std::cout << "wrote " << a.dump_weights << "\n";
+  }
+}
+
+F1OPE_REGISTER_COMMANDS(50, [](CLI::App& root) {
+  register_is_methods();
+  auto args = std::make_shared<EstimateArgs>();
+  std::string names;
+  for (const auto& [k, v] : method_registry()) names += (names.empty() ? "" : "|") + k;
+  auto* c = root.add_subcommand("estimate", "Off-policy estimates of evaluation agents from training data (§4)");
+  c->add_option("--method", args->method, "estimator: " + names)->required();
+  c->add_option("--data", args->data, "training (behaviour) dataset, train.h5")->required()->check(CLI::ExistingFile);
+  c->add_option("--eval", args->eval, "evaluation dataset, eval.h5 (target agents and their start states)")
+      ->required()
+      ->check(CLI::ExistingFile);
+  c->add_option("--target", args->targets, "target agent name (repeatable)");
+  c->add_flag("--all-eval", args->all_eval, "every agent with role eval in --eval");
+  c->add_option("--reward", args->reward, "progress|checkpoint|lifetime|min_action")->required();
+  c->add_option("--gamma", args->gamma, "discount")->capture_default_str();
+  c->add_option("--variant", args->variant, "equations|thesis-code (TPDWIS survival, PHWIS/HPHWIS; DECISIONS.md)")
+      ->capture_default_str();
+  c->add_option("--logprob-clip", args->logprob_clip, "per-dim log-prob clip 'lo,hi' before summing (thesis code: -7,2)");
+  c->add_option("--t-start", args->t_start, "PDWIS (Mean) t_start")->capture_default_str();
+  c->add_option("--radius", args->radius, "r_start [m] of the start grouping (§4.3.6)")->capture_default_str();
+  c->add_option("--min-group", args->min_group, "minimum trajectories per start group")->capture_default_str();
+  c->add_option("--group-fallback", args->group_fallback, "error|nearest (nearest: the --min-group nearest starts)")
+      ->capture_default_str();
+  c->add_option("--bootstrap", args->bootstrap, "bootstrap resamples for the CI (0 = none)")->capture_default_str();
+  c->add_option("--seed", args->seed, "bootstrap seed")->capture_default_str();
+  c->add_option("--level", args->level, "CI level")->capture_default_str();
+  c->add_option("--map", args->map, "map YAML (racelines of Pure Pursuit targets; default: the dataset's map path)");
+  c->add_option("--out", args->out, "estimates file: .json (f1ope.estimates.v1) or .csv");
+  c->add_option("--diagnostics", args->diagnostics, "per-step ESS / alive mass / hazard / survival CSV");
+  c->add_option("--dump-weights", args->dump_weights, "cumulative log-ratio per training trajectory and step CSV");
+  c->callback([args] { run_estimate(*args); });
+});
+
+}  // namespace

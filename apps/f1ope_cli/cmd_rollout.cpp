@@ -1,0 +1,88 @@
+// `f1ope_cli rollout`: one §3.3 collection episode of an agent in a world, written as CSV (and
+// optionally drawn on the map).
+#include <cstdio>
+#include <iostream>
+#include <memory>
+
+#include "command_registry.hpp"
+#include "f1ope/agents/agent_spec.hpp"
+#include "f1ope/agents/stochastic_agent.hpp"
+#include "f1ope/core/error.hpp"
+#include "f1ope/data/collection.hpp"
+#include "f1ope/map/render.hpp"
+#include "f1ope/map/track_map.hpp"
+#include "f1ope/sim/world.hpp"
+#include "f1ope/sim/world_config.hpp"
+
+namespace {
+
+struct RolloutArgs {
+  std::string world, map, agent, out, png;
+  int start = 0;
+  unsigned long long seed = 0;
+  int car_instance = -1;
+};
+
+void run_rollout(const RolloutArgs& a) {
+  using namespace f1ope;
+  sim::WorldConfig cfg = sim::load_world_config(a.world);
+  if (a.car_instance >= 0) {
+    if (cfg.type != sim::WorldType::kReal)
+      F1OPE_THROW(ConfigError, "cli.E201", "--car-instance: only valid with a real world, ", a.world, " is ",
+                  sim::to_string(cfg.type));
+    cfg.car_instance = a.car_instance;
+  }
+  auto tm = std::make_shared<const map::TrackMap>(map::load_track_map(a.map));
+  const agents::AgentSpec spec = agents::resolve_agent_spec(a.agent);
+  auto agent = agents::make_agent(spec, [&](const std::string& n) -> const map::Raceline& { return tm->raceline(n); });
+  auto world = sim::make_world(cfg, tm);
+  const data::EpisodeLog log = data::run_episode(*world, *agent, a.start, a.seed);
+  data::write_episode_csv(log, a.out);
+  const data::EpisodeStats st = data::episode_stats(log, tm->track, cfg.agent_period_s());
+  std::printf("rollout: world %s (%s), map %s, agent %s, start %d, seed %llu\n", a.world.c_str(),
+              sim::to_string(cfg.type), a.map.c_str(), agent->name().c_str(), a.start, a.seed);
+  std::printf("steps:   %ld (%.2f s), end: %s\n", static_cast<long>(log.length()), st.duration_s,
+              data::episode_end_name(log.end));
+  std::printf("driving: progress %.2f m, mean speed command %.2f m/s, centerline lateral RMS %.3f m, "
+              "steering sign changes %.2f /s\n",
+              st.progress_m, st.mean_speed, st.lateral_error_rms_m, st.steer_sign_changes_per_s);
+  std::printf("wrote:   %s\n", a.out.c_str());
+  if (!a.png.empty()) {
+    map::Polyline truth, seen;
+    truth.x = log.true_pose.col(0);
+    truth.y = log.true_pose.col(1);
+    truth.color = {0, 0, 255};
+    truth.thickness = 2;
+    truth.label = "true path";
+    seen.x = log.obs.x;
+    seen.y = log.obs.y;
+    seen.color = {255, 128, 0};
+    seen.label = "observed pose";
+    std::vector<map::Marker> marks;
+    const Eigen::Index T = log.length() - 1;
+    marks.push_back({log.true_pose(0, 0), log.true_pose(0, 1), {0, 160, 0}, "engage", log.true_pose(0, 2), 3});
+    marks.push_back({log.true_pose(T, 0), log.true_pose(T, 1), {0, 0, 200}, data::episode_end_name(log.end),
+                     log.true_pose(T, 2), 3});
+    map::RenderOptions ro;
+    ro.draw_racelines = false;
+    ro.title = agent->name() + " in " + sim::to_string(cfg.type);
+    map::render_track_png(a.png, *tm, ro, {truth, seen}, marks);
+    std::printf("wrote:   %s\n", a.png.c_str());
+  }
+}
+
+}  // namespace
+
+F1OPE_REGISTER_COMMANDS(20, [](CLI::App& root) {
+  auto args = std::make_shared<RolloutArgs>();
+  CLI::App* c = root.add_subcommand("rollout", "Run one collection episode (thesis §3.3) and write its trajectory");
+  c->add_option("--world", args->world, "world YAML (worlds/sim.yaml or worlds/real.yaml)")->required();
+  c->add_option("--map", args->map, "map YAML (ROS map_server format, with centerline)")->required();
+  c->add_option("--agent", args->agent, "thesis agent name string or agent spec YAML")->required();
+  c->add_option("--start", args->start, "start point 0..9 (thesis §3.3)")->capture_default_str();
+  c->add_option("--seed", args->seed, "episode seed (world and agent noise derive from it)")->capture_default_str();
+  c->add_option("--out", args->out, "output trajectory CSV")->required();
+  c->add_option("--png", args->png, "also draw the path on the map to this PNG");
+  c->add_option("--car-instance", args->car_instance, "real world only: car instance k (overrides the YAML)");
+  c->callback([args] { run_rollout(*args); });
+});
