@@ -5,3 +5,4 @@
 #include "f1ope/ope/is/estimators.hpp"
 #include "f1ope/ope/is/evaluation.hpp"
 #include "f1ope/ope/mb/dynamics_model.hpp"
+#include "f1ope/ope/mb/delta_head.hpp"

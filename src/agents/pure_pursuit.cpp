@@ -129,16 +129,24 @@ PurePursuitTarget PurePursuit::target(double x, double y, double theta) const {
   const double L = params_.lookahead_m;
   const int p = params_.lookahead_points;
   int chosen = 0;  // numpy argmax of an all-false mask -> first candidate
-  for (int k = 0; k < p; ++k) {
-    const Eigen::Index j = (ic + k) % n;
-    const double d = (k == p - 1) ? params_.lookahead_sentinel_m
-                                  : std::sqrt(RacelineIndex::squared_distance(raceline_.x[j], raceline_.y[j], x, y));
-    if (d > L) {
+  // d > L decided on squared distances; sqrt only within 1e-12 (relative) of L^2, so the
+  // outcome equals sqrt(d2) > L exactly.
+  const double l2_lo = L * L * (1.0 - 1e-12), l2_hi = L * L * (1.0 + 1e-12);
+  Eigen::Index j = ic;  // = (ic + k) mod n
+  for (int k = 0; k < p; ++k, j = (j + 1 == n) ? 0 : j + 1) {
+    bool beyond;
+    if (k == p - 1) {
+      beyond = params_.lookahead_sentinel_m > L;
+    } else {
+      const double d2 = RacelineIndex::squared_distance(raceline_.x[j], raceline_.y[j], x, y);
+      beyond = d2 > l2_hi || (d2 >= l2_lo && std::sqrt(d2) > L);
+    }
+    if (beyond) {
       chosen = k;
       break;
     }
   }
-  const Eigen::Index j = (ic + chosen) % n;
+  j = (ic + chosen) % n;
   const double dx = raceline_.x[j] - x, dy = raceline_.y[j] - y;
   const double c = std::cos(theta), s = std::sin(theta);
   const double xc = c * dx + s * dy, yc = -s * dx + c * dy;  // rotate by -theta into the car frame

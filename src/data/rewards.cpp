@@ -22,6 +22,7 @@ bool RewardOptions::validate(std::string* error) const {
   if (!(steer_max > 0.0) || !std::isfinite(steer_max)) return bad("steer_max", steer_max, "must be > 0");
   if (!(window_forward_m > 0.0)) return bad("window_forward_m", window_forward_m, "must be > 0");
   if (!(window_back_m >= 0.0)) return bad("window_back_m", window_back_m, "must be >= 0");
+  if (!(projection_spacing_m >= 0.0)) return bad("projection_spacing_m", projection_spacing_m, "must be >= 0");
   return true;
 }
 
@@ -121,14 +122,19 @@ void apply_termination(Eigen::Ref<Eigen::VectorXd> r, Eigen::Index termination) 
   if (termination < r.size()) r.tail(r.size() - termination).setZero();
 }
 
-RewardColumns compute_rewards(const map::Track& track, const Eigen::Ref<const Eigen::VectorXd>& x,
-                              const Eigen::Ref<const Eigen::VectorXd>& y,
-                              const Eigen::Ref<const Eigen::VectorXd>& steer_abs, Eigen::Index termination,
-                              const RewardOptions& options) {
-  if (x.size() != y.size() || x.size() != steer_abs.size())
-    F1OPE_THROW(ShapeError, "data.E201", "compute_rewards: x, y, steer_abs have ", x.size(), ", ", y.size(), ", ",
-                steer_abs.size(), " entries; expected equal sizes");
-  const Eigen::VectorXd p = trajectory_progress(track, x, y, options);
+map::Track projection_track(const map::Track& track, const RewardOptions& options) {
+  check_options(options);
+  const double spacing = track.length() / track.size();
+  if (options.projection_spacing_m > 0.0 && spacing < options.projection_spacing_m)
+    return track.resampled(options.projection_spacing_m);
+  return track;
+}
+
+namespace {
+RewardColumns rewards_on(const map::Track& proj, const Eigen::Ref<const Eigen::VectorXd>& x,
+                         const Eigen::Ref<const Eigen::VectorXd>& y, const Eigen::Ref<const Eigen::VectorXd>& steer_abs,
+                         Eigen::Index termination, const RewardOptions& options) {
+  const Eigen::VectorXd p = trajectory_progress(proj, x, y, options);
   RewardColumns out;
   out.progress = progress_reward(p, options);
   out.checkpoint = checkpoint_reward(p, options);
@@ -137,12 +143,24 @@ RewardColumns compute_rewards(const map::Track& track, const Eigen::Ref<const Ei
   for (Reward r : kAllRewards) apply_termination(out[r], termination);
   return out;
 }
+}  // namespace
+
+RewardColumns compute_rewards(const map::Track& track, const Eigen::Ref<const Eigen::VectorXd>& x,
+                              const Eigen::Ref<const Eigen::VectorXd>& y,
+                              const Eigen::Ref<const Eigen::VectorXd>& steer_abs, Eigen::Index termination,
+                              const RewardOptions& options) {
+  if (x.size() != y.size() || x.size() != steer_abs.size())
+    F1OPE_THROW(ShapeError, "data.E201", "compute_rewards: x, y, steer_abs have ", x.size(), ", ", y.size(), ", ",
+                steer_abs.size(), " entries; expected equal sizes");
+  return rewards_on(projection_track(track, options), x, y, steer_abs, termination, options);
+}
 
 void compute_dataset_rewards(Dataset& ds, const map::Track& track, const RewardOptions& options) {
   check_options(options);
   std::string err;
   if (!ds.validate(&err)) F1OPE_THROW(ShapeError, "data.E203", "compute_dataset_rewards: invalid dataset: ", err);
   for (Reward r : kAllRewards) ds.rewards[r].setZero(ds.num_rows());
+  const map::Track proj = projection_track(track, options);
   const long long nt = static_cast<long long>(ds.trajectories.size());
   // Each trajectory writes only its own rows: the result is independent of the thread count.
 #pragma omp parallel for schedule(dynamic, 4)
@@ -150,7 +168,7 @@ void compute_dataset_rewards(Dataset& ds, const map::Track& track, const RewardO
     const TrajectoryInfo& t = ds.trajectories[static_cast<size_t>(i)];
     const Eigen::Index term = (!t.terminal && options.truncated_last_step_reward) ? t.length : t.termination;
     const Eigen::VectorXd steer = ds.actions_absolute.col(0).segment(t.start, t.length);
-    const RewardColumns rc = compute_rewards(track, ds.obs.x.segment(t.start, t.length),
+    const RewardColumns rc = rewards_on(proj, ds.obs.x.segment(t.start, t.length),
                                              ds.obs.y.segment(t.start, t.length), steer, term, options);
     for (Reward r : kAllRewards) ds.rewards[r].segment(t.start, t.length) = rc[r];
   }

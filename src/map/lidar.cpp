@@ -35,13 +35,13 @@ Lidar::Lidar(LidarConfig cfg, std::shared_ptr<const OccupancyGrid> grid, std::sh
   const float max_r = static_cast<float>(cfg_.max_range_m);
   if (kind_ == CasterKind::kBresenham) {
     if (!grid_) F1OPE_THROW(ConfigError, "map.E402", "Lidar: the Bresenham caster needs an occupancy grid");
-    bresenham_ = std::make_unique<BresenhamCaster>(grid_, max_r);
+    bresenham_ = std::make_shared<const BresenhamCaster>(grid_, max_r);
   } else {
     if (!dist_) {
       if (!grid_) F1OPE_THROW(ConfigError, "map.E402", "Lidar: ray marching needs a distance field or a grid");
       dist_ = std::make_shared<const DistanceField>(compute_distance_field(*grid_));
     }
-    raymarch_ = std::make_unique<RayMarchCaster>(dist_, max_r);
+    raymarch_ = std::make_shared<const RayMarchCaster>(dist_, max_r);
   }
   angles_.resize(cfg_.num_beams);
   cos_.resize(cfg_.num_beams);

@@ -4,7 +4,7 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
-#if defined(__AVX2__)
+#if defined(__AVX2__) || defined(__AVX512F__)
 #include <immintrin.h>
 #endif
 
@@ -31,19 +31,22 @@ BresenhamCaster::BresenhamCaster(std::shared_ptr<const OccupancyGrid> grid, floa
     F1OPE_THROW(ConfigError, "map.E302", "BresenhamCaster: empty or inconsistent grid ", grid_->source);
   if (!(max_range_m > 0.0f) || !std::isfinite(max_range_m))
     F1OPE_THROW(ConfigError, "map.E302", "BresenhamCaster: max_range_m = ", max_range_m, " must be > 0");
-  blocked_.resize(grid_->cells.size());
-  for (size_t i = 0; i < blocked_.size(); ++i) blocked_[i] = grid_->cells[i] != Occupancy::kFree ? 1 : 0;
+  // Padded with a blocked ring (stride width + 2): the walk stops on the ring, no bounds checks.
+  const int w = g.width, h = g.height;
+  blocked_.assign(static_cast<size_t>(w + 2) * (h + 2), 1);
+  for (int r = 0; r < h; ++r)
+    for (int c = 0; c < w; ++c)
+      blocked_[static_cast<size_t>(r + 1) * (w + 2) + (c + 1)] = grid_->at(c, r) != Occupancy::kFree ? 1 : 0;
 }
 
 double BresenhamCaster::cast_cells(double cx, double cy, double dx, double dy, double max_cells) const {
-  const int w = grid_->geometry.width, h = grid_->geometry.height;
+  const int w = grid_->geometry.width, h = grid_->geometry.height, stride = w + 2;
   int ix = static_cast<int>(std::floor(cx)), iy = static_cast<int>(std::floor(cy));
-  auto blocked = [&](int c, int r) {
-    return c < 0 || r < 0 || c >= w || r >= h || blocked_[static_cast<size_t>(r) * w + c] != 0;
-  };
-  if (blocked(ix, iy)) return 0.0;
+  if (ix < 0 || iy < 0 || ix >= w || iy >= h) return 0.0;  // starts off the map
+  const std::uint8_t* cell = blocked_.data() + static_cast<size_t>(iy + 1) * stride + (ix + 1);
+  if (*cell) return 0.0;
   constexpr double kInf = std::numeric_limits<double>::infinity();
-  const int step_x = dx > 0 ? 1 : -1, step_y = dy > 0 ? 1 : -1;
+  const int step_x = dx > 0 ? 1 : -1, step_y = dy > 0 ? stride : -stride;
   // t at which the ray crosses the next vertical / horizontal cell boundary, and per-cell deltas.
   double t_max_x = dx > 0 ? (ix + 1 - cx) / dx : (dx < 0 ? (cx - ix) / -dx : kInf);
   double t_max_y = dy > 0 ? (iy + 1 - cy) / dy : (dy < 0 ? (cy - iy) / -dy : kInf);
@@ -52,15 +55,15 @@ double BresenhamCaster::cast_cells(double cx, double cy, double dx, double dy, d
     double t;
     if (t_max_x < t_max_y) {
       t = t_max_x;
-      ix += step_x;
+      cell += step_x;
       t_max_x += t_dx;
     } else {
       t = t_max_y;
-      iy += step_y;
+      cell += step_y;
       t_max_y += t_dy;
     }
     if (t >= max_cells) return max_cells;
-    if (blocked(ix, iy)) return t;
+    if (*cell) return t;  // first blocked cell (the ring = off the map)
   }
 }
 
@@ -162,10 +165,57 @@ inline float march_one(const MarchParams& p, float dx, float dy) {
   }
 }
 
-#if defined(__AVX2__)
+#if defined(__AVX512F__)
+// 32 rays in lockstep as two independent 16-lane vectors; lane semantics identical to march_one.
+constexpr int kBlock = 32;
+inline void march_block(const MarchParams& p, const float* dx_in, const float* dy_in, float* t_out) {
+  const __m512 zero = _mm512_setzero_ps(), one = _mm512_set1_ps(1.0f);
+  const __m512 eps = _mm512_set1_ps(RayMarchCaster::kCellEpsilon), tiny = _mm512_set1_ps(1e-20f);
+  const __m512 max_x = _mm512_set1_ps(p.max_x), max_y = _mm512_set1_ps(p.max_y);
+  const __m512 ox = _mm512_set1_ps(p.ox), oy = _mm512_set1_ps(p.oy), maxc = _mm512_set1_ps(p.max_cells);
+  const __m512i stride = _mm512_set1_epi32(p.stride);
+  __m512 dx[2], dy[2], ix[2], iy[2], t[2];
+  __mmask16 act[2], hit[2], dxpos[2], dypos[2];
+  for (int v = 0; v < 2; ++v) {
+    dx[v] = _mm512_loadu_ps(dx_in + 16 * v);
+    dy[v] = _mm512_loadu_ps(dy_in + 16 * v);
+    ix[v] = _mm512_div_ps(one, _mm512_max_ps(_mm512_abs_ps(dx[v]), tiny));
+    iy[v] = _mm512_div_ps(one, _mm512_max_ps(_mm512_abs_ps(dy[v]), tiny));
+    dxpos[v] = _mm512_cmp_ps_mask(dx[v], zero, _CMP_GT_OQ);
+    dypos[v] = _mm512_cmp_ps_mask(dy[v], zero, _CMP_GT_OQ);
+    t[v] = zero;
+    act[v] = 0xFFFF;
+    hit[v] = 0;
+  }
+  while (true) {
+    for (int v = 0; v < 2; ++v) {
+      const __m512 px = _mm512_min_ps(_mm512_max_ps(_mm512_add_ps(ox, _mm512_mul_ps(t[v], dx[v])), zero), max_x);
+      const __m512 py = _mm512_min_ps(_mm512_max_ps(_mm512_add_ps(oy, _mm512_mul_ps(t[v], dy[v])), zero), max_y);
+      const __m512 fx = _mm512_roundscale_ps(px, _MM_FROUND_TO_NEG_INF | _MM_FROUND_NO_EXC);
+      const __m512 fy = _mm512_roundscale_ps(py, _MM_FROUND_TO_NEG_INF | _MM_FROUND_NO_EXC);
+      const __m512i idx = _mm512_add_epi32(_mm512_mullo_epi32(_mm512_cvttps_epi32(fy), stride), _mm512_cvttps_epi32(fx));
+      const __m512 s = _mm512_i32gather_ps(idx, p.safe, 4);
+      const __m512 bx = _mm512_mul_ps(
+          _mm512_mask_blend_ps(dxpos[v], _mm512_sub_ps(px, fx), _mm512_sub_ps(_mm512_add_ps(fx, one), px)), ix[v]);
+      const __m512 by = _mm512_mul_ps(
+          _mm512_mask_blend_ps(dypos[v], _mm512_sub_ps(py, fy), _mm512_sub_ps(_mm512_add_ps(fy, one), py)), iy[v]);
+      const __m512 step = _mm512_max_ps(s, _mm512_add_ps(_mm512_min_ps(bx, by), eps));
+      const __mmask16 is_hit = _mm512_cmp_ps_mask(s, zero, _CMP_LT_OQ);
+      const __mmask16 below = _mm512_cmp_ps_mask(t[v], maxc, _CMP_LT_OQ);
+      hit[v] = static_cast<__mmask16>(hit[v] | (act[v] & is_hit));
+      const __mmask16 adv = static_cast<__mmask16>(act[v] & ~is_hit & below);
+      t[v] = _mm512_mask_blend_ps(adv, t[v], _mm512_min_ps(_mm512_add_ps(t[v], step), maxc));
+      act[v] = adv;
+    }
+    if ((act[0] | act[1]) == 0) break;
+  }
+  for (int v = 0; v < 2; ++v) _mm512_storeu_ps(t_out + 16 * v, _mm512_mask_blend_ps(hit[v], maxc, t[v]));
+}
+#elif defined(__AVX2__)
 // 16 rays in lockstep as two independent 8-lane vectors (two dependency chains hide the gather
 // latency). Lane semantics identical to march_one.
-inline void march16_avx2(const MarchParams& p, const float* dx_in, const float* dy_in, float* t_out) {
+constexpr int kBlock = 16;
+inline void march_block(const MarchParams& p, const float* dx_in, const float* dy_in, float* t_out) {
   const __m256 zero = _mm256_setzero_ps(), one = _mm256_set1_ps(1.0f);
   const __m256 eps = _mm256_set1_ps(RayMarchCaster::kCellEpsilon), tiny = _mm256_set1_ps(1e-20f);
   const __m256 max_x = _mm256_set1_ps(p.max_x), max_y = _mm256_set1_ps(p.max_y);
@@ -207,6 +257,11 @@ inline void march16_avx2(const MarchParams& p, const float* dx_in, const float* 
   }
   for (int v = 0; v < 2; ++v) _mm256_storeu_ps(t_out + 8 * v, _mm256_blendv_ps(maxc, t[v], hit[v]));
 }
+#else
+constexpr int kBlock = 16;
+inline void march_block(const MarchParams& p, const float* dx, const float* dy, float* t_out) {
+  for (int k = 0; k < kBlock; ++k) t_out[k] = march_one(p, dx[k], dy[k]);
+}
 #endif
 
 }  // namespace
@@ -236,7 +291,7 @@ void RayMarchCaster::cast_fan(float x, float y, float theta, const float* cos_a,
   const float max_cells = static_cast<float>(cap / g.resolution);
   const float res = static_cast<float>(g.resolution);
   const MarchParams p{safe_.data(), stride_, pad_max_x_, pad_max_y_, ox, oy, max_cells};
-  constexpr int L = kLanes;
+  constexpr int L = kBlock;
   alignas(64) float dx[L], dy[L], t[L];
   for (int k0 = 0; k0 < n; k0 += L) {
     const int m = std::min(L, n - k0);
@@ -246,11 +301,7 @@ void RayMarchCaster::cast_fan(float x, float y, float theta, const float* cos_a,
       dx[k] = cp * cos_a[j] - sp * sin_a[j];
       dy[k] = sp * cos_a[j] + cp * sin_a[j];
     }
-#if defined(__AVX2__)
-    march16_avx2(p, dx, dy, t);
-#else
-    for (int k = 0; k < m; ++k) t[k] = march_one(p, dx[k], dy[k]);
-#endif
+    march_block(p, dx, dy, t);
     for (int k = 0; k < m; ++k) out[k0 + k] = t[k] >= max_cells ? cap : t[k] * res;
   }
 }

@@ -202,7 +202,7 @@ bool make_candidate(Rng& rng, const TrackGeneratorOptions& o, Candidate* out, in
   std::sort(straights.begin(), straights.end(), [](auto a, auto b) { return a.second > b.second; });
   if (straights.empty() || straights[0].second * h < 1.5) return *reason = kNoStraight, false;
   const int nl = static_cast<int>(std::ceil(o.narrow_length_m / h));
-  const int ramp = static_cast<int>(std::ceil(0.4 / h));
+  const int ramp = static_cast<int>(std::ceil(0.8 / h));
   // Narrow section: the window of nl + 2 ramps with the smallest peak curvature, away from the
   // start/finish straight (centre of the longest straight).
   const int start_idx = (straights[0].first + straights[0].second / 2) % n;
@@ -225,7 +225,7 @@ bool make_candidate(Rng& rng, const TrackGeneratorOptions& o, Candidate* out, in
   }
   for (int k = -ramp; k < nl + ramp; ++k) {
     const int i = ((narrow_start + k) % n + n) % n;
-    double a = 1.0;  // 1 = fully narrow; cosine ramps of 0.4 m on both sides
+    double a = 1.0;  // 1 = fully narrow; cosine ramps of 0.8 m on both sides
     if (k < 0) a = 0.5 * (1 - std::cos(kPi * (k + ramp) / ramp));
     if (k >= nl) a = 0.5 * (1 + std::cos(kPi * (k - nl + 1) / ramp));
     w[static_cast<size_t>(i)] = (1 - a) * w[static_cast<size_t>(i)] + a * o.narrow_width_m;
@@ -257,14 +257,17 @@ bool make_candidate(Rng& rng, const TrackGeneratorOptions& o, Candidate* out, in
     if (r < 0.5 * o.narrow_width_m + 0.35) return *reason = kTooTight, false;
     w[static_cast<size_t>(i)] = std::min(w[static_cast<size_t>(i)], 2.0 * (r - 0.35));
   }
-  {  // smooth the clamped widths (+-0.5 m) without widening any point
-    std::vector<double> ws(w);
-    for (int i = 0; i < n; ++i) {
-      double a = 0;
-      for (int k = -10; k <= 10; ++k) a += w[static_cast<size_t>(((i + k) % n + n) % n)];
-      ws[static_cast<size_t>(i)] = std::min(w[static_cast<size_t>(i)], a / 21);
+  // Slope limit |dw/ds| <= 0.25 by periodic min-passes (only ever narrows): steep width changes
+  // would make the rasterised edge (nearest centerline point's width) differ from the nominal one.
+  for (int sweep = 0; sweep < 3; ++sweep) {
+    for (int k = 1; k <= n; ++k) {
+      const size_t i = static_cast<size_t>(k % n), p = static_cast<size_t>(k - 1);
+      w[i] = std::min(w[i], w[p] + 0.25 * h);
     }
-    w.swap(ws);
+    for (int k = n - 2; k >= -1; --k) {
+      const size_t i = static_cast<size_t>((k + n) % n), q = static_cast<size_t>((k + 1 + n) % n);
+      w[i] = std::min(w[i], w[q] + 0.25 * h);
+    }
   }
   // Inside the hall.
   for (int i = 0; i < n; ++i) {

@@ -12,6 +12,7 @@
 #include "f1ope/nn/denormals.hpp"
 #include "f1ope/nn/loss.hpp"
 #include "f1ope/nn/parallel.hpp"
+#include "f1ope/ope/mb/delta_head.hpp"
 
 namespace f1ope::ope::mb {
 
@@ -67,68 +68,6 @@ MatrixXf naive_input(const MatrixXf& s, const MatrixXf& a) {
   x << s, a;
   return x;
 }
-
-/// Eq. 4.4 head: dx = A(.) s + B(.) a with A, B the row-major reshapes of the network outputs
-/// (h*7 x 7 and h*7 x 2, h = 2 for LL); mean = s + dt dx[0:7] with (sin, cos) renormalised;
-/// logvar = dx[7:14] (no dt).
-struct DeltaHead {
-  int h = 1;
-  float dt = 0.05f;
-  // Outputs of forward(): dx (7h x n), pre-renormalisation mean (7 x n), mean (7 x n).
-  MatrixXf dx, pre, mean;
-
-  void forward(const MatrixXf& outA, const MatrixXf& outB, const Eigen::Ref<const MatrixXf>& s,
-               const Eigen::Ref<const MatrixXf>& a) {
-    const Index n = s.cols();
-    const int rows = h * kStateDim;
-    dx.resize(rows, n);
-    for (Index c = 0; c < n; ++c)
-      for (int k = 0; k < rows; ++k) {
-        float acc = 0.0f;
-        for (int j = 0; j < kStateDim; ++j) acc += outA(k * kStateDim + j, c) * s(j, c);
-        for (int j = 0; j < kActionDim; ++j) acc += outB(k * kActionDim + j, c) * a(j, c);
-        dx(k, c) = acc;
-      }
-    pre = s + dt * dx.topRows(kStateDim);
-    mean = pre;
-    for (Index c = 0; c < n; ++c) {
-      const float r = std::sqrt(pre(kSin, c) * pre(kSin, c) + pre(kCos, c) * pre(kCos, c));
-      if (r > 0.0f) {
-        mean(kSin, c) = pre(kSin, c) / r;
-        mean(kCos, c) = pre(kCos, c) / r;
-      }
-    }
-  }
-
-  /// d_mean (7 x n), d_logvar (7h-7 rows, may be empty) -> dOutA, dOutB.
-  void backward(const MatrixXf& d_mean, const MatrixXf* d_logvar, const Eigen::Ref<const MatrixXf>& s,
-                const Eigen::Ref<const MatrixXf>& a, MatrixXf& dA, MatrixXf& dB) const {
-    const Index n = s.cols();
-    const int rows = h * kStateDim;
-    MatrixXf ddx(rows, n);
-    for (Index c = 0; c < n; ++c) {
-      Eigen::Matrix<float, kStateDim, 1> dp = d_mean.col(c);
-      // q = u / |u|: dL/du = (dq - q (q . dq)) / |u|.
-      const float r = std::sqrt(pre(kSin, c) * pre(kSin, c) + pre(kCos, c) * pre(kCos, c));
-      if (r > 0.0f) {
-        const float q0 = mean(kSin, c), q1 = mean(kCos, c);
-        const float g0 = d_mean(kSin, c), g1 = d_mean(kCos, c);
-        const float dot = q0 * g0 + q1 * g1;
-        dp(kSin) = (g0 - q0 * dot) / r;
-        dp(kCos) = (g1 - q1 * dot) / r;
-      }
-      ddx.block<kStateDim, 1>(0, c) = dt * dp;
-      if (h == 2) ddx.block<kStateDim, 1>(kStateDim, c) = d_logvar->col(c);
-    }
-    dA.resize(rows * kStateDim, n);
-    dB.resize(rows * kActionDim, n);
-    for (Index c = 0; c < n; ++c)
-      for (int k = 0; k < rows; ++k) {
-        for (int j = 0; j < kStateDim; ++j) dA(k * kStateDim + j, c) = ddx(k, c) * s(j, c);
-        for (int j = 0; j < kActionDim; ++j) dB(k * kActionDim + j, c) = ddx(k, c) * a(j, c);
-      }
-  }
-};
 
 /// Masked diagonal-Gaussian NLL (log-variance clamped to [-10, 10], zero gradient outside)
 /// summed over the selected dims, divided by batch_total.

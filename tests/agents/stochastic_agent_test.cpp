@@ -6,6 +6,7 @@
 #include <omp.h>
 
 #include <cmath>
+#include <cstring>
 #include <limits>
 
 #include "f1ope/core/error.hpp"
@@ -305,6 +306,41 @@ TEST(StochasticAgent, SamplesAreDeterministicAndConsistent) {
     agent->mean_action(obs, &mu);
     EXPECT_TRUE((mu.array() == dist.mean.array()).all());
   }
+}
+
+TEST(StochasticAgent, LogProbIsBitIdenticalForAnyThreadCount) {
+  const auto line = circle(2.0, 1257);
+  for (const bool pp : {false, true}) {
+    const auto agent = pp ? pp_agent(line) : ftg_agent();
+    const ObservationBatch obs = random_obs(5000, 60);
+    ActionsX mu;
+    agent->mean_action(obs, &mu);
+    mu.array() += 0.01;
+    LogProbsX one, two;
+    const int threads = omp_get_max_threads();
+    omp_set_num_threads(1);
+    agent->log_prob(obs, mu, &one);
+    omp_set_num_threads(2);
+    agent->log_prob(obs, mu, &two);
+    omp_set_num_threads(threads);
+    EXPECT_EQ(std::memcmp(one.data(), two.data(), sizeof(double) * static_cast<size_t>(one.size())), 0);
+  }
+}
+
+TEST(StochasticAgent, InfeasiblePreviousSteeringIsAPointMass) {
+  // |prev steer| > s_max + M = 0.7189: hi = min(0.3, 0.4189 - 0.8) = -0.3811 < lo = -0.3.
+  ObservationBatch obs = random_obs(1, 61);
+  obs.prev_steer << 0.8;
+  const auto agent = ftg_agent();
+  ActionDistribution dist;
+  agent->action_distribution(obs, &dist);
+  EXPECT_TRUE(dist.degenerate(0, 0));
+  EXPECT_NEAR(dist.mean(0, 0), 0.4189 - 0.8, 1e-15);  // numpy clip semantics: the upper bound
+  ActionsX delta(1, 2);
+  delta << -0.3, 0.0;
+  LogProbsX lp;
+  agent->log_prob(obs, delta, &lp);
+  EXPECT_EQ(lp(0, 0), 0.0);
 }
 
 TEST(StochasticAgent, SampleMomentsMatchTheTruncatedNormal) {

@@ -220,3 +220,40 @@ TEST(Rewards, InvalidOptions) {
   o.seam_threshold = 1.5;
   EXPECT_THROW_MSG(data::progress_reward(vec({0.1}), o), ConfigError, "seam_threshold");
 }
+
+TEST(Rewards, ResampledProjectionTrackAgreesWithDenseTrack) {
+  // A circle of radius 3.5 m with 2200 points (0.01 m, like the lab centerline): the 0.1 m
+  // projection track gives the same progress to a few millimetres of arc for points up to ~0.6 m
+  // off the line (the foot point on a 0.1 m chord: error <= offset / R * 0.05 m).
+  const int n = 2200;
+  VectorXd cx(n), cy(n);
+  for (int i = 0; i < n; ++i) {
+    const double a = 2.0 * 3.14159265358979323846 * i / n;
+    cx(i) = 3.5 * std::cos(a);
+    cy(i) = 3.5 * std::sin(a);
+  }
+  const map::Track dense = map::Track::from_points(cx, cy);
+  const map::Track proj = data::projection_track(dense);
+  EXPECT_LT(proj.size(), 300);
+  RewardOptions as_is;
+  as_is.projection_spacing_m = 0.0;
+  EXPECT_EQ(data::projection_track(dense, as_is).size(), n);
+  Rng rng(3);
+  VectorXd x(200), y(200);
+  for (int t = 0; t < 200; ++t) {
+    const double a = 0.07 * t, r = 3.5 + rng.normal(0, 0.2);
+    x(t) = r * std::cos(a);
+    y(t) = r * std::sin(a);
+  }
+  const VectorXd pd = data::trajectory_progress(dense, x, y), pp = data::trajectory_progress(proj, x, y);
+  for (int t = 0; t < 200; ++t) {
+    double d = std::abs(pd(t) - pp(t));
+    d = std::min(d, 1.0 - d);  // seam
+    EXPECT_LT(d * dense.length(), 0.6 / 3.5 * 0.05 + 1e-4) << t;
+  }
+  // The rewards agree accordingly.
+  const VectorXd steer = VectorXd::Zero(200);
+  const auto a = data::compute_rewards(dense, x, y, steer, 199, as_is), b = data::compute_rewards(dense, x, y, steer, 199);
+  EXPECT_LT((a.progress - b.progress).cwiseAbs().maxCoeff(), 2 * (0.6 / 3.5 * 0.05 + 1e-4) / dense.length() * 100);
+  EXPECT_EQ(a.checkpoint.sum(), b.checkpoint.sum());
+}

@@ -98,8 +98,11 @@ TEST(Lidar, ScanMatchesAnalyticBoxForBothCasters) {
   for (CasterKind kind : {CasterKind::kBresenham, CasterKind::kRayMarch}) {
     const Lidar lidar(LidarConfig{}, grid, nullptr, kind);
     EXPECT_EQ(lidar.caster_kind(), kind);
-    RangesXf out(20, 1080);
+    RangesXf out(20, 1080), copied(20, 1080);
     lidar.scan(poses, out);
+    const Lidar copy = lidar;  // copies share the immutable caster
+    copy.scan(poses, copied);
+    EXPECT_TRUE(copied == out);
     for (int i = 0; i < 20; ++i)
       for (int b = 0; b < 1080; b += 7) {
         // Beam b at world heading theta - 135 deg + 0.25 deg * b.

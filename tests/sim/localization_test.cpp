@@ -360,18 +360,26 @@ TEST_F(MclTest, LowVarianceResamplingKeepsCountsWithinOneOfNw) {
   const auto scan = simulate_scan(*grid_, truth, *angles_, mcl.beam_indices(), 0.01, rng);
   Eigen::VectorXd ll(50);
   mcl.log_likelihoods(p, scan, ll);
-  const Eigen::VectorXd w = (ll.array() - ll.maxCoeff()).exp().matrix() / (ll.array() - ll.maxCoeff()).exp().sum();
+  // Expected weights by hand: w_i = exp(ll_i) / sum_j exp(ll_j) (equal prior weights).
+  double lmax = ll[0], total = 0.0, sum_sq = 0.0;
+  for (int i = 1; i < 50; ++i) lmax = std::max(lmax, ll[i]);
+  std::vector<double> w(50);
+  for (int i = 0; i < 50; ++i) total += (w[static_cast<size_t>(i)] = std::exp(ll[i] - lmax));
+  for (double& wi : w) {
+    wi /= total;
+    sum_sq += wi * wi;
+  }
   const auto r = mcl.update(scan, rng);
   ASSERT_TRUE(r.integrated);
   ASSERT_TRUE(r.resampled);
-  EXPECT_NEAR(r.ess_before, 1.0 / w.squaredNorm(), 1e-9);
+  EXPECT_NEAR(r.ess_before, 1.0 / sum_sq, 1e-9);
   for (int i = 0; i < 50; ++i) {
     int count = 0;
     for (int j = 0; j < 50; ++j) count += (mcl.particles().row(j) == p.row(i)) ? 1 : 0;
-    EXPECT_GE(count, std::floor(50 * w[i]) - 1e-9) << i;
-    EXPECT_LE(count, std::ceil(50 * w[i]) + 1e-9) << i;
+    EXPECT_GE(count, std::floor(50 * w[static_cast<size_t>(i)]) - 1e-9) << i;
+    EXPECT_LE(count, std::ceil(50 * w[static_cast<size_t>(i)]) + 1e-9) << i;
   }
-  EXPECT_NEAR(mcl.weights().sum(), 1.0, 1e-12);
+  for (int j = 0; j < 50; ++j) EXPECT_DOUBLE_EQ(mcl.weights()[j], 1.0 / 50);
 }
 
 TEST_F(MclTest, UpdateIsSkippedUntilTheCarMovedEnough) {

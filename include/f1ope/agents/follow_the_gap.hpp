@@ -3,8 +3,9 @@
 // deg, range / 10 m clipped to [0, 1]).
 //
 // Steering: block the two rays at each edge; for the horizon h = h0, h0 - 0.05, ... (repeated
-// double subtraction while h > 0.05) block every ray shorter than h, widen every blocked ray by
-// gap_blocker rays on each side, and stop at the first h that leaves an unblocked ray. Steer to
+// double subtraction while h > 0.05) block every ray shorter than h, widen every blocked ray
+// (the edge rays included) by gap_blocker rays on each side in a single pass (no cascade), and
+// stop at the first h that leaves an unblocked ray. Steer to
 // the middle ray floor((L + R)/2) of the contiguous unblocked run that contains the longest
 // unblocked ray; if no horizon leaves a ray, go straight (ray 27).
 // Speed (Eq. 3.6): v = clip(min(l_mid, k)/k * v_max, v_min, v_max), l_mid = the raw ray 27.

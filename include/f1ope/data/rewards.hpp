@@ -30,6 +30,12 @@ struct RewardOptions {
   double steer_max = 0.4189;            ///< [rad] steer_max of Eq. 3.4 (THESIS_CODE_NOTES §4.2)
   double window_forward_m = 20.0;       ///< [m] forward search window of the sequential projection
   double window_back_m = 1.0;           ///< [m] backward part of the window (reversing cars)
+  /// [m] compute_rewards / compute_dataset_rewards project onto the centerline resampled at this
+  /// spacing when it is denser (THESIS_CODE_NOTES §4.1 resamples at 0.1 m): 10x fewer segments
+  /// per window on a 0.01 m line; the foot point of a point d off the line moves by at most about
+  /// d / R * spacing / 2 of arc (a few mm), and progress returns telescope, so errors do not
+  /// accumulate. 0 = always use the track as is.
+  double projection_spacing_m = 0.1;
   bool truncated_last_step_reward = false;  ///< see file comment
 
   /// Checks ranges; on failure writes "RewardOptions::<field> = <v>: <constraint>" to *error.
@@ -67,6 +73,10 @@ Eigen::VectorXd min_action_reward(const Eigen::Ref<const Eigen::VectorXd>& steer
 
 /// Sets r_t = 0 for t >= termination (no-op when termination >= r.size()).
 void apply_termination(Eigen::Ref<Eigen::VectorXd> r, Eigen::Index termination);
+
+/// The track compute_rewards projects onto: `track` itself, or track.resampled(spacing) when its
+/// mean point spacing is below options.projection_spacing_m.
+map::Track projection_track(const map::Track& track, const RewardOptions& options = {});
 
 /// All four rewards of one trajectory, termination-masked at `termination` (r_t = 0 for t >=
 /// termination; pass n to mask nothing). x, y [m]: logged positions; steer_abs [rad]: absolute

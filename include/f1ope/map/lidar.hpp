@@ -61,8 +61,8 @@ class Lidar {
   CasterKind kind_;
   std::shared_ptr<const OccupancyGrid> grid_;
   std::shared_ptr<const DistanceField> dist_;
-  std::unique_ptr<BresenhamCaster> bresenham_;
-  std::unique_ptr<RayMarchCaster> raymarch_;
+  std::shared_ptr<const BresenhamCaster> bresenham_;   // immutable: copies of a Lidar share it
+  std::shared_ptr<const RayMarchCaster> raymarch_;
   Eigen::VectorXf angles_, cos_, sin_;
 };
 

@@ -11,8 +11,9 @@
 //   exact: the step is max(guaranteed free radius = field value - cell diagonal, distance to the
 //   next cell boundary + kCellEpsilon), so far from walls it jumps and next to walls it walks
 //   cell by cell like the DDA. Ranges are within kCellEpsilon cells of the DDA's except for rays
-//   clipping a blocked corner over less than kCellEpsilon. cast_fan() runs 16 beams of one pose
-//   in lockstep (SIMD, gathers from the field).
+//   clipping a blocked corner over less than kCellEpsilon. cast_fan() runs blocks of adjacent
+//   beams of one pose in lockstep (2 x 16 lanes with AVX-512, 2 x 8 with AVX2, scalar otherwise;
+//   all give identical ranges).
 //
 // Both cast in map-cell coordinates internally, so any origin (incl. yaw) is honoured.
 #pragma once
@@ -58,7 +59,7 @@ class BresenhamCaster {
  private:
   double cast_cells(double cx, double cy, double dx, double dy, double max_cells) const;
   std::shared_ptr<const OccupancyGrid> grid_;
-  std::vector<std::uint8_t> blocked_;   // 1 = blocked, row-major, row 0 = bottom
+  std::vector<std::uint8_t> blocked_;   // 1 = blocked, row 0 = bottom, padded by a blocked ring
   float max_range_m_;
 };
 
@@ -68,8 +69,6 @@ class RayMarchCaster {
   /// Overshoot [cells] past a cell boundary on the cell-by-cell steps next to walls; bounds the
   /// range error (ranges are at most this much long) and the corner chords that can be skipped.
   static constexpr float kCellEpsilon = 1e-3f;
-  /// Beams processed in lockstep by cast_fan().
-  static constexpr int kLanes = 16;
 
   /// Throws ConfigError (map.E303) for a null/empty field or max_range_m <= 0.
   RayMarchCaster(std::shared_ptr<const DistanceField> dist, float max_range_m);
