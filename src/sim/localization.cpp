@@ -222,10 +222,10 @@ void MonteCarloLocalizer::predict(const Pose2& a, const Pose2& b, Rng& rng) {
     const double ey = cfg_.dispersion_y_m * rng.normal();
     const double et = cfg_.dispersion_theta_rad * rng.normal();
     const double th = particles_(i, 2);
-    const double heading = th + h_rot1;
     const double c = std::cos(th), s = std::sin(th);
-    particles_(i, 0) += h_trans * std::cos(heading) + c * ex - s * ey;
-    particles_(i, 1) += h_trans * std::sin(heading) + s * ex + c * ey;
+    const double ch = std::cos(h_rot1), sh = std::sin(h_rot1);  // heading th + rot1 by angle sum
+    particles_(i, 0) += h_trans * (c * ch - s * sh) + c * ex - s * ey;
+    particles_(i, 1) += h_trans * (s * ch + c * sh) + s * ex + c * ey;
     particles_(i, 2) = wrap_to_2pi(th + h_rot1 + h_rot2 + et);
   }
   moved_dist_ += std::abs(trans);
@@ -314,7 +314,8 @@ void MonteCarloLocalizer::log_likelihoods(const Eigen::Ref<const PosesX>& poses,
     else
       bresenham_->cast_fan(static_cast<float>(lx), static_cast<float>(ly), static_cast<float>(th),
                            beam_cos_.data(), beam_sin_.data(), m, expected);
-    float ll = 0.0f;
+    // prod_k p_k in double, one log per 32 beams (p_k >= z_rand / z_max, so no underflow).
+    double ll = 0.0, prod = 1.0;
     for (int k = 0; k < m; ++k) {
       const float zs = std::min(std::max(expected[k], 0.0f), zmax);
       const float u = zs * to_bin;
@@ -328,9 +329,14 @@ void MonteCarloLocalizer::log_likelihoods(const Eigen::Ref<const PosesX>& poses,
         p += w_short * eta_short * std::exp(-lam * z[k]);                     // Eq. 6.7
       }
       p += is_max[k] ? p_max : p_rand;                                        // Eq. 6.10, 6.11
-      ll += std::log(std::max(p, 1e-30f));
+      prod *= static_cast<double>(p);
+      if ((k & 31) == 31) {
+        ll += std::log(std::max(prod, 1e-300));
+        prod = 1.0;
+      }
     }
-    out[i] = static_cast<double>(ll) * inv_squash;  // squash: prod p^(1/squash)
+    ll += std::log(std::max(prod, 1e-300));
+    out[i] = ll * inv_squash;  // squash: prod p^(1/squash)
   }
 }
 

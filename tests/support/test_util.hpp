@@ -31,7 +31,10 @@ CliResult run_cli(const std::string& args);
 /// Skips the test with a message when the lab map in ../shared is absent; sets `var` to its path.
 #define F1OPE_REQUIRE_SHARED(var, rel)                                                   \
   const std::filesystem::path var = ::f1ope::test::shared_path(rel);                     \
-  if (var.empty()) GTEST_SKIP() << "../shared/" << rel << " is absent: skipping (lab data)"
+  if (var.empty()) {                                                                     \
+    GTEST_SKIP() << "../shared/" << rel << " is absent: skipping (lab data)";            \
+  }                                                                                      \
+  static_assert(true, "")
 
 /// Expects `stmt` to throw ExType whose what() contains `substr`.
 #define EXPECT_THROW_MSG(stmt, ExType, substr)                                              \
