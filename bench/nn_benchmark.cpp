@@ -59,6 +59,7 @@ using Clock = std::chrono::steady_clock;
 // Eigen products inside: the ceiling the full step can approach.
 void BM_GemmSameShapes(benchmark::State& state) {
   const int nt = static_cast<int>(state.range(0));
+  omp_set_num_threads(nt);
   Eigen::setNbThreads(1);
   const int L = kShape.num_layers();
   std::vector<MatrixXf> W, X, D;
@@ -119,6 +120,7 @@ void BM_EigenSgemmAnchor(benchmark::State& state) {
 void BM_DynamicsTrainStep(benchmark::State& state) {
   const int nt = static_cast<int>(state.range(0));
   const int warmup = static_cast<int>(state.range(1));
+  omp_set_num_threads(nt);  // Adam's parallel region too
   f1ope::nn::Mlp net(kShape, 7);
   f1ope::nn::AdamState adam_state(net);
   f1ope::nn::AdamOptions opt;

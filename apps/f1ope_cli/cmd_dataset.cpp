@@ -216,7 +216,7 @@ map::Bgr agent_color(size_t i) {
 }
 
 void render(const std::vector<std::string>& files, const std::string& map_yaml, const std::string& out, int scale,
-            const std::string& only_agent) {
+            const std::string& only_agent, bool true_pose) {
   const map::TrackMap tm = map::load_track_map(map_yaml);
   std::vector<map::Polyline> lines;
   std::vector<map::Marker> marks;
@@ -232,20 +232,20 @@ void render(const std::vector<std::string>& files, const std::string& map_yaml, 
       const auto& ag = ds.agents[static_cast<size_t>(v.info.agent_id)];
       if (!only_agent.empty() && ag.name != only_agent) continue;
       map::Polyline pl;
-      pl.x = v.x();
-      pl.y = v.y();
+      pl.x = true_pose ? Eigen::VectorXd(v.true_pose().col(0)) : Eigen::VectorXd(v.x());
+      pl.y = true_pose ? Eigen::VectorXd(v.true_pose().col(1)) : Eigen::VectorXd(v.y());
       pl.color = colors[static_cast<size_t>(v.info.agent_id)];
-      lines.push_back(std::move(pl));
       ++drawn;
       if (v.terminal()) {  // Fig. 3.8: terminations marked
         map::Marker m;
-        m.x = v.x()(v.length() - 1);
-        m.y = v.y()(v.length() - 1);
+        m.x = pl.x(v.length() - 1);
+        m.y = pl.y(v.length() - 1);
         m.color = {0, 0, 0};
         m.radius = 2;
         marks.push_back(m);
         ++terms;
       }
+      lines.push_back(std::move(pl));
     }
   }
   if (!only_agent.empty() && drawn == 0)
@@ -254,7 +254,8 @@ void render(const std::vector<std::string>& files, const std::string& map_yaml, 
   opt.scale = scale;
   opt.draw_racelines = false;
   opt.draw_legend = false;
-  opt.title = std::to_string(drawn) + " trajectories, " + std::to_string(terms) + " terminations (dots)";
+  opt.title = std::to_string(drawn) + " trajectories, " + std::to_string(terms) + " terminations (dots), " +
+              (true_pose ? "true poses" : "observed poses");
   map::render_track_png(out, tm, opt, lines, marks);
   std::cout << "wrote " << out << ": " << drawn << " trajectories, " << terms << " terminations\n";
 }
@@ -446,11 +447,13 @@ F1OPE_REGISTER_COMMANDS(30, [](CLI::App& root) {
     auto out = std::make_shared<std::string>();
     auto agent = std::make_shared<std::string>();
     auto scale = std::make_shared<int>(4);
+    auto true_pose = std::make_shared<bool>(false);
     c->add_option("files", *files, "dataset files")->required();
     c->add_option("--map", *map_yaml, "map YAML")->required();
     c->add_option("--out", *out, "output PNG")->required();
     c->add_option("--agent", *agent, "draw only this agent");
     c->add_option("--scale", *scale, "output pixels per map cell")->capture_default_str()->check(CLI::Range(1, 64));
-    c->callback([=] { render(*files, *map_yaml, *out, *scale, *agent); });
+    c->add_flag("--true-pose", *true_pose, "draw the ground-truth poses instead of the observed (estimated) ones");
+    c->callback([=] { render(*files, *map_yaml, *out, *scale, *agent, *true_pose); });
   }
 });

@@ -6,3 +6,5 @@
 #include "f1ope/ope/is/evaluation.hpp"
 #include "f1ope/ope/mb/dynamics_model.hpp"
 #include "f1ope/ope/mb/delta_head.hpp"
+#include "f1ope/ope/fqe/c51.hpp"
+#include "f1ope/ope/fqe/fqe.hpp"

@@ -30,7 +30,9 @@ ReturnStats return_stats(const Eigen::Ref<const Eigen::VectorXd>& values) {
   ReturnStats s;
   s.n = values.size();
   if (s.n == 0) return s;
-  s.mean = values.mean();
+  double sum = 0.0;  // plain loops (Eigen's AVX-512 reduction trips a GCC 12 false warning)
+  for (Eigen::Index i = 0; i < values.size(); ++i) sum += values(i);
+  s.mean = sum / static_cast<double>(s.n);
   double ss = 0.0;
   for (Eigen::Index i = 0; i < values.size(); ++i) ss += (values(i) - s.mean) * (values(i) - s.mean);
   s.std = std::sqrt(ss / static_cast<double>(s.n));  // ddof 0

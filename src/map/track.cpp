@@ -126,6 +126,7 @@ void Track::finalize(const DistanceField* dist) {
   seg_dx_.resize(n);
   seg_dy_.resize(n);
   seg_len_.resize(n);
+  seg_inv_len2_.resize(n);
   s_.resize(n);
   double acc = 0.0;
   for (int i = 0; i < n; ++i) {
@@ -133,11 +134,13 @@ void Track::finalize(const DistanceField* dist) {
     seg_dx_[i] = x_[j] - x_[i];
     seg_dy_[i] = y_[j] - y_[i];
     seg_len_[i] = std::hypot(seg_dx_[i], seg_dy_[i]);
+    seg_inv_len2_[i] = 1.0 / (seg_dx_[i] * seg_dx_[i] + seg_dy_[i] * seg_dy_[i]);
     s_[i] = acc;
     acc += seg_len_[i];
   }
   length_ = acc;
   if (!(length_ > 0.0)) F1OPE_THROW(ConfigError, "map.E509", "track has zero length");
+  build_buckets();
   if (dist) {
     for (int i = 0; i < n; ++i) {
       if (w_left_[i] > 0.0 && w_right_[i] > 0.0) continue;
@@ -162,12 +165,53 @@ bool Track::has_widths() const {
 TrackProjection Track::project_segment(double px, double py, int i) const {
   TrackProjection p;
   p.segment = i;
-  const double l2 = seg_len_[i] * seg_len_[i];
-  double t = ((px - x_[i]) * seg_dx_[i] + (py - y_[i]) * seg_dy_[i]) / l2;
-  t = std::clamp(t, 0.0, 1.0);
+  const double t = std::clamp(((px - x_[i]) * seg_dx_[i] + (py - y_[i]) * seg_dy_[i]) * seg_inv_len2_[i], 0.0, 1.0);
   p.t = t;
   p.distance_m = std::hypot(px - (x_[i] + t * seg_dx_[i]), py - (y_[i] + t * seg_dy_[i]));
   return p;
+}
+
+namespace {
+/// Squared distance point -> segment i and the foot parameter (hot loop of the projections).
+inline double seg_dist2(const double* x, const double* y, const double* dx, const double* dy, const double* il2,
+                        double px, double py, int i, double* t_out) {
+  const double ex = px - x[i], ey = py - y[i];
+  const double t = std::clamp((ex * dx[i] + ey * dy[i]) * il2[i], 0.0, 1.0);
+  const double fx = ex - t * dx[i], fy = ey - t * dy[i];
+  *t_out = t;
+  return fx * fx + fy * fy;
+}
+}  // namespace
+
+void Track::build_buckets() {
+  const int n = size();
+  const double x0 = x_.minCoeff(), x1 = x_.maxCoeff(), y0 = y_.minCoeff(), y1 = y_.maxCoeff();
+  // ~4 segments per bucket on average, buckets not smaller than 5 cm; at most ~64k buckets.
+  const double area = std::max((x1 - x0) * (y1 - y0), 1e-6);
+  double b = std::max(0.05, std::sqrt(area * 4.0 / std::max(n, 1)));
+  b = std::max(b, std::sqrt(area / 65536.0));
+  bucket_size_ = b;
+  bucket_x0_ = x0;
+  bucket_y0_ = y0;
+  bucket_nx_ = std::max(1, static_cast<int>(std::floor((x1 - x0) / b)) + 1);
+  bucket_ny_ = std::max(1, static_cast<int>(std::floor((y1 - y0) / b)) + 1);
+  const size_t nb = static_cast<size_t>(bucket_nx_) * static_cast<size_t>(bucket_ny_);
+  std::vector<std::vector<int>> lists(nb);
+  for (int i = 0; i < n; ++i) {
+    const int j = (i + 1) % n;
+    const int bx0 = static_cast<int>((std::min(x_[i], x_[j]) - x0) / b), bx1 = static_cast<int>((std::max(x_[i], x_[j]) - x0) / b);
+    const int by0 = static_cast<int>((std::min(y_[i], y_[j]) - y0) / b), by1 = static_cast<int>((std::max(y_[i], y_[j]) - y0) / b);
+    for (int by = std::max(by0, 0); by <= std::min(by1, bucket_ny_ - 1); ++by)
+      for (int bx = std::max(bx0, 0); bx <= std::min(bx1, bucket_nx_ - 1); ++bx)
+        lists[static_cast<size_t>(by) * bucket_nx_ + bx].push_back(i);
+  }
+  bucket_start_.assign(nb + 1, 0);
+  bucket_items_.clear();
+  for (size_t k = 0; k < nb; ++k) {
+    bucket_start_[k] = static_cast<int>(bucket_items_.size());
+    bucket_items_.insert(bucket_items_.end(), lists[k].begin(), lists[k].end());
+  }
+  bucket_start_[nb] = static_cast<int>(bucket_items_.size());
 }
 
 TrackProjection Track::finish(TrackProjection p, double px, double py) const {
@@ -184,7 +228,46 @@ TrackProjection Track::finish(TrackProjection p, double px, double py) const {
 }
 
 TrackProjection Track::project(double x, double y) const {
-  return project(x, y, 0, size() - 1);
+  const int n = size();
+  if (n == 0) F1OPE_THROW(ConfigError, "map.E510", "projection onto an empty track");
+  const double* X = x_.data(); const double* Y = y_.data();
+  const double* DX = seg_dx_.data(); const double* DY = seg_dy_.data(); const double* IL = seg_inv_len2_.data();
+  double best = std::numeric_limits<double>::infinity(), best_t = 0.0;
+  int best_i = -1;
+  auto consider = [&](int i) {
+    double t;
+    const double d2 = seg_dist2(X, Y, DX, DY, IL, x, y, i, &t);
+    if (d2 < best || (d2 == best && i < best_i)) {
+      best = d2;
+      best_i = i;
+      best_t = t;
+    }
+  };
+  // Bucket of the point, clamped to the grid. After rings 0..r are searched, every unvisited
+  // segment lies entirely in buckets at Chebyshev distance >= r + 1, i.e. >= r * b away from
+  // the point (also when the point is outside the grid), so the search stops once the best
+  // distance is below r * b (strictly, so ties still resolve to the lowest index).
+  const int cx = std::clamp(static_cast<int>(std::floor((x - bucket_x0_) / bucket_size_)), 0, bucket_nx_ - 1);
+  const int cy = std::clamp(static_cast<int>(std::floor((y - bucket_y0_) / bucket_size_)), 0, bucket_ny_ - 1);
+  const int max_ring = std::max(bucket_nx_, bucket_ny_);
+  for (int r = 0; r <= max_ring; ++r) {
+    for (int by = cy - r; by <= cy + r; ++by) {
+      if (by < 0 || by >= bucket_ny_) continue;
+      const bool edge_row = (by == cy - r || by == cy + r);
+      const int step = (edge_row || r == 0) ? 1 : 2 * r;  // inner rows: only the two edge columns
+      for (int bx = cx - r; bx <= cx + r; bx += step) {
+        if (bx < 0 || bx >= bucket_nx_) continue;
+        const size_t k = static_cast<size_t>(by) * bucket_nx_ + bx;
+        for (int q = bucket_start_[k]; q < bucket_start_[k + 1]; ++q) consider(bucket_items_[static_cast<size_t>(q)]);
+      }
+    }
+    if (best_i >= 0 && std::sqrt(best) < r * bucket_size_) break;
+  }
+  TrackProjection p;
+  p.segment = best_i;
+  p.t = best_t;
+  p.distance_m = std::sqrt(best);
+  return finish(p, x, y);
 }
 
 TrackProjection Track::project(double x, double y, int hint_segment, int window) const {
@@ -193,18 +276,26 @@ TrackProjection Track::project(double x, double y, int hint_segment, int window)
   const int w = std::clamp(window, 0, n - 1);
   int start = hint_segment % n;
   if (start < 0) start += n;
-  TrackProjection best;
-  double best_d = std::numeric_limits<double>::infinity();
+  const double* X = x_.data(); const double* Y = y_.data();
+  const double* DX = seg_dx_.data(); const double* DY = seg_dy_.data(); const double* IL = seg_inv_len2_.data();
+  double best = std::numeric_limits<double>::infinity(), best_t = 0.0;
+  int best_i = start;
   for (int k = 0; k <= w; ++k) {
     int i = start + k;
     if (i >= n) i -= n;
-    const TrackProjection p = project_segment(x, y, i);
-    if (p.distance_m < best_d) {
-      best_d = p.distance_m;
-      best = p;
+    double t;
+    const double d2 = seg_dist2(X, Y, DX, DY, IL, x, y, i, &t);
+    if (d2 < best) {
+      best = d2;
+      best_i = i;
+      best_t = t;
     }
   }
-  return finish(best, x, y);
+  TrackProjection p;
+  p.segment = best_i;
+  p.t = best_t;
+  p.distance_m = std::sqrt(best);
+  return finish(p, x, y);
 }
 
 Eigen::VectorXd Track::progress(

@@ -75,65 +75,113 @@ struct SignedLogSum {
   }
 };
 
-/// Common per-call precomputation: c with constant extension, g, returns, c(i,T).
-struct Prepared {
-  MatrixXd c;       // n x H cumulative log-ratio, c(i,t) = c(i,T) for t > T
-  MatrixXd g;       // n x H gamma^t r, 0 after T
-  ArrayXd ret;      // n, R(i) inclusive of step T
-  ArrayXd ret_excl; // n, sum_{k<T} gamma^k r_k (thesis-code PHWIS)
-  ArrayXd c_end;    // n, c(i, T(i))
+/// Shapes, gamma and termination range (O(n)); the full validate() reports the exact problem.
+void check_structure(const TrajectoryBatch& b) {
+  const Index n = b.size();
+  if (b.log_ratio.rows() != n || b.rewards.rows() != n || b.rewards.cols() != b.log_ratio.cols() ||
+      !(b.gamma > 0.0 && b.gamma <= 1.0) ||
+      (n > 0 && (b.termination_index.minCoeff() < 0 || b.termination_index.maxCoeff() >= b.horizon())))
+    b.validate();
+}
+
+/// Per-trajectory summary of a sweep (original row order).
+struct Summary {
+  ArrayXd c_end;     // n, c(i, T(i))
+  ArrayXd ret;       // n, R(i) inclusive of step T
+  ArrayXd ret_excl;  // n, sum_{k<T} gamma^k r_k (thesis-code PHWIS)
   int t_max = -1;
 };
 
-/// Fills the calling thread's workspace (kept between calls: the n x H matrices are ~1 MB each,
-/// and a fresh allocation per call costs more in page faults than the estimator itself). The
-/// reference stays valid until the next prepare() on the same thread.
-Prepared& prepare(const TrajectoryBatch& b) {
-  thread_local Prepared workspace;
-  const Index n = b.size();
-  // Cheap shape/parameter checks here; the value checks are fused into the sweep below and the
-  // full validate() (with its precise message) only runs when something is wrong.
-  if (b.log_ratio.rows() != n || b.rewards.rows() != n || b.rewards.cols() != b.log_ratio.cols() ||
-      !(b.gamma > 0.0 && b.gamma <= 1.0) || (n > 0 && (b.termination_index.minCoeff() < 0 ||
-                                                         b.termination_index.maxCoeff() >= b.horizon())))
-    b.validate();
-  Prepared& p = workspace;
-  p.t_max = b.max_termination();
-  const Index hu = p.t_max + 1;  // columns that matter
-  p.c.resize(n, std::max<Index>(hu, 0));
-  p.g.resize(n, std::max<Index>(hu, 0));
-  const int* T = b.termination_index.data();
-  p.ret = ArrayXd::Zero(n);
-  p.ret_excl.resize(n);
-  p.c_end.resize(n);
-  double disc = 1.0;
-  // One column-sequential sweep (column-major storage): c, g, R and c(i,T) together.
-  for (Index t = 0; t < hu; ++t) {
-    const double* lr = b.log_ratio.col(t).data();
-    const double* rw = b.rewards.col(t).data();
-    const double* cprev = t > 0 ? p.c.col(t - 1).data() : nullptr;
-    double* c = p.c.col(t).data();
-    double* g = p.g.col(t).data();
-    const int ti = static_cast<int>(t);
-    for (Index i = 0; i < n; ++i) {
-      const bool alive = T[i] >= ti;
-      const double inc = alive ? lr[i] : 0.0;  // Eq. 2.10 in log space; log_ratio := 0 after T
-      c[i] = (cprev ? cprev[i] : 0.0) + inc;
-      g[i] = alive ? disc * rw[i] : 0.0;
-      p.ret(i) += g[i];
-      if (T[i] == ti) {
-        p.c_end(i) = c[i];
-        p.ret_excl(i) = p.ret(i) - g[i];
-      }
-    }
-    disc *= b.gamma;
-  }
-  // NaN or +inf at a valid step propagates into c; a non-finite reward into g.
-  if (p.c.array().isNaN().any() || (p.c.array() == kInf).any() || !p.g.allFinite()) b.validate();
-  return p;
+/// One step of a sweep. Rows are in sweep order: sorted by termination index, descending, so the
+/// trajectories alive at t (T >= t) are the prefix [0, n_alive) and those with T > t the prefix
+/// [0, n_next); perm maps sweep position -> batch row.
+struct Step {
+  Index t;
+  const ArrayXd& x;  ///< c(., t) with the constant (or fill) extension after T
+  const ArrayXd& g;  ///< gamma^t r(., t), 0 after T
+  Index n_alive, n_next;
+  bool guard;        ///< some c is -inf: exponentials must map it to exactly 0
+  const std::vector<Index>& perm;
+};
+
+/// w = exp(y - m) (vectorised); exact zeros for y = -inf when guard.
+template <typename In, typename Out>
+void exp_shifted(const In& y, double m, bool guard, Out&& w) {
+  w = (y - m).exp();
+  if (guard) w = ((y - m) > kExpLo).select(w, 0.0);
 }
 
-EstimateResult base_result(const TrajectoryBatch& b, const Prepared& p) {
+/// Streams the batch column by column, keeping only n-vectors (no n x H temporaries): for
+/// t = 0..max T calls fn(Step) with x(j) = c(perm[j], t) after the constant extension, or
+/// c(i,T) + (t - T) fill(i) if `fill` (batch order), and g. Values are checked on the way (NaN /
+/// +inf log-ratio or non-finite reward at a valid step -> TrajectoryBatch::validate() throws with
+/// the exact position).
+template <typename Fn>
+Summary sweep(const TrajectoryBatch& b, const ArrayXd* fill, Fn&& fn) {
+  const Index n = b.size();
+  check_structure(b);
+  Summary s;
+  s.t_max = b.max_termination();
+  const int* T = b.termination_index.data();
+  std::vector<Index> perm(static_cast<std::size_t>(n));
+  std::iota(perm.begin(), perm.end(), Index{0});
+  std::stable_sort(perm.begin(), perm.end(), [&](Index a, Index c) { return T[a] > T[c]; });
+  ArrayXd c = ArrayXd::Zero(n), g = ArrayXd::Zero(n), ret = ArrayXd::Zero(n), ret_excl(n), c_end(n), x, fs;
+  if (fill) {
+    x = ArrayXd::Zero(n);
+    fs.resize(n);
+    for (Index j = 0; j < n; ++j) fs(j) = (*fill)(perm[static_cast<std::size_t>(j)]);
+  }
+  bool guard = false;
+  Index n_alive = n;
+  double disc = 1.0;
+  for (Index t = 0; t <= s.t_max; ++t) {
+    while (n_alive > 0 && T[perm[static_cast<std::size_t>(n_alive - 1)]] < t) --n_alive;
+    Index n_next = n_alive;
+    while (n_next > 0 && T[perm[static_cast<std::size_t>(n_next - 1)]] <= t) --n_next;
+    const double* lr = b.log_ratio.col(t).data();
+    const double* rw = b.rewards.col(t).data();
+    for (Index j = 0; j < n_alive; ++j) {  // Eq. 2.10 in log space; frozen after T
+      const Index i = perm[static_cast<std::size_t>(j)];
+      c(j) += lr[i];
+      g(j) = disc * rw[i];
+      guard |= (lr[i] == -kInf);
+    }
+    ret.head(n_alive) += g.head(n_alive);
+    for (Index j = n_next; j < n_alive; ++j) {  // ending at t
+      c_end(j) = c(j);
+      ret_excl(j) = ret(j) - g(j);
+    }
+    if (fill) {
+      x.head(n_alive) = c.head(n_alive);
+      x.tail(n - n_alive) += fs.tail(n - n_alive);
+      fn(Step{t, x, g, n_alive, n_next, guard, perm});
+    } else {
+      fn(Step{t, c, g, n_alive, n_next, guard, perm});
+    }
+    g.segment(n_next, n_alive - n_next).setZero();  // dead from t + 1 on
+    disc *= b.gamma;
+  }
+  // NaN / +inf at a valid step propagates into c (constant after T); non-finite rewards into R.
+  if (c.isNaN().any() || (c == kInf).any() || !ret.isFinite().all()) b.validate();
+  s.c_end.resize(n);
+  s.ret.resize(n);
+  s.ret_excl.resize(n);
+  for (Index j = 0; j < n; ++j) {
+    const Index i = perm[static_cast<std::size_t>(j)];
+    s.c_end(i) = c_end(j);
+    s.ret(i) = ret(j);
+    s.ret_excl(i) = ret_excl(j);
+  }
+  return s;
+}
+
+/// Sweep without a per-step callback.
+Summary summarize_batch(const TrajectoryBatch& b) {
+  return sweep(b, nullptr, [](const Step&) {});
+}
+
+EstimateResult base_result(const TrajectoryBatch& b, const Summary& p) {
   EstimateResult r;
   r.n = b.size();
   r.ess = kish_ess(p.c_end);
@@ -162,27 +210,25 @@ void set_value(EstimateResult& r, double v) {
   r.log_abs_value = v == 0.0 ? -kInf : std::log(std::abs(v));
 }
 
-/// Per-decision weighted sum sum_t sum_i g(i,t) w(i,t) / sum_i w(i,t) with w = exp(c(i,t)) over
-/// all trajectories, or over the alive ones {T >= t} when alive_only. Counts zero normalisers.
-double per_decision_weighted(const MatrixXd& c, const MatrixXd& g, const Eigen::VectorXi& term, bool alive_only,
-                             int& degenerate, int& nonzero_steps) {
-  double v = 0.0;
-  ArrayXd x(c.rows()), w(c.rows());
-  for (Index t = 0; t < c.cols(); ++t) {
-    if (alive_only)
-      x = (term.array() >= static_cast<int>(t)).select(c.col(t).array(), -kInf);
-    else
-      x = c.col(t).array();
-    const double m = max_of(x);
+/// Per-decision weighted sum sum_t sum_i g(i,t) w(i,t) / sum_i w(i,t) with w = exp(x(i,t)) over all
+/// trajectories, or over the alive ones {T >= t} when alive_only; x as in sweep(). Counts zero
+/// normalisers. Returns the summary of the sweep.
+Summary per_decision_weighted(const TrajectoryBatch& b, const ArrayXd* fill, bool alive_only, double& v,
+                              int& degenerate, int& nonzero_steps) {
+  v = 0.0;
+  ArrayXd w(b.size());
+  return sweep(b, fill, [&](const Step& st) {
+    const Index k = alive_only ? st.n_alive : b.size();
+    const auto y = st.x.head(k);
+    const double m = max_of(y);
     if (m == -kInf) {
       ++degenerate;
-      continue;
+      return;
     }
     ++nonzero_steps;
-    w = ((x - m) > kExpLo).select((x - m).exp(), 0.0);
-    v += (w * g.col(t).array()).sum() / w.sum();
-  }
-  return v;
+    exp_shifted(y, m, st.guard || fill != nullptr, w.head(k));
+    v += (w.head(k) * st.g.head(k)).sum() / w.head(k).sum();
+  });
 }
 
 void finish_degenerate(EstimateResult& r, int degenerate, int nonzero_steps) {
@@ -195,7 +241,25 @@ void finish_degenerate(EstimateResult& r, int degenerate, int nonzero_steps) {
 }
 
 EstimateResult phwis_impl(const TrajectoryBatch& b, Variant v, bool heuristic) {
-  const Prepared& p = prepare(b);
+  // Eq. 4.10 denominator at every termination time: sum over all tau of p_{1:min(t,T)}, i.e. the
+  // constant-extended column t.
+  std::vector<double> log_den;
+  std::vector<char> has_end;
+  if (b.size() > 0 && b.max_termination() >= 0) {
+    log_den.assign(static_cast<std::size_t>(b.max_termination() + 1), -kInf);
+    has_end.assign(log_den.size(), 0);
+    for (Index i = 0; i < b.size(); ++i)
+      if (b.termination_index(i) >= 0 && b.termination_index(i) < static_cast<int>(has_end.size()))
+        has_end[static_cast<std::size_t>(b.termination_index(i))] = 1;
+  }
+  ArrayXd w(b.size());
+  const Summary p = sweep(b, nullptr, [&](const Step& st) {
+    if (!has_end[static_cast<std::size_t>(st.t)]) return;
+    const double m = max_of(st.x);
+    if (m == -kInf) return;
+    exp_shifted(st.x, m, st.guard, w);
+    log_den[static_cast<std::size_t>(st.t)] = m + std::log(w.sum());
+  });
   EstimateResult r = base_result(b, p);
   if (r.n == 0) return r;
   const Eigen::VectorXi& T = b.termination_index;
@@ -217,9 +281,8 @@ EstimateResult phwis_impl(const TrajectoryBatch& b, Variant v, bool heuristic) {
       re(j) = inner_ret(order[k + static_cast<std::size_t>(j)]);
     }
     k = e;
-    // Eq. 4.10 denominator: sum over all tau of p_{1:min(t,T)} = constant-extended column t.
-    const double log_den = log_sum_exp(p.c.col(t).array());
-    if (log_den == -kInf) {
+    const double ld = log_den[static_cast<std::size_t>(t)];
+    if (ld == -kInf) {
       ++degenerate;
       continue;
     }
@@ -239,7 +302,7 @@ EstimateResult phwis_impl(const TrajectoryBatch& b, Variant v, bool heuristic) {
       const double ls = me + std::log(we.sum());
       log_num = t > 0 ? ls / static_cast<double>(t) : ls;
     }
-    if (inner != 0.0) acc.add(log_num - log_den + std::log(std::abs(inner)), inner > 0 ? 1.0 : -1.0);
+    if (inner != 0.0) acc.add(log_num - ld + std::log(std::abs(inner)), inner > 0 ? 1.0 : -1.0);
   }
   const auto [la, sg] = acc.result();
   set_from_log(r, la, sg);
@@ -300,7 +363,7 @@ std::string to_string(Status s) {
 }
 
 EstimateResult ordinary_is(const TrajectoryBatch& b) {
-  const Prepared& p = prepare(b);
+  const Summary p = summarize_batch(b);
   EstimateResult r = base_result(b, p);
   if (r.n == 0) return r;
   // Eq. 2.11: (1/n) sum R p_{1:T}, evaluated as exp(M) * sum R exp(c_T - M) / n.
@@ -317,25 +380,35 @@ EstimateResult ordinary_is(const TrajectoryBatch& b) {
 }
 
 EstimateResult pdis(const TrajectoryBatch& b) {
-  const Prepared& p = prepare(b);
+  // Eq. 2.12: (1/n) sum_tau sum_{t<=T} gamma^t r_t p_{1:t}, accumulated as exp(M) * S with a
+  // running maximum M of the alive c(i,t) (S rescaled when M grows).
+  double big_m = -kInf, acc = 0.0;
+  ArrayXd w(b.size());
+  const Summary p = sweep(b, nullptr, [&](const Step& st) {
+    const auto y = st.x.head(st.n_alive);
+    const double m = max_of(y);
+    if (m == -kInf) return;
+    if (m > big_m) {
+      acc = big_m == -kInf ? 0.0 : acc * std::exp(big_m - m);
+      big_m = m;
+    }
+    exp_shifted(y, big_m, true, w.head(st.n_alive));
+    acc += (w.head(st.n_alive) * st.g.head(st.n_alive)).sum();
+  });
   EstimateResult r = base_result(b, p);
   if (r.n == 0) return r;
-  // Eq. 2.12: (1/n) sum_tau sum_{t<=T} gamma^t r_t p_{1:t}; g = 0 after T.
-  const double m = max_of(p.c);
-  if (m == -kInf) {
+  if (big_m == -kInf) {
     r.status = Status::kZeroWeight;
     set_value(r, 0.0);
     return r;
   }
-  const auto d = p.c.array() - m;
-  const double s = ((d > kExpLo).select(d.exp(), 0.0) * p.g.array()).sum();
-  set_from_log(r, s == 0.0 ? -kInf : m + std::log(std::abs(s)) - std::log(static_cast<double>(r.n)),
-               s > 0 ? 1.0 : (s < 0 ? -1.0 : 0.0));
+  set_from_log(r, acc == 0.0 ? -kInf : big_m + std::log(std::abs(acc)) - std::log(static_cast<double>(r.n)),
+               acc > 0 ? 1.0 : (acc < 0 ? -1.0 : 0.0));
   return r;
 }
 
 EstimateResult wis(const TrajectoryBatch& b) {
-  const Prepared& p = prepare(b);
+  const Summary p = summarize_batch(b);
   EstimateResult r = base_result(b, p);
   if (r.n == 0) return r;
   // Eq. 2.13–2.14: sum R p_{1:T} / sum p_{1:T}.
@@ -354,84 +427,84 @@ EstimateResult phwis(const TrajectoryBatch& b, Variant v) { return phwis_impl(b,
 EstimateResult hphwis(const TrajectoryBatch& b, Variant v) { return phwis_impl(b, v, true); }
 
 EstimateResult pdwis_constant(const TrajectoryBatch& b) {
-  const Prepared& p = prepare(b);
-  EstimateResult r = base_result(b, p);
-  if (r.n == 0) return r;
   // Eq. 4.12 with p_t = 1 after T (PDWIS (C)): every trajectory in every normaliser.
   int degenerate = 0, nonzero = 0;
-  set_value(r, per_decision_weighted(p.c, p.g, b.termination_index, false, degenerate, nonzero));
+  double v = 0.0;
+  const Summary p = per_decision_weighted(b, nullptr, false, v, degenerate, nonzero);
+  EstimateResult r = base_result(b, p);
+  if (r.n == 0) return r;
+  set_value(r, v);
   finish_degenerate(r, degenerate, nonzero);
   return r;
 }
 
 EstimateResult pdwis_mean(const TrajectoryBatch& b, int t_start) {
   if (t_start < 0) F1OPE_THROW(ConfigError, "ope.E012", "pdwis_mean: t_start = ", t_start, ": must be >= 0");
-  Prepared& p = prepare(b);
-  EstimateResult r = base_result(b, p);
-  if (r.n == 0) return r;
+  check_structure(b);  // the fill reads log_ratio rows before the sweep (values checked by it)
   // §4.3.4 PDWIS (Mean): after T extend with the mean log-ratio over steps t_start..T; T < t_start
   // -> the trajectory's weight is 0 after T (the code's -inf fill).
-  const Eigen::VectorXi& T = b.termination_index;
-  for (Index i = 0; i < r.n; ++i) {
-    const int te = T(i);
-    if (te >= p.t_max) continue;
-    double fill = -kInf;
-    if (te >= t_start) fill = b.log_ratio.row(i).segment(t_start, te - t_start + 1).mean();
-    const double ce = p.c(i, te);
-    for (Index t = te + 1; t <= p.t_max; ++t)
-      p.c(i, t) = (fill == -kInf || ce == -kInf) ? -kInf : ce + static_cast<double>(t - te) * fill;
+  ArrayXd fill(b.size());
+  for (Index i = 0; i < b.size(); ++i) {
+    const int te = b.termination_index(i);
+    fill(i) = te >= t_start ? b.log_ratio.row(i).segment(t_start, te - t_start + 1).mean() : -kInf;
   }
   int degenerate = 0, nonzero = 0;
-  set_value(r, per_decision_weighted(p.c, p.g, b.termination_index, false, degenerate, nonzero));
+  double v = 0.0;
+  const Summary p = per_decision_weighted(b, &fill, false, v, degenerate, nonzero);
+  EstimateResult r = base_result(b, p);
+  if (r.n == 0) return r;
+  set_value(r, v);
   finish_degenerate(r, degenerate, nonzero);
   return r;
 }
 
 EstimateResult pdwis_zero(const TrajectoryBatch& b) {
-  const Prepared& p = prepare(b);
-  EstimateResult r = base_result(b, p);
-  if (r.n == 0) return r;
   // Eq. 4.13–4.14: normalise over {T >= t} only.
   int degenerate = 0, nonzero = 0;
-  set_value(r, per_decision_weighted(p.c, p.g, b.termination_index, true, degenerate, nonzero));
+  double v = 0.0;
+  const Summary p = per_decision_weighted(b, nullptr, true, v, degenerate, nonzero);
+  EstimateResult r = base_result(b, p);
+  if (r.n == 0) return r;
+  set_value(r, v);
   finish_degenerate(r, degenerate, nonzero);
   return r;
 }
 
 EstimateResult tpdwis(const TrajectoryBatch& b, Variant v) {
-  const Prepared& p = prepare(b);
-  EstimateResult r = base_result(b, p);
-  if (r.n == 0) return r;
-  const Eigen::ArrayXi T = b.termination_index.array();
   int degenerate = 0, nonzero = 0;
   double value = 0.0;
-  double log_s = 0.0;  // equations: log S_t, Eq. 4.16 in log space
-  double s_code = 1.0; // thesis code: S_t in linear space
-  ArrayXd x(r.n), w(r.n);
-  for (Index t = 0; t <= p.t_max; ++t) {
-    x = (T >= static_cast<int>(t)).select(p.c.col(t).array(), -kInf);
-    const double m = max_of(x);
+  double log_s = 0.0;   // equations: log S_t, Eq. 4.16 in log space
+  double s_code = 1.0;  // thesis code: S_t in linear space
+  bool stopped = false;
+  ArrayXd w(b.size());
+  const Summary p = sweep(b, nullptr, [&](const Step& st) {
+    if (stopped) return;
+    const Index k = st.n_alive;
+    const auto y = st.x.head(k);
+    const double m = max_of(y);
     if (m == -kInf) {  // no weight among the alive: step contributes 0, S unchanged
       ++degenerate;
-      continue;
+      return;
     }
     ++nonzero;
-    w = ((x - m) > kExpLo).select((x - m).exp(), 0.0);
-    const double wsum = w.sum();
-    const double vt = (w * p.g.col(t).array()).sum() / wsum;  // Eq. 4.14 inner sum
-    const double survivors = (T > static_cast<int>(t)).select(w, 0.0).sum();
+    exp_shifted(y, m, st.guard, w.head(k));
+    const double wsum = w.head(k).sum();
+    const double vt = (w.head(k) * st.g.head(k)).sum() / wsum;  // Eq. 4.14 inner sum
+    const double survivors = w.head(st.n_next).sum();             // T > t
     if (v == Variant::kEquations) {
       value += std::exp(log_s) * vt;  // Eq. 4.15
       // Eq. 4.16: S_{t+1} = S_t (1 - h_t), 1 - h_t = (sum over T > t) / (sum over T >= t).
       log_s += survivors > 0.0 ? std::log(survivors) - std::log(wsum) : -kInf;
-      if (log_s == -kInf) break;
+      if (log_s == -kInf) stopped = true;
     } else {
       value += s_code * vt;
       const double hazard = (wsum - survivors) / wsum;
       s_code = s_code * (1.0 - s_code * hazard);  // code: S_{t+1} = S_t (1 - S_t h_t)
-      if (s_code < 0.0 || std::abs(s_code) <= 1e-8) break;
+      if (s_code < 0.0 || std::abs(s_code) <= 1e-8) stopped = true;
     }
-  }
+  });
+  EstimateResult r = base_result(b, p);
+  if (r.n == 0) return r;
   set_value(r, value);
   finish_degenerate(r, degenerate, nonzero);
   return r;
@@ -453,35 +526,39 @@ EstimateResult estimate(Method m, const TrajectoryBatch& b, const Options& opt) 
 }
 
 Eigen::MatrixXd cumulative_log_ratio(const TrajectoryBatch& b) {
-  const Prepared& p = prepare(b);
   MatrixXd out(b.size(), b.horizon());
-  const Index hu = p.c.cols();
-  if (hu > 0) out.leftCols(hu) = p.c;
-  for (Index t = hu; t < b.horizon(); ++t) out.col(t) = out.col(hu - 1);
+  Index last = -1;
+  sweep(b, nullptr, [&](const Step& st) {
+    for (Index j = 0; j < b.size(); ++j) out(st.perm[static_cast<std::size_t>(j)], st.t) = st.x(j);
+    last = st.t;
+  });
+  for (Index t = last + 1; t < b.horizon(); ++t) {
+    if (last >= 0)
+      out.col(t) = out.col(last);
+    else
+      out.col(t).setZero();
+  }
   return out;
 }
 
 StepDiagnostics step_diagnostics(const TrajectoryBatch& b, Variant v) {
-  const Prepared& p = prepare(b);
   StepDiagnostics d;
-  const Index hu = p.t_max + 1;
+  const Index hu = (b.size() > 0 && b.termination_index.size() == b.log_ratio.rows()) ? b.max_termination() + 1 : 0;
   d.n_alive.setZero(hu);
   d.ess_alive.setZero(hu);
   d.ess_constant.setZero(hu);
   d.alive_mass.setZero(hu);
   d.hazard.setZero(hu);
   d.survival.setZero(hu);
-  const Eigen::ArrayXi T = b.termination_index.array();
   double log_s = 0.0, s_code = 1.0;
   bool stopped = false;
-  for (Index t = 0; t < hu; ++t) {
-    const auto alive = T >= static_cast<int>(t);
-    d.n_alive(t) = alive.count();
-    const ArrayXd all = p.c.col(t).array();
-    const ArrayXd x = alive.select(all, -kInf);
+  sweep(b, nullptr, [&](const Step& st) {
+    const Index t = st.t, k = st.n_alive;
+    const ArrayXd x = st.x.head(k);
+    d.n_alive(t) = static_cast<int>(k);
     d.ess_alive(t) = kish_ess(x);
-    d.ess_constant(t) = kish_ess(all);
-    const double log_alive = log_sum_exp(x), log_all = log_sum_exp(all);
+    d.ess_constant(t) = kish_ess(st.x);
+    const double log_alive = log_sum_exp(x), log_all = log_sum_exp(st.x);
     d.alive_mass(t) = log_all == -kInf ? 0.0 : std::exp(log_alive - log_all);
     double hazard = 0.0;
     bool degenerate = true;
@@ -489,18 +566,18 @@ StepDiagnostics step_diagnostics(const TrajectoryBatch& b, Variant v) {
     if (mx > -kInf) {
       degenerate = false;
       const ArrayXd wx = shifted_exp(x, mx);
-      hazard = (T == static_cast<int>(t)).select(wx, 0.0).sum() / wx.sum();  // h_t, Eq. 4.16
+      hazard = wx.segment(st.n_next, k - st.n_next).sum() / wx.sum();  // h_t, Eq. 4.16
     }
     d.hazard(t) = hazard;
     d.survival(t) = stopped ? 0.0 : (v == Variant::kEquations ? std::exp(log_s) : s_code);
-    if (degenerate || stopped) continue;
+    if (degenerate || stopped) return;
     if (v == Variant::kEquations) {
       log_s += hazard < 1.0 ? std::log1p(-hazard) : -kInf;
     } else {
       s_code = s_code * (1.0 - s_code * hazard);
       if (s_code < 0.0 || std::abs(s_code) <= 1e-8) stopped = true;
     }
-  }
+  });
   return d;
 }
 

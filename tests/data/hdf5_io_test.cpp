@@ -300,3 +300,26 @@ TEST(Hdf5Io, FnvHash) {
   EXPECT_EQ(data::fnv1a64_hex("a"), "af63dc4c8601ec8c");
   EXPECT_EQ(data::fnv1a64_hex("foobar"), "85944171f73967e8");
 }
+
+TEST(Hdf5Io, FixedLengthStringsAreAccepted) {
+  // Writers such as h5py with dtype "S8" store fixed-length strings; the reader accepts them.
+  const fs::path p = write_small("h5fixed");
+  {
+    RawFile f(p);
+    ASSERT_GE(H5Ldelete(f.id, "/agents/family", H5P_DEFAULT), 0);
+    hid_t t = H5Tcopy(H5T_C_S1);
+    H5Tset_size(t, 4);
+    const hsize_t n = 3;
+    hid_t s = H5Screate_simple(1, &n, nullptr);
+    hid_t d = H5Dcreate2(f.id, "/agents/family", t, s, H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT);
+    const char buf[12] = {'P', 'P', 0, 0, 'P', 'P', 0, 0, 'F', 'T', 'G', 0};
+    ASSERT_GE(H5Dwrite(d, t, H5S_ALL, H5S_ALL, H5P_DEFAULT, buf), 0);
+    H5Dclose(d);
+    H5Sclose(s);
+    H5Tclose(t);
+  }
+  const data::Dataset b = data::read_dataset(p);
+  EXPECT_EQ(b.agents[0].family, "PP");
+  EXPECT_EQ(b.agents[2].family, "FTG");
+  EXPECT_EQ(b.composition().ftg, 1);
+}

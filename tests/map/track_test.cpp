@@ -317,3 +317,26 @@ TEST(Track, LabCenterline) {
   // Points are in the driving direction: progress increases along them (except at the seam).
   for (int i = 1; i < t.size(); i += 50) EXPECT_GT(t.progress(t.x()[i], t.y()[i]), t.progress(t.x()[i - 1], t.y()[i - 1]));
 }
+
+TEST(Track, BucketedGlobalProjectionEqualsLinearScan) {
+  // Irregular closed curve with uneven spacing; points inside, around and far outside.
+  const int n = 777;
+  Eigen::VectorXd x(n), y(n);
+  for (int i = 0; i < n; ++i) {
+    const double a = f1ope::kTwoPi * std::pow(static_cast<double>(i) / n, 1.3);
+    const double r = 3.0 + 0.8 * std::sin(5 * a) + 0.3 * std::cos(11 * a);
+    x[i] = 1.0 + r * std::cos(a);
+    y[i] = -2.0 + 0.7 * r * std::sin(a);
+  }
+  const Track t = Track::from_points(x, y);
+  f1ope::Rng rng(11);
+  for (int k = 0; k < 3000; ++k) {
+    const double scale = k < 2000 ? 5.0 : 60.0;
+    const double px = 1.0 + rng.uniform(-scale, scale), py = -2.0 + rng.uniform(-scale, scale);
+    const auto a = t.project(px, py);
+    const auto b = t.project(px, py, 0, n - 1);  // linear scan over every segment, from 0
+    ASSERT_EQ(a.segment, b.segment) << px << "," << py;
+    EXPECT_EQ(a.s_m, b.s_m);
+    EXPECT_EQ(a.lateral_m, b.lateral_m);
+  }
+}

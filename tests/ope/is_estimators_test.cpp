@@ -324,7 +324,9 @@ TEST(IsEstimators, ExtremeRatiosStayFiniteAndExact) {
     for (auto& x : big)
       for (auto& v : x.lr) v += delta;
     const TrajectoryBatch b = to_batch(big, g);
-    if (delta < 0) EXPECT_TRUE(std::isnan(naive_tpdwis(big, g)));  // the naive one breaks
+    if (delta < 0) {
+      EXPECT_TRUE(std::isnan(naive_tpdwis(big, g)));  // the naive one breaks
+    }
     const auto z = pdwis_zero(b);
     const auto tp = tpdwis(b);
     EXPECT_EQ(z.status, Status::kOk);
@@ -388,7 +390,9 @@ TEST(IsEstimators, DegenerateWeightsAreReported) {
     const auto r = estimate(m, b);
     EXPECT_FALSE(std::isnan(r.value)) << to_string(m);
     EXPECT_EQ(r.value, 0.0) << to_string(m);
-    if (m != Method::kPhwis && m != Method::kHphwis) EXPECT_EQ(r.status, Status::kZeroWeight) << to_string(m);
+    if (m != Method::kPhwis && m != Method::kHphwis) {
+      EXPECT_EQ(r.status, Status::kZeroWeight) << to_string(m);
+    }
     EXPECT_FALSE(static_cast<bool>(r));
   }
   // Only one trajectory has zero weight: WIS ignores it exactly.

@@ -310,6 +310,50 @@ TEST_F(MclTest, LikelihoodPeaksAtTheTruePose) {
   EXPECT_NEAR(ll[0], ref, 0.05 * std::abs(ref) + 0.2);
 }
 
+TEST_F(MclTest, KernelEqualsTheSumOfBeamLogProbabilitiesOverTheSquashFactor) {
+  // The update kernel (float) against the public double-precision beam model on the expected
+  // ranges of the same ray marcher, beam by beam.
+  MclConfig c;
+  auto mcl = make(c);
+  const map::RayMarchCaster rm(field_, static_cast<float>(c.range_max_m));
+  Rng rng(9);
+  const Pose2 truth{10.4, 6.1, 2.0};
+  Eigen::VectorXf scan = simulate_scan(*grid_, truth, *angles_, mcl.beam_indices(), 0.03, rng);
+  scan[mcl.beam_indices()[3]] = 0.0f;                                     // invalid echo
+  scan[mcl.beam_indices()[5]] = std::numeric_limits<float>::quiet_NaN();  // dropout
+  PosesX poses(3, 3);
+  poses << truth.x, truth.y, truth.theta, truth.x + 0.3, truth.y - 0.1, truth.theta + 0.2, 4.0,
+      7.5, 0.3;
+  Eigen::VectorXd ll(3);
+  mcl.log_likelihoods(poses, scan, ll);
+  for (int i = 0; i < 3; ++i) {
+    double ref = 0.0;
+    for (int b : mcl.beam_indices()) {
+      const float zs = rm.cast(static_cast<float>(poses(i, 0)), static_cast<float>(poses(i, 1)),
+                               static_cast<float>(poses(i, 2)) + (*angles_)[b]);
+      ref += std::log(mcl.beam_probability(scan[b], zs));
+    }
+    ref /= c.squash_factor;
+    EXPECT_NEAR(ll[i], ref, 1e-3 * std::abs(ref) + 0.02) << "pose " << i;
+  }
+}
+
+TEST_F(MclTest, LidarOffsetCastsFromAheadOfThePose) {
+  MclConfig c0, c1;
+  c1.lidar_offset_x_m = 0.3;
+  auto m0 = make(c0), m1 = make(c1);
+  Rng rng(4);
+  const Pose2 truth{6.0, 7.5, kPi};
+  const auto scan = simulate_scan(*grid_, truth, *angles_, m0.beam_indices(), 0.02, rng);
+  PosesX p(1, 3), q(1, 3);
+  p << truth.x, truth.y, truth.theta;
+  q << truth.x + 0.3 * std::cos(truth.theta), truth.y + 0.3 * std::sin(truth.theta), truth.theta;
+  Eigen::VectorXd a(1), b(1);
+  m1.log_likelihoods(p, scan, a);
+  m0.log_likelihoods(q, scan, b);
+  EXPECT_NEAR(a[0], b[0], 1e-9);
+}
+
 // --- estimate, covariance, resampling --------------------------------------------------------
 
 TEST_F(MclTest, EstimateUsesACircularMeanAndCovarianceMatchesNaive) {

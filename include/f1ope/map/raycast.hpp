@@ -12,8 +12,9 @@
 //   next cell boundary + kCellEpsilon), so far from walls it jumps and next to walls it walks
 //   cell by cell like the DDA. Ranges are within kCellEpsilon cells of the DDA's except for rays
 //   clipping a blocked corner over less than kCellEpsilon. cast_fan() runs blocks of adjacent
-//   beams of one pose in lockstep (2 x 16 lanes with AVX-512, 2 x 8 with AVX2, scalar otherwise;
-//   all give identical ranges).
+//   beams of one pose in lockstep (2 x 16 lanes with AVX-512, 2 x 8 with AVX2, scalar otherwise).
+//   Within one build cast() and cast_fan() agree bit for bit (AVX2 and AVX-512 builds agree too);
+//   a build without FMA may differ in the last float bits (compiler FMA contraction).
 //
 // Both cast in map-cell coordinates internally, so any origin (incl. yaw) is honoured.
 #pragma once

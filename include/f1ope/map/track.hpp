@@ -53,7 +53,9 @@ class Track {
   /// Lap length [m] including the closing segment.
   double length() const { return length_; }
 
-  /// Projection onto the globally nearest segment (ties: lowest index). O(N).
+  /// Projection onto the globally nearest segment (ties: lowest index). Uses a uniform bucket grid
+  /// over the segments (exact: rings are searched until no closer segment can exist), so it costs
+  /// O(segments near the point) instead of O(N).
   TrackProjection project(double x, double y) const;
   /// Projection searching only segments hint, hint+1, ..., hint+window (mod N), the forward
   /// window of the thesis code (THESIS_CODE_NOTES §4.1: window 200 on a 0.1 m resampled line).
@@ -103,11 +105,17 @@ class Track {
 
  private:
   void finalize(const DistanceField* dist_for_widths);
+  void build_buckets();
   TrackProjection project_segment(double px, double py, int i) const;
   TrackProjection finish(TrackProjection p, double px, double py) const;
 
   Eigen::VectorXd x_, y_, s_, w_left_, w_right_;
-  Eigen::VectorXd seg_dx_, seg_dy_, seg_len_;
+  Eigen::VectorXd seg_dx_, seg_dy_, seg_len_, seg_inv_len2_;
+  // Bucket grid over segment bounding boxes: bucket (bx, by) holds
+  // bucket_items_[bucket_start_[k] .. bucket_start_[k+1]) with k = by * bucket_nx_ + bx.
+  double bucket_x0_ = 0, bucket_y0_ = 0, bucket_size_ = 1;
+  int bucket_nx_ = 0, bucket_ny_ = 0;
+  std::vector<int> bucket_start_, bucket_items_;
   double length_ = 0.0;
   std::filesystem::path source_;
 };

@@ -20,10 +20,12 @@
 // particle, normalisation serial), so results are bit-identical for any thread count.
 //
 // Budget: the real world updates at the lidar rate (~35 Hz) in every episode. The defaults
-// (64 particles x 16 beams = 1024 casts, ~37 ns per cast with the ray marcher's fan on the lab
-// map) cost ~50-60 us per predict+update on one core; see bench/localization_benchmark.cpp. The
-// car's own configuration (4000 particles x 60 beams) is available by setting the fields, but
-// is ~500x slower.
+// (64 particles x 16 beams = 1024 casts; the ray marcher's 16-lane fan costs ~37 ns per cast on
+// the lab map) measured ~65-75 us CPU per predict+update+estimate on one core of a loaded
+// 2-core machine (bench/localization_benchmark.cpp): ~40 s CPU for ~580 000 scans. The car's own
+// configuration (4000 particles x 60 beams) is available by setting the fields (~11 ms/update).
+// The truncation normalisers of p_hit and p_short are tabulated over z* (1000 bins, linear
+// interpolation, relative error < 2e-5) so the update needs no erf.
 #pragma once
 
 #include <Eigen/Core>
