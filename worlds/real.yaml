@@ -52,17 +52,18 @@ localization:       # (c) pose estimate
   yaw_std_rad: 0.02
   corr_time_s: 0.3
   speed_gain: 0.3   # std * (1 + gain * |v|)
-  mcl:
-    num_particles: 96
-    num_beams_used: 18
-    sigma_hit_m: 0.4
-    squash_factor: 2.2
-    alpha1: 0.05
-    alpha2: 0.05
-    alpha3: 0.05
-    alpha4: 0.01
-    init_std_xy_m: 0.15
-    init_std_theta_rad: 0.1
+  mcl:              # particle filter; unset keys keep the defaults of MclConfig
+                    # (include/f1ope/sim/localization.hpp), e.g.
+    # num_particles: 64
+    # num_beams_used: 16
+    # sigma_hit_m: 0.1
+    # squash_factor: 2.2
+    # alpha1: 0.05      # odometry motion-model noise (Probabilistic Robotics Table 5.6)
+    # alpha2: 0.05
+    # alpha3: 0.05
+    # alpha4: 0.01
+    # init_std_xy_m: 0.15
+    # init_std_theta_rad: 0.1
 car_instance: 0     # 0 = nominal car; k >= 1: parameters drawn around it from seed k
 car_spread:         # relative spreads of the car instances (uniform +-)
   mu_rel: 0.08

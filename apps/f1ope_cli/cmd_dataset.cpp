@@ -89,17 +89,18 @@ void print_agents(const data::Dataset& ds, double gamma, std::ostream& os) {
   o.all_agents = true;
   const data::GroundTruth gt = data::compute_ground_truth(ds, o);
   char line[512];
-  std::snprintf(line, sizeof line, "%-60s %-5s %-3s %5s %5s %6s %16s %16s %16s %16s\n", "agent", "role", "fam", "traj",
-                "term", "len", "progress", "checkpoint", "lifetime", "min_action");
+  std::snprintf(line, sizeof line, "%-60s %-5s %-3s %5s %5s %12s %6s %16s %16s %16s %16s\n", "agent", "role", "fam",
+                "traj", "term", "cone/col/int", "len", "progress", "checkpoint", "lifetime", "min_action");
   os << line;
   for (size_t a = 0; a < ds.agents.size(); ++a) {
     const auto& ag = ds.agents[a];
-    long long n = 0, term = 0, rows = 0;
+    long long n = 0, term = 0, rows = 0, by_end[4] = {0, 0, 0, 0};
     for (const auto& t : ds.trajectories)
       if (t.agent_id == static_cast<int>(a)) {
         ++n;
         term += t.terminal;
         rows += t.length;
+        by_end[static_cast<int>(t.end) & 3] += 1;
       }
     if (n == 0) continue;
     std::string cols;
@@ -108,8 +109,10 @@ void print_agents(const data::Dataset& ds, double gamma, std::ostream& os) {
       std::snprintf(line, sizeof line, " %16s", (fmt(s.mean) + " +- " + fmt(s.std)).c_str());
       cols += line;
     }
-    std::snprintf(line, sizeof line, "%-60s %-5s %-3s %5lld %5lld %6.1f", ag.name.c_str(), data::role_name(ag.role),
-                  ag.family.c_str(), n, term, static_cast<double>(rows) / static_cast<double>(n));
+    const std::string ends =
+        std::to_string(by_end[1]) + "/" + std::to_string(by_end[2]) + "/" + std::to_string(by_end[3]);
+    std::snprintf(line, sizeof line, "%-60s %-5s %-3s %5lld %5lld %12s %6.1f", ag.name.c_str(), data::role_name(ag.role),
+                  ag.family.c_str(), n, term, ends.c_str(), static_cast<double>(rows) / static_cast<double>(n));
     os << line << cols << "\n";
   }
   os << "(returns: mean +- population std of sum_t gamma^t r_t, gamma = " << gamma << ")\n";

@@ -8,3 +8,4 @@
 #include "f1ope/ope/mb/delta_head.hpp"
 #include "f1ope/ope/fqe/c51.hpp"
 #include "f1ope/ope/fqe/fqe.hpp"
+#include "f1ope/ope/dr/dr.hpp"

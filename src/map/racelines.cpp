@@ -438,7 +438,9 @@ std::vector<Raceline> generate_racelines(const Track& track, const DistanceField
   const int it = o.qp_max_iterations;
   const double m = o.safety_margin_m;
   const OptimisedLine mc = solve_relinearised(track, dist, o.spacing_m, m, o.max_offset_m, 1.0, 0.0, it, 2);
-  const OptimisedLine sp = solve_relinearised(track, dist, o.spacing_m, m, o.max_offset_m, 0.0, 1.0, it, 0);
+  // Shortest path with a light curvature term (w2 h^-2 scaled) so contact points are rounded.
+  const double w2_sp = 0.5 / (o.spacing_m * o.spacing_m) * 0.05;
+  const OptimisedLine sp = solve_relinearised(track, dist, o.spacing_m, m, o.max_offset_m, w2_sp, 1.0, it, 0);
   const OptimisedLine wide = solve_relinearised(track, dist, o.spacing_m, m + 0.3, o.max_offset_m, 1.0, 0.0, it, 2);
   const Corridor& c = mc.corridor;
   const int n = c.size();

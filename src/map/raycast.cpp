@@ -167,8 +167,7 @@ inline float march_one(const MarchParams& p, float dx, float dy) {
 
 #if defined(__AVX512F__)
 // 32 rays in lockstep as two independent 16-lane vectors; lane semantics identical to march_one.
-constexpr int kBlock = 32;
-inline void march_block(const MarchParams& p, const float* dx_in, const float* dy_in, float* t_out) {
+inline void march_block32(const MarchParams& p, const float* dx_in, const float* dy_in, float* t_out) {
   const __m512 zero = _mm512_setzero_ps(), one = _mm512_set1_ps(1.0f);
   const __m512 eps = _mm512_set1_ps(RayMarchCaster::kCellEpsilon), tiny = _mm512_set1_ps(1e-20f);
   const __m512 max_x = _mm512_set1_ps(p.max_x), max_y = _mm512_set1_ps(p.max_y);
@@ -211,11 +210,12 @@ inline void march_block(const MarchParams& p, const float* dx_in, const float* d
   }
   for (int v = 0; v < 2; ++v) _mm512_storeu_ps(t_out + 16 * v, _mm512_mask_blend_ps(hit[v], maxc, t[v]));
 }
-#elif defined(__AVX2__)
+#endif
+
+#if defined(__AVX2__)
 // 16 rays in lockstep as two independent 8-lane vectors (two dependency chains hide the gather
 // latency). Lane semantics identical to march_one.
-constexpr int kBlock = 16;
-inline void march_block(const MarchParams& p, const float* dx_in, const float* dy_in, float* t_out) {
+inline void march_block16(const MarchParams& p, const float* dx_in, const float* dy_in, float* t_out) {
   const __m256 zero = _mm256_setzero_ps(), one = _mm256_set1_ps(1.0f);
   const __m256 eps = _mm256_set1_ps(RayMarchCaster::kCellEpsilon), tiny = _mm256_set1_ps(1e-20f);
   const __m256 max_x = _mm256_set1_ps(p.max_x), max_y = _mm256_set1_ps(p.max_y);
@@ -258,78 +258,8 @@ inline void march_block(const MarchParams& p, const float* dx_in, const float* d
   for (int v = 0; v < 2; ++v) _mm256_storeu_ps(t_out + 8 * v, _mm256_blendv_ps(maxc, t[v], hit[v]));
 }
 #else
-constexpr int kBlock = 16;
-inline void march_block(const MarchParams& p, const float* dx, const float* dy, float* t_out) {
-  for (int k = 0; k < kBlock; ++k) t_out[k] = march_one(p, dx[k], dy[k]);
-}
-#endif
-
-#if defined(__AVX512F__) && defined(__BMI2__)
-// Streaming variant: two 16-lane vectors march rays of a queue (dx/dy arrays of n rays); a lane
-// whose ray finished is refilled with the next queued ray (expand loads), so lanes never idle
-// waiting for the slowest ray of a block. Every ray performs exactly the march_one sequence, so
-// the results are identical to the block kernels'; only the lane assignment differs.
-#define F1OPE_RAYMARCH_STREAM 1
-inline void march_stream(const MarchParams& p, const float* dx_in, const float* dy_in, int n, float* t_out) {
-  const __m512 zero = _mm512_setzero_ps(), one = _mm512_set1_ps(1.0f);
-  const __m512 eps = _mm512_set1_ps(RayMarchCaster::kCellEpsilon), tiny = _mm512_set1_ps(1e-20f);
-  const __m512 max_x = _mm512_set1_ps(p.max_x), max_y = _mm512_set1_ps(p.max_y);
-  const __m512 ox = _mm512_set1_ps(p.ox), oy = _mm512_set1_ps(p.oy), maxc = _mm512_set1_ps(p.max_cells);
-  const __m512i stride = _mm512_set1_epi32(p.stride);
-  const __m512i iota = _mm512_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15);
-  __m512 dx[2], dy[2], ix[2], iy[2], t[2];
-  __m512i id[2];
-  __mmask16 act[2], dxpos[2], dypos[2];
-  int next = 0;
-  // Loads queued rays into the free lanes `free_lanes` of vector v (as many as remain).
-  auto refill = [&](int v, __mmask16 free_lanes) {
-    const int avail = n - next;
-    if (avail <= 0 || free_lanes == 0) return;
-    const int cnt = std::min(avail, __builtin_popcount(free_lanes));
-    const __mmask16 fill = static_cast<__mmask16>(_pdep_u32((1u << cnt) - 1u, free_lanes));
-    id[v] = _mm512_mask_expand_epi32(id[v], fill, _mm512_add_epi32(iota, _mm512_set1_epi32(next)));
-    dx[v] = _mm512_mask_expandloadu_ps(dx[v], fill, dx_in + next);
-    dy[v] = _mm512_mask_expandloadu_ps(dy[v], fill, dy_in + next);
-    ix[v] = _mm512_mask_div_ps(ix[v], fill, one, _mm512_max_ps(_mm512_abs_ps(dx[v]), tiny));
-    iy[v] = _mm512_mask_div_ps(iy[v], fill, one, _mm512_max_ps(_mm512_abs_ps(dy[v]), tiny));
-    dxpos[v] = static_cast<__mmask16>((dxpos[v] & ~fill) | _mm512_mask_cmp_ps_mask(fill, dx[v], zero, _CMP_GT_OQ));
-    dypos[v] = static_cast<__mmask16>((dypos[v] & ~fill) | _mm512_mask_cmp_ps_mask(fill, dy[v], zero, _CMP_GT_OQ));
-    t[v] = _mm512_mask_mov_ps(t[v], fill, zero);
-    act[v] = static_cast<__mmask16>(act[v] | fill);
-    next += cnt;
-  };
-  for (int v = 0; v < 2; ++v) {
-    dx[v] = dy[v] = t[v] = zero;
-    ix[v] = iy[v] = one;
-    id[v] = _mm512_setzero_si512();
-    act[v] = dxpos[v] = dypos[v] = 0;
-    refill(v, 0xFFFF);
-  }
-  while ((act[0] | act[1]) != 0) {
-    for (int v = 0; v < 2; ++v) {
-      const __m512 px = _mm512_min_ps(_mm512_max_ps(_mm512_add_ps(ox, _mm512_mul_ps(t[v], dx[v])), zero), max_x);
-      const __m512 py = _mm512_min_ps(_mm512_max_ps(_mm512_add_ps(oy, _mm512_mul_ps(t[v], dy[v])), zero), max_y);
-      const __m512 fx = _mm512_roundscale_ps(px, _MM_FROUND_TO_NEG_INF | _MM_FROUND_NO_EXC);
-      const __m512 fy = _mm512_roundscale_ps(py, _MM_FROUND_TO_NEG_INF | _MM_FROUND_NO_EXC);
-      const __m512i idx = _mm512_add_epi32(_mm512_mullo_epi32(_mm512_cvttps_epi32(fy), stride), _mm512_cvttps_epi32(fx));
-      const __m512 s = _mm512_i32gather_ps(idx, p.safe, 4);
-      const __m512 bx = _mm512_mul_ps(
-          _mm512_mask_blend_ps(dxpos[v], _mm512_sub_ps(px, fx), _mm512_sub_ps(_mm512_add_ps(fx, one), px)), ix[v]);
-      const __m512 by = _mm512_mul_ps(
-          _mm512_mask_blend_ps(dypos[v], _mm512_sub_ps(py, fy), _mm512_sub_ps(_mm512_add_ps(fy, one), py)), iy[v]);
-      const __m512 step = _mm512_max_ps(s, _mm512_add_ps(_mm512_min_ps(bx, by), eps));
-      const __mmask16 is_hit = _mm512_cmp_ps_mask(s, zero, _CMP_LT_OQ);
-      const __mmask16 below = _mm512_cmp_ps_mask(t[v], maxc, _CMP_LT_OQ);
-      const __mmask16 adv = static_cast<__mmask16>(act[v] & ~is_hit & below);
-      const __mmask16 done = static_cast<__mmask16>(act[v] & ~adv);
-      if (done) {  // hit -> t, range cap in free space -> max_cells (as march_one)
-        _mm512_mask_i32scatter_ps(t_out, done, id[v], _mm512_mask_blend_ps(is_hit, maxc, t[v]), 4);
-      }
-      t[v] = _mm512_mask_blend_ps(adv, t[v], _mm512_min_ps(_mm512_add_ps(t[v], step), maxc));
-      act[v] = adv;
-      if (done) refill(v, static_cast<__mmask16>(~adv));
-    }
-  }
+inline void march_block16(const MarchParams& p, const float* dx, const float* dy, float* t_out) {
+  for (int k = 0; k < 16; ++k) t_out[k] = march_one(p, dx[k], dy[k]);
 }
 #endif
 
@@ -360,26 +290,30 @@ void RayMarchCaster::cast_fan(float x, float y, float theta, const float* cos_a,
   const float max_cells = static_cast<float>(cap / g.resolution);
   const float res = static_cast<float>(g.resolution);
   const MarchParams p{safe_.data(), stride_, pad_max_x_, pad_max_y_, ox, oy, max_cells};
-#if defined(F1OPE_RAYMARCH_STREAM)
-  constexpr int L = 256;  // rays queued per chunk (stack buffers, no allocation)
-  constexpr bool kPad = false;
+  // Lane blocks of adjacent beams (neighbouring beams have similar lengths): 32 lanes with
+  // AVX-512 (measured faster than 16 also for the sparse 54-ray fan), 16 otherwise.
+#if defined(__AVX512F__)
+  const int block = 32;
 #else
-  constexpr int L = kBlock;
-  constexpr bool kPad = true;
+  const int block = 16;
 #endif
-  alignas(64) float dx[L], dy[L], t[L];
-  for (int k0 = 0; k0 < n; k0 += L) {
-    const int m = std::min(L, n - k0);
-    for (int k = 0; k < (kPad ? L : m); ++k) {
+  alignas(64) float dx[32], dy[32], t[32];
+  for (int k0 = 0; k0 < n; k0 += block) {
+    const int m = std::min(block, n - k0);
+    for (int k = 0; k < block; ++k) {
       const int j = k0 + std::min(k, m - 1);  // pad the tail with the last beam
       // Heading phi + a_j by the angle-sum identity (per-beam tables, no trig per ray).
       dx[k] = cp * cos_a[j] - sp * sin_a[j];
       dy[k] = sp * cos_a[j] + cp * sin_a[j];
     }
-#if defined(F1OPE_RAYMARCH_STREAM)
-    march_stream(p, dx, dy, m, t);
+#if defined(__AVX512F__)
+    if (block == 32) {
+      march_block32(p, dx, dy, t);
+    } else {
+      march_block16(p, dx, dy, t);
+    }
 #else
-    march_block(p, dx, dy, t);
+    march_block16(p, dx, dy, t);
 #endif
     for (int k = 0; k < m; ++k) out[k0 + k] = t[k] >= max_cells ? cap : t[k] * res;
   }

@@ -142,6 +142,12 @@ TEST(CliDataset, RenderOnLabMap) {
   const std::string bytes = read_file(png);
   ASSERT_GT(bytes.size(), 8u);
   EXPECT_EQ(bytes.substr(1, 3), "PNG");
+  const fs::path png2 = p.parent_path() / "traj_true.png";
+  r = test::run_cli("dataset render " + p.string() + " --map " + yaml.string() + " --out " + png2.string() +
+                    " --scale 2 --true-pose --agent " + test::small_agents()[2].name);
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_NE(r.out.find("3 trajectories, 2 terminations"), std::string::npos) << r.out;  // episodes 3, 4, 6
+  EXPECT_NE(read_file(png2), bytes);
   r = test::run_cli("dataset render " + p.string() + " --map " + yaml.string() + " --out " + png.string() +
                     " --agent nobody");
   EXPECT_EQ(r.exit_code, 2);

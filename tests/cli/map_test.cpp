@@ -3,6 +3,8 @@
 
 #include <filesystem>
 #include <fstream>
+#include <sstream>
+#include <vector>
 
 #include "f1ope/core/atomic_file.hpp"
 #include "support/test_util.hpp"
@@ -78,4 +80,41 @@ TEST(CliMap, Errors) {
   EXPECT_NE(r.exit_code, 0);
   r = run_cli("map render --map x.yaml --out y.png --scale 0");
   EXPECT_NE(r.exit_code, 0);
+}
+
+namespace {
+std::vector<std::vector<double>> numeric_rows(const fs::path& csv) {
+  std::ifstream in(csv);
+  std::vector<std::vector<double>> rows;
+  std::string line;
+  while (std::getline(in, line)) {
+    if (line.empty() || line[0] == '#' || line[0] == 'x') continue;
+    std::vector<double> row;
+    std::stringstream ss(line);
+    std::string f;
+    while (std::getline(ss, f, ',')) row.push_back(std::stod(f));
+    rows.push_back(row);
+  }
+  return rows;
+}
+}  // namespace
+
+TEST(CliMap, BundledMapIsReproducibleFromItsSeed) {
+  const fs::path committed = f1ope::test::source_path("maps/lab_circuit");
+  ASSERT_TRUE(fs::exists(committed / "lab_circuit.yaml"));
+  const fs::path dir = f1ope::test::temp_dir("climap_bundled");
+  const auto r = run_cli("map generate --seed 17 --out " + (dir / "lab_circuit.yaml").string());
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_EQ(f1ope::read_file(dir / "lab_circuit.pgm"), f1ope::read_file(committed / "lab_circuit.pgm"));
+  // CSVs numerically (last-digit differences between CPUs are tolerated).
+  for (const char* f : {"lab_circuit_centerline.csv", "centerline.csv", "raceline1.csv", "raceline2.csv",
+                        "raceline3.csv", "raceline4.csv", "raceline5.csv", "raceline6.csv", "raceline7.csv",
+                        "raceline8.csv"}) {
+    const auto a = numeric_rows(dir / f), b = numeric_rows(committed / f);
+    ASSERT_EQ(a.size(), b.size()) << f;
+    double worst = 0;
+    for (size_t i = 0; i < a.size(); ++i)
+      for (size_t j = 0; j < std::min<size_t>(3, a[i].size()); ++j) worst = std::max(worst, std::abs(a[i][j] - b[i][j]));
+    EXPECT_LT(worst, 1e-3) << f;
+  }
 }

@@ -247,6 +247,10 @@ TEST_F(LabMap, ModeratePurePursuitLapsInSimWithoutTerminating) {
   print(name, "sim", s);
   EXPECT_EQ(s.terminated, 0);
   EXPECT_GT(s.progress, tm->track.length());  // more than a lap in 12.5 s
+  // The same agent on the emulated car still mostly laps (the gap hits short lookaheads, below).
+  const Summary r = summarize(run_episodes(world_cfg("real"), tm, *agent, requests(20, 5)), tm->track);
+  print(name, "real", r);
+  EXPECT_LE(r.terminated, 10);
 }
 
 TEST_F(LabMap, ModerateFtgMostlyLapsInSim) {

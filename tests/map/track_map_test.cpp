@@ -97,3 +97,28 @@ TEST(TrackMap, Errors) {
   EXPECT_THROW_MSG(load_track_map(yaml), f1ope::IoError, "nocl_centerline.csv");
   EXPECT_THROW(load_track_map("/nonexistent/map.yaml"), f1ope::IoError);
 }
+
+TEST(TrackMap, BundledMap) {
+  const fs::path yaml = f1ope::test::source_path("maps/lab_circuit/lab_circuit.yaml");
+  ASSERT_TRUE(fs::exists(yaml)) << "bundled map missing: run f1ope_cli map generate (see maps/lab_circuit/README.md)";
+  const TrackMap m = load_track_map(yaml);
+  EXPECT_NEAR(m.grid->geometry.width_m(), 11.0, 0.01);
+  EXPECT_NEAR(m.grid->geometry.height_m(), 9.0, 0.01);
+  EXPECT_NEAR(m.grid->geometry.resolution, 0.05, 1e-12);
+  expect_centerline_free(m);
+  EXPECT_GT(m.track.length(), 18.0);
+  EXPECT_LT(m.track.length(), 30.0);
+  EXPECT_FALSE(m.track.clockwise());  // same sense as the lab track
+  const Eigen::VectorXd w = m.track.width_left() + m.track.width_right();
+  EXPECT_NEAR(w.minCoeff(), 1.0, 0.05);  // the narrow section
+  EXPECT_LE(w.maxCoeff(), 2.0 + 1e-9);
+  EXPECT_FALSE(m.racelines_generated);
+  ASSERT_EQ(m.racelines.size(), 9u);
+  const double margin = RacelineOptions{}.safety_margin_m;
+  for (const auto& r : m.racelines) {
+    ASSERT_GT(r.size(), 100) << r.name;
+    if (r.name == "centerline") continue;
+    for (Eigen::Index i = 0; i < r.size(); ++i)
+      EXPECT_GE(m.dist->at_world(r.x[i], r.y[i]), margin - m.grid->geometry.resolution) << r.name << " " << i;
+  }
+}

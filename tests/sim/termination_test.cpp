@@ -38,8 +38,7 @@ TEST(Termination, ThesisConeFiresExactlyOnEq35Geometry) {
 TEST(Termination, ThesisCodeConeUsesShiftedRaysAndWeights) {
   ConeConfig cfg;
   cfg.rule = ConeRule::kThesisCode;
-  // Ray 36 (+45 deg) and 37 (+50 deg) are outside the code's cone; ray 17 (-50 deg) inside with
-  // weight cos 45 deg: 0.41 m * cos45 = 0.29 < 0.3 fires, whereas cos50 * 0.41 = 0.26 also fires.
+  // Ray 37 (+50 deg) is outside the code's cone (rays 17..35) but inside Eq. 3.5's.
   auto scan = open_scan();
   scan[37] = 0.0f;
   EXPECT_FALSE(cone_terminated(scan.data(), cfg));

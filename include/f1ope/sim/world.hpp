@@ -12,6 +12,10 @@
 //   (e) first-order servo and motor lags in front of the gym controller;
 //   (f) saturating Pacejka tyres and lower friction (st_dynamics_pacejka); car instances.
 // Time: the world clock starts at 0 at reset(); step() advances exactly one agent period.
+// Known differences of `sim` from f1tenth_gym, by design: collision is the exact body/map overlap
+// (termination.hpp) instead of the gym's iTTC check, and the car is stopped in place rather than
+// zeroing state[3:]; reset() does not take the gym's extra physics step; the scan noise stream is
+// derived from the episode seed (the gym re-seeds 12345 at every reset).
 #pragma once
 
 #include <Eigen/Core>
