@@ -1,10 +1,10 @@
 // `f1ope_cli estimate`: off-policy estimates of evaluation agents from the training dataset.
 //
-// Structure (extensible): every estimator family registers named methods in method_registry()
-// (name -> function of an EstimateContext returning an AgentOutput). This file registers the IS
-// family (is, pdis, wis, phwis, hphwis, pdwis-c, pdwis-mean, pdwis-zero, tpdwis); model-based,
-// FQE and DR methods add their names the same way (add_method(...)) from their own code and reuse
-// the start grouping (ope/start_groups.hpp) built once per target in the context.
+// Structure (extensible): every estimator family registers named methods in the registry of
+// estimate_registry.hpp (name -> function of an EstimateContext returning an AgentOutput). This
+// file registers the IS family (is, pdis, wis, phwis, hphwis, pdwis-c, pdwis-mean, pdwis-zero,
+// tpdwis); model-based, FQE and DR methods register theirs with F1OPE_REGISTER_ESTIMATE_METHOD in
+// their own cmd_estimate_<family>.cpp and reuse the start groups built once per target.
 //
 // Per target agent (§4.3.6): target log-probs = the target's exact truncated-normal log density of
 // every logged training (observation, delta action); start groups = training trajectories starting
@@ -24,6 +24,7 @@
 
 #include "cli_common.hpp"
 #include "command_registry.hpp"
+#include "estimate_registry.hpp"
 #include "f1ope/agents/agent_spec.hpp"
 #include "f1ope/agents/stochastic_agent.hpp"
 #include "f1ope/core/atomic_file.hpp"
@@ -42,46 +43,13 @@ namespace {
 using namespace f1ope;
 namespace fs = std::filesystem;
 
-struct EstimateArgs {
-  std::string method, data, eval, reward, variant = "equations", logprob_clip, out, diagnostics, dump_weights, map;
-  std::vector<std::string> targets;
-  bool all_eval = false;
-  double gamma = data::kDefaultGamma;
-  int bootstrap = 0;
-  std::uint64_t seed = 0;
-  double level = 0.95;
-  double radius = 1.0;
-  int min_group = 5;
-  std::string group_fallback = "error";
-  int t_start = 15;
-};
+using cli::AgentOutput;
+using cli::EstimateArgs;
+using cli::EstimateContext;
 
-/// Everything a method needs for one target agent.
-struct EstimateContext {
-  const EstimateArgs& args;
-  const data::Dataset& train;
-  const data::Dataset& eval;
-  std::string target;
-  const agents::StochasticAgent& agent;
-  data::Reward reward;
-  std::vector<ope::RowSet> groups;  ///< per eval start of the target: training trajectory numbers
-  Eigen::MatrixXd target_log_prob;  ///< N_train x 2 per-dim log pi_target(a_t | s_t) on the training rows
-};
-
-/// What a method returns per agent.
-struct AgentOutput {
-  eval::AgentEstimateEntry entry;
-  std::string diagnostics_csv;  ///< rows for --diagnostics (may be empty)
-  std::string weights_csv;      ///< rows for --dump-weights (may be empty)
-};
-
-using MethodFn = std::function<AgentOutput(EstimateContext&)>;
-
-std::map<std::string, MethodFn>& method_registry() {
-  static std::map<std::string, MethodFn> registry;
-  return registry;
+void add_method(const std::string& name, cli::EstimateMethodFn fn) {
+  cli::estimate_method_registry()[name] = std::move(fn);
 }
-void add_method(const std::string& name, MethodFn fn) { method_registry()[name] = std::move(fn); }
 
 std::string fmt(double v) {
   std::ostringstream os;
@@ -179,7 +147,7 @@ Eigen::MatrixXd trajectory_starts(const data::Dataset& ds, const std::vector<Eig
 }
 
 void run_estimate(const EstimateArgs& a) {
-  auto& reg = method_registry();
+  auto& reg = cli::estimate_method_registry();
   const auto mit = reg.find(a.method);
   if (mit == reg.end()) {
     std::string names;
@@ -255,9 +223,9 @@ void run_estimate(const EstimateArgs& a) {
       F1OPE_THROW(EstimationError, "cli.E507", "--target '", name, "': no evaluation trajectories in ", a.eval);
     const agents::AgentSpec spec = agents::resolve_agent_spec(name);
     const std::unique_ptr<agents::StochasticAgent> agent = agents::make_agent(spec, resolver);
-    EstimateContext ctx{a, train, eval, name, *agent, reward, {}, {}};
+    EstimateContext ctx{a, train, eval, name, *agent, reward, {}, trajectory_starts(eval, eval_traj), {}};
     try {
-      ctx.groups = ope::group_by_start(train_starts, trajectory_starts(eval, eval_traj), gopt);
+      ctx.groups = ope::group_by_start(train_starts, ctx.eval_starts, gopt);
     } catch (const EstimationError& e) {
       F1OPE_THROW(EstimationError, "cli.E508", "target '", name, "': ", e.what());
     }
@@ -309,7 +277,7 @@ F1OPE_REGISTER_COMMANDS(50, [](CLI::App& root) {
   register_is_methods();
   auto args = std::make_shared<EstimateArgs>();
   std::string names;
-  for (const auto& [k, v] : method_registry()) names += (names.empty() ? "" : "|") + k;
+  for (const auto& [k, v] : cli::estimate_method_registry()) names += (names.empty() ? "" : "|") + k;
   auto* c = root.add_subcommand("estimate", "Off-policy estimates of evaluation agents from training data (§4)");
   c->add_option("--method", args->method, "estimator: " + names)->required();
   c->add_option("--data", args->data, "training (behaviour) dataset, train.h5")->required()->check(CLI::ExistingFile);
@@ -335,6 +303,7 @@ F1OPE_REGISTER_COMMANDS(50, [](CLI::App& root) {
   c->add_option("--out", args->out, "estimates file: .json (f1ope.estimates.v1) or .csv");
   c->add_option("--diagnostics", args->diagnostics, "per-step ESS / alive mass / hazard / survival CSV");
   c->add_option("--dump-weights", args->dump_weights, "cumulative log-ratio per training trajectory and step CSV");
+  c->add_option("--param", args->params, "method-specific setting key=value (repeatable; non-IS methods)");
   c->callback([args] { run_estimate(*args); });
 });
 

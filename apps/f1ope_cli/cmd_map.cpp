@@ -1,4 +1,5 @@
 // `f1ope_cli map info | render | generate`: inspect, draw and procedurally create tracks.
+#include <algorithm>
 #include <cstdio>
 #include <iostream>
 #include <sstream>
@@ -24,6 +25,15 @@ std::string fmt(double v, int prec = 3) {
   return b;
 }
 
+double min_of(const Eigen::VectorXd& v) { return *std::min_element(v.data(), v.data() + v.size()); }
+double max_of(const Eigen::VectorXd& v) { return *std::max_element(v.data(), v.data() + v.size()); }
+// Loops instead of Eigen reductions: GCC 12 warns (-Wmaybe-uninitialized) inside Eigen's AVX-512 redux.
+double mean_of(const Eigen::VectorXd& v) {
+  double s = 0;
+  for (Eigen::Index i = 0; i < v.size(); ++i) s += v[i];
+  return s / static_cast<double>(v.size());
+}
+
 void print_info(const f1ope::map::TrackMap& m, std::ostream& os) {
   const auto& g = m.grid->geometry;
   const auto& t = m.track;
@@ -35,14 +45,15 @@ void print_info(const f1ope::map::TrackMap& m, std::ostream& os) {
   os << "centerline:   " << m.centerline_csv.string() << " (" << t.size() << " points, "
      << (t.clockwise() ? "clockwise" : "counter-clockwise") << " in the world frame, y up)\n";
   os << "track length: " << fmt(t.length()) << " m\n";
-  const Eigen::VectorXd w = t.width_left() + t.width_right();
-  os << "width:        min " << fmt(w.minCoeff()) << " / mean " << fmt(w.mean()) << " / max " << fmt(w.maxCoeff())
+  Eigen::VectorXd w(t.size());
+  for (int i = 0; i < t.size(); ++i) w[i] = t.width_left()[i] + t.width_right()[i];
+  os << "width:        min " << fmt(min_of(w)) << " / mean " << fmt(mean_of(w)) << " / max " << fmt(max_of(w))
      << " m (left+right)\n";
   os << "racelines:    " << m.racelines.size() << (m.racelines_generated ? " (generated in memory)" : " (from CSV)")
      << "\n";
   for (const auto& r : m.racelines) {
     os << "  " << r.name << ": " << r.size() << " points, length " << fmt(f1ope::map::closed_length(r)) << " m, v "
-       << fmt(r.v.minCoeff(), 2) << ".." << fmt(r.v.maxCoeff(), 2) << " m/s\n";
+       << fmt(min_of(r.v), 2) << ".." << fmt(max_of(r.v), 2) << " m/s\n";
   }
 }
 

@@ -6,3 +6,4 @@
 #include "f1ope/data/rewards.hpp"
 #include "f1ope/data/ground_truth.hpp"
 #include "f1ope/data/protocol.hpp"
+#include "f1ope/data/collection.hpp"

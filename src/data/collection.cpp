@@ -19,8 +19,8 @@
 namespace f1ope::data {
 namespace {
 
-// Single-row agent/lidar calls inside a serial episode must not open an OpenMP team per call
-// (overhead dominates and on a loaded machine stalls): run them with one thread, then restore.
+// Single-row agent calls inside an episode must not open an OpenMP team per call (the overhead
+// dominates and stalls on a loaded machine): this thread's nthreads ICV is 1 for the episode.
 class SerialOpenMpScope {
  public:
   SerialOpenMpScope() : prev_(omp_get_max_threads()) { omp_set_num_threads(1); }
@@ -95,8 +95,7 @@ EpisodeLog run_episode(sim::World& world, const agents::StochasticAgent& agent, 
   if (!opt.validate(&err)) F1OPE_THROW(ConfigError, "data.E601", "collection options: ", err);
   if (start < 0 || start >= opt.num_start_points)
     F1OPE_THROW(ConfigError, "data.E601", "start index ", start, " out of range [0, ", opt.num_start_points - 1, "]");
-  std::unique_ptr<SerialOpenMpScope> serial;
-  if (!omp_in_parallel()) serial = std::make_unique<SerialOpenMpScope>();
+  const SerialOpenMpScope serial;  // also keeps nested regions of a parallel run_episodes serial
 
   const map::TrackMap& tm = *world.track();
   const map::Track& track = tm.track;
@@ -227,7 +226,7 @@ EpisodeStats episode_stats(const EpisodeLog& log, const map::Track& reference, d
   // the gap back from it is one reversal and flips the direction (dir 0: no direction yet).
   int reversals = 0, dir = 0;
   double hi = log.abs_actions(0, 0), lo = hi;
-  double sq = 0.0, speed = 0.0, travelled = 0.0, prev_s = 0.0;
+  double sq = 0.0, speed = 0.0, travelled = 0.0, prev_s = 0.0, rate_sq = 0.0;
   for (Eigen::Index t = 0; t < n; ++t) {
     const double steer = log.abs_actions(t, 0);
     const int sign = steer > 0 ? 1 : (steer < 0 ? -1 : 0);
@@ -265,11 +264,16 @@ EpisodeStats episode_stats(const EpisodeLog& log, const map::Track& reference, d
     const auto p = reference.project(log.true_pose(t, 0), log.true_pose(t, 1));
     sq += p.lateral_m * p.lateral_m;
     speed += log.abs_actions(t, 1);
-    if (t > 0) travelled += arc_diff(p.s_m, prev_s, reference.length());
+    if (t > 0) {
+      travelled += arc_diff(p.s_m, prev_s, reference.length());
+      const double r = (steer - log.abs_actions(t - 1, 0)) / agent_period_s;
+      rate_sq += r * r;
+    }
     prev_s = p.s_m;
   }
   st.steer_sign_changes_per_s = changes / st.duration_s;
   st.steer_reversals_per_s = reversals / st.duration_s;
+  st.steer_rate_rms = n > 1 ? std::sqrt(rate_sq / static_cast<double>(n - 1)) : 0.0;
   st.lateral_error_rms_m = std::sqrt(sq / static_cast<double>(n));
   st.mean_speed = speed / static_cast<double>(n);
   st.progress_m = travelled;

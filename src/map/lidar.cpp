@@ -136,19 +136,19 @@ Eigen::VectorXf preprocessed_ray_angles() {
 void cast_preprocessed(const Lidar& lidar, const Eigen::Ref<const PosesX>& poses, Eigen::Ref<RangesXf> out_54) {
   F1OPE_CHECK_SIZE("cast_preprocessed out rows (one per pose)", out_54.rows(), poses.rows());
   F1OPE_CHECK_SIZE("cast_preprocessed out cols", out_54.cols(), kPreprocessedRays);
-  // Tables computed once (double trig, rounded), identical to the default config's beams 20k.
-  static const auto tables = [] {
-    std::array<std::array<float, kPreprocessedRays>, 2> t{};
-    for (int k = 0; k < kPreprocessedRays; ++k) {
-      const LidarConfig def;
-      const double a = def.beam_angle(k * kBeamSubsample);
-      t[0][static_cast<size_t>(k)] = static_cast<float>(std::cos(a));
-      t[1][static_cast<size_t>(k)] = static_cast<float>(std::sin(a));
-    }
-    return t;
-  }();
+  // Beams 0, 20, ..., 1060 of the lidar's own beam convention (the default config gives
+  // (5k - 135) deg; a gym-style config, e.g. 4.7 rad over 1080 beams, gives its own angles).
+  const LidarConfig& cfg = lidar.config();
+  if (cfg.num_beams <= (kPreprocessedRays - 1) * kBeamSubsample)
+    F1OPE_THROW(ConfigError, "map.E404", "cast_preprocessed: the lidar has ", cfg.num_beams,
+                " beams; the preprocessing keeps beams 0, 20, ..., 1060 (needs >= 1061)");
+  std::array<float, kPreprocessedRays> ca{}, sa{};
+  for (int k = 0; k < kPreprocessedRays; ++k) {
+    ca[static_cast<size_t>(k)] = lidar.cos_table()[k * kBeamSubsample];
+    sa[static_cast<size_t>(k)] = lidar.sin_table()[k * kBeamSubsample];
+  }
   const float cap = static_cast<float>(std::min(kPreprocessRange, lidar.config().max_range_m));
-  cast_batch(lidar, poses, tables[0].data(), tables[1].data(), kPreprocessedRays, cap, out_54);
+  cast_batch(lidar, poses, ca.data(), sa.data(), kPreprocessedRays, cap, out_54);
   const float inv = static_cast<float>(1.0 / kPreprocessRange);
   for (Eigen::Index i = 0; i < out_54.rows(); ++i)
     for (int k = 0; k < kPreprocessedRays; ++k) out_54(i, k) = std::clamp(out_54(i, k) * inv, 0.0f, 1.0f);

@@ -117,6 +117,13 @@ Eigen::VectorXd resample_periodic(const Eigen::VectorXd& v, int m) {
   return out;
 }
 
+/// max_i |v_i| (a loop: Eigen's vectorised redux trips GCC 12's -Wmaybe-uninitialized on AVX-512).
+double max_abs(const Eigen::VectorXd& v) {
+  double m = 0.0;
+  for (Eigen::Index i = 0; i < v.size(); ++i) m = std::max(m, std::abs(v[i]));
+  return m;
+}
+
 /// Box-constrained QP on the lateral offsets d (p_i = c_i + d_i n_i):
 ///   min_d  w2 sum_i |p_{i-1} - 2 p_i + p_{i+1}|^2 + w1 sum_i |p_{i+1} - p_i|^2,  lo <= d <= hi.
 /// w2 = 1, w1 = 0 is the discrete minimum-curvature problem (sum kappa^2 ds, kappa ~ |second
@@ -193,7 +200,7 @@ void solve_offsets(const Corridor& c, double w2, double w1, int max_iterations, 
       const Eigen::VectorXd pf = ldlt.solve(rhs);
       for (int k = 0; k < nf; ++k) step[free_idx[static_cast<size_t>(k)]] = pf[k];
     }
-    if (step.lpNorm<Eigen::Infinity>() > 1e-12) {
+    if (max_abs(step) > 1e-12) {
       // Longest feasible step along p (<= 1); a blocking bound joins the active set.
       double alpha = 1.0;
       int block = -1;
@@ -217,7 +224,7 @@ void solve_offsets(const Corridor& c, double w2, double w1, int max_iterations, 
     // Stationary on the free set: release the active bound with the most wrong-signed multiplier.
     const Eigen::VectorXd grad = H * d + g0;
     int release = -1;
-    double worst = 1e-10 * (1.0 + grad.lpNorm<Eigen::Infinity>());
+    double worst = 1e-10 * (1.0 + max_abs(grad));
     for (int i = 0; i < n; ++i) {
       const int st = state[static_cast<size_t>(i)];
       if (st == 0 || c.lo[i] == c.hi[i]) continue;

@@ -165,6 +165,13 @@ inline float march_one(const MarchParams& p, float dx, float dy) {
   }
 }
 
+// GCC 12 reports a false -Wmaybe-uninitialized inside the AVX-512 intrinsics' own
+// _mm512_undefined_ps() at -O2; silence it for the kernels and their callers only.
+#if defined(__GNUC__) && !defined(__clang__)
+#pragma GCC diagnostic push
+#pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
+#endif
+
 #if defined(__AVX512F__)
 // 32 rays in lockstep as two independent 16-lane vectors; lane semantics identical to march_one.
 inline void march_block32(const MarchParams& p, const float* dx_in, const float* dy_in, float* t_out) {
@@ -318,5 +325,9 @@ void RayMarchCaster::cast_fan(float x, float y, float theta, const float* cos_a,
     for (int k = 0; k < m; ++k) out[k0 + k] = t[k] >= max_cells ? cap : t[k] * res;
   }
 }
+
+#if defined(__GNUC__) && !defined(__clang__)
+#pragma GCC diagnostic pop
+#endif
 
 }  // namespace f1ope::map

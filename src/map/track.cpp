@@ -185,7 +185,14 @@ inline double seg_dist2(const double* x, const double* y, const double* dx, cons
 
 void Track::build_buckets() {
   const int n = size();
-  const double x0 = x_.minCoeff(), x1 = x_.maxCoeff(), y0 = y_.minCoeff(), y1 = y_.maxCoeff();
+  // Plain loops (Eigen's vectorised min/max redux trips GCC 12's -Wmaybe-uninitialized on AVX-512).
+  double x0 = x_[0], x1 = x_[0], y0 = y_[0], y1 = y_[0];
+  for (int i = 1; i < n; ++i) {
+    x0 = std::min(x0, x_[i]);
+    x1 = std::max(x1, x_[i]);
+    y0 = std::min(y0, y_[i]);
+    y1 = std::max(y1, y_[i]);
+  }
   // ~4 segments per bucket on average, buckets not smaller than 5 cm; at most ~64k buckets.
   const double area = std::max((x1 - x0) * (y1 - y0), 1e-6);
   double b = std::max(0.05, std::sqrt(area * 4.0 / std::max(n, 1)));

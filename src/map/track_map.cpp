@@ -51,16 +51,25 @@ TrackMap load_track_map(const fs::path& yaml, const RacelineOptions& options) {
                 (yaml.parent_path() / (yaml.stem().string() + "_centerline.csv")).string(),
                 " and the same name with \"_map\" stripped)");
   m.track = Track::from_csv(m.centerline_csv, dist.get());
+  // Raceline CSVs next to the YAML win; any missing one is generated in memory.
   const fs::path dir = yaml.parent_path();
-  bool all = fs::exists(dir / "centerline.csv");
-  for (const auto& n : map::raceline_names()) all = all && fs::exists(dir / (n + ".csv"));
-  if (all) {
-    m.racelines.push_back(load_raceline_csv(dir / "centerline.csv", "centerline"));
-    for (const auto& n : map::raceline_names()) m.racelines.push_back(load_raceline_csv(dir / (n + ".csv"), n));
-  } else {
-    m.racelines.push_back(centerline_raceline(m.track, options));
-    for (auto& r : generate_racelines(m.track, *dist, options)) m.racelines.push_back(std::move(r));
-    m.racelines_generated = true;
+  std::vector<std::string> names{"centerline"};
+  for (const auto& n : map::raceline_names()) names.push_back(n);
+  bool missing = false;
+  for (const auto& n : names) missing = missing || !fs::exists(dir / (n + ".csv"));
+  std::vector<Raceline> generated;
+  if (missing) {
+    generated.push_back(centerline_raceline(m.track, options));
+    for (auto& r : generate_racelines(m.track, *dist, options)) generated.push_back(std::move(r));
+  }
+  for (size_t k = 0; k < names.size(); ++k) {
+    const fs::path csv = dir / (names[k] + ".csv");
+    if (fs::exists(csv)) {
+      m.racelines.push_back(load_raceline_csv(csv, names[k]));
+    } else {
+      m.racelines.push_back(std::move(generated[k]));
+      m.racelines_generated = true;
+    }
   }
   return m;
 }

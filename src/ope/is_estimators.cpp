@@ -112,12 +112,13 @@ void exp_shifted(const In& y, double m, bool guard, Out&& w) {
 }
 
 /// Streams the batch column by column, keeping only n-vectors (no n x H temporaries): for
-/// t = 0..max T calls fn(Step) with x(j) = c(perm[j], t) after the constant extension, or
-/// c(i,T) + (t - T) fill(i) if `fill` (batch order), and g. Values are checked on the way (NaN /
+/// t = 0..max T calls fn(Step) with x(j) = c(perm[j], t) after the constant extension, or, when
+/// mean_t_start >= 0, after the PDWIS (Mean) extension c(i,T) + (t - T) m(i) with m(i) the mean
+/// log-ratio of steps mean_t_start..T (-inf if T < mean_t_start), and g. Values are checked on the way (NaN /
 /// +inf log-ratio or non-finite reward at a valid step -> TrajectoryBatch::validate() throws with
 /// the exact position).
 template <typename Fn>
-Summary sweep(const TrajectoryBatch& b, const ArrayXd* fill, Fn&& fn) {
+Summary sweep(const TrajectoryBatch& b, int mean_t_start, Fn&& fn) {
   const Index n = b.size();
   check_structure(b);
   Summary s;
@@ -126,11 +127,12 @@ Summary sweep(const TrajectoryBatch& b, const ArrayXd* fill, Fn&& fn) {
   std::vector<Index> perm(static_cast<std::size_t>(n));
   std::iota(perm.begin(), perm.end(), Index{0});
   std::stable_sort(perm.begin(), perm.end(), [&](Index a, Index c) { return T[a] > T[c]; });
-  ArrayXd c = ArrayXd::Zero(n), g = ArrayXd::Zero(n), ret = ArrayXd::Zero(n), ret_excl(n), c_end(n), x, fs;
+  const bool fill = mean_t_start >= 0;
+  ArrayXd c = ArrayXd::Zero(n), g = ArrayXd::Zero(n), ret = ArrayXd::Zero(n), ret_excl(n), c_end(n), x, fs, ms;
   if (fill) {
     x = ArrayXd::Zero(n);
-    fs.resize(n);
-    for (Index j = 0; j < n; ++j) fs(j) = (*fill)(perm[static_cast<std::size_t>(j)]);
+    fs = ArrayXd::Zero(n);
+    ms = ArrayXd::Zero(n);  // sum of log-ratios from mean_t_start on
   }
   bool guard = false;
   Index n_alive = n;
@@ -147,10 +149,13 @@ Summary sweep(const TrajectoryBatch& b, const ArrayXd* fill, Fn&& fn) {
       g(j) = disc * rw[i];
       guard |= (lr[i] == -kInf);
     }
+    if (fill && t >= mean_t_start)
+      for (Index j = 0; j < n_alive; ++j) ms(j) += lr[perm[static_cast<std::size_t>(j)]];
     ret.head(n_alive) += g.head(n_alive);
     for (Index j = n_next; j < n_alive; ++j) {  // ending at t
       c_end(j) = c(j);
       ret_excl(j) = ret(j) - g(j);
+      if (fill) fs(j) = t >= mean_t_start ? ms(j) / static_cast<double>(t - mean_t_start + 1) : -kInf;
     }
     if (fill) {
       x.head(n_alive) = c.head(n_alive);
@@ -178,7 +183,7 @@ Summary sweep(const TrajectoryBatch& b, const ArrayXd* fill, Fn&& fn) {
 
 /// Sweep without a per-step callback.
 Summary summarize_batch(const TrajectoryBatch& b) {
-  return sweep(b, nullptr, [](const Step&) {});
+  return sweep(b, -1, [](const Step&) {});
 }
 
 EstimateResult base_result(const TrajectoryBatch& b, const Summary& p) {
@@ -213,11 +218,11 @@ void set_value(EstimateResult& r, double v) {
 /// Per-decision weighted sum sum_t sum_i g(i,t) w(i,t) / sum_i w(i,t) with w = exp(x(i,t)) over all
 /// trajectories, or over the alive ones {T >= t} when alive_only; x as in sweep(). Counts zero
 /// normalisers. Returns the summary of the sweep.
-Summary per_decision_weighted(const TrajectoryBatch& b, const ArrayXd* fill, bool alive_only, double& v,
+Summary per_decision_weighted(const TrajectoryBatch& b, int mean_t_start, bool alive_only, double& v,
                               int& degenerate, int& nonzero_steps) {
   v = 0.0;
   ArrayXd w(b.size());
-  return sweep(b, fill, [&](const Step& st) {
+  return sweep(b, mean_t_start, [&](const Step& st) {
     const Index k = alive_only ? st.n_alive : b.size();
     const auto y = st.x.head(k);
     const double m = max_of(y);
@@ -226,7 +231,7 @@ Summary per_decision_weighted(const TrajectoryBatch& b, const ArrayXd* fill, boo
       return;
     }
     ++nonzero_steps;
-    exp_shifted(y, m, st.guard || fill != nullptr, w.head(k));
+    exp_shifted(y, m, st.guard || mean_t_start >= 0, w.head(k));
     v += (w.head(k) * st.g.head(k)).sum() / w.head(k).sum();
   });
 }
@@ -253,7 +258,7 @@ EstimateResult phwis_impl(const TrajectoryBatch& b, Variant v, bool heuristic) {
         has_end[static_cast<std::size_t>(b.termination_index(i))] = 1;
   }
   ArrayXd w(b.size());
-  const Summary p = sweep(b, nullptr, [&](const Step& st) {
+  const Summary p = sweep(b, -1, [&](const Step& st) {
     if (!has_end[static_cast<std::size_t>(st.t)]) return;
     const double m = max_of(st.x);
     if (m == -kInf) return;
@@ -384,7 +389,7 @@ EstimateResult pdis(const TrajectoryBatch& b) {
   // running maximum M of the alive c(i,t) (S rescaled when M grows).
   double big_m = -kInf, acc = 0.0;
   ArrayXd w(b.size());
-  const Summary p = sweep(b, nullptr, [&](const Step& st) {
+  const Summary p = sweep(b, -1, [&](const Step& st) {
     const auto y = st.x.head(st.n_alive);
     const double m = max_of(y);
     if (m == -kInf) return;
@@ -430,7 +435,7 @@ EstimateResult pdwis_constant(const TrajectoryBatch& b) {
   // Eq. 4.12 with p_t = 1 after T (PDWIS (C)): every trajectory in every normaliser.
   int degenerate = 0, nonzero = 0;
   double v = 0.0;
-  const Summary p = per_decision_weighted(b, nullptr, false, v, degenerate, nonzero);
+  const Summary p = per_decision_weighted(b, -1, false, v, degenerate, nonzero);
   EstimateResult r = base_result(b, p);
   if (r.n == 0) return r;
   set_value(r, v);
@@ -440,17 +445,11 @@ EstimateResult pdwis_constant(const TrajectoryBatch& b) {
 
 EstimateResult pdwis_mean(const TrajectoryBatch& b, int t_start) {
   if (t_start < 0) F1OPE_THROW(ConfigError, "ope.E012", "pdwis_mean: t_start = ", t_start, ": must be >= 0");
-  check_structure(b);  // the fill reads log_ratio rows before the sweep (values checked by it)
   // §4.3.4 PDWIS (Mean): after T extend with the mean log-ratio over steps t_start..T; T < t_start
   // -> the trajectory's weight is 0 after T (the code's -inf fill).
-  ArrayXd fill(b.size());
-  for (Index i = 0; i < b.size(); ++i) {
-    const int te = b.termination_index(i);
-    fill(i) = te >= t_start ? b.log_ratio.row(i).segment(t_start, te - t_start + 1).mean() : -kInf;
-  }
   int degenerate = 0, nonzero = 0;
   double v = 0.0;
-  const Summary p = per_decision_weighted(b, &fill, false, v, degenerate, nonzero);
+  const Summary p = per_decision_weighted(b, t_start, false, v, degenerate, nonzero);
   EstimateResult r = base_result(b, p);
   if (r.n == 0) return r;
   set_value(r, v);
@@ -462,7 +461,7 @@ EstimateResult pdwis_zero(const TrajectoryBatch& b) {
   // Eq. 4.13–4.14: normalise over {T >= t} only.
   int degenerate = 0, nonzero = 0;
   double v = 0.0;
-  const Summary p = per_decision_weighted(b, nullptr, true, v, degenerate, nonzero);
+  const Summary p = per_decision_weighted(b, -1, true, v, degenerate, nonzero);
   EstimateResult r = base_result(b, p);
   if (r.n == 0) return r;
   set_value(r, v);
@@ -477,7 +476,7 @@ EstimateResult tpdwis(const TrajectoryBatch& b, Variant v) {
   double s_code = 1.0;  // thesis code: S_t in linear space
   bool stopped = false;
   ArrayXd w(b.size());
-  const Summary p = sweep(b, nullptr, [&](const Step& st) {
+  const Summary p = sweep(b, -1, [&](const Step& st) {
     if (stopped) return;
     const Index k = st.n_alive;
     const auto y = st.x.head(k);
@@ -528,7 +527,7 @@ EstimateResult estimate(Method m, const TrajectoryBatch& b, const Options& opt) 
 Eigen::MatrixXd cumulative_log_ratio(const TrajectoryBatch& b) {
   MatrixXd out(b.size(), b.horizon());
   Index last = -1;
-  sweep(b, nullptr, [&](const Step& st) {
+  sweep(b, -1, [&](const Step& st) {
     for (Index j = 0; j < b.size(); ++j) out(st.perm[static_cast<std::size_t>(j)], st.t) = st.x(j);
     last = st.t;
   });
@@ -552,7 +551,7 @@ StepDiagnostics step_diagnostics(const TrajectoryBatch& b, Variant v) {
   d.survival.setZero(hu);
   double log_s = 0.0, s_code = 1.0;
   bool stopped = false;
-  sweep(b, nullptr, [&](const Step& st) {
+  sweep(b, -1, [&](const Step& st) {
     const Index t = st.t, k = st.n_alive;
     const ArrayXd x = st.x.head(k);
     d.n_alive(t) = static_cast<int>(k);

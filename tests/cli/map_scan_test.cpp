@@ -2,6 +2,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <filesystem>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -109,6 +110,17 @@ TEST(CliMapScan, StartPointOnLabMap) {
   ASSERT_EQ(r.exit_code, 0) << r.err;
   EXPECT_NE(r.out.find("max_range_count: 0"), std::string::npos) << r.out;  // closed lab room
   EXPECT_EQ(r.err.find("warning"), std::string::npos) << r.err;            // start is in free space
+}
+
+TEST(CliMapScan, StartPointsOnBundledTrack) {
+  const auto yaml = f1ope::test::source_path("maps/lab_circuit/lab_circuit.yaml");
+  if (!std::filesystem::exists(yaml)) GTEST_SKIP() << "maps/lab_circuit not generated yet";
+  for (int k = 0; k < 10; ++k) {
+    const auto r = f1ope::test::run_cli("map scan --map \"" + yaml.string() + "\" --start " + std::to_string(k) + " --summary");
+    ASSERT_EQ(r.exit_code, 0) << r.err;
+    EXPECT_EQ(r.err.find("warning"), std::string::npos) << "start " << k << ": " << r.err;  // in free space
+    EXPECT_EQ(r.out.find("min_m: 0\n"), std::string::npos) << r.out;
+  }
 }
 
 TEST(CliMapScan, BadInputExitsNonZeroWithMessage) {

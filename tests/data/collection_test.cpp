@@ -185,6 +185,8 @@ TEST(Collection, EpisodeStatsByHand) {
   EXPECT_DOUBLE_EQ(episode_stats(log, ring_track()->track, 0.05, 0.25).steer_reversals_per_s, 0.0);
   EXPECT_NEAR(s.lateral_error_rms_m, 0.1, 2e-3);  // polygon chord error of the 200-gon ~1e-3
   EXPECT_DOUBLE_EQ(s.mean_speed, 2.0);
+  // steer changes -0.2, +0.1, +0.2 per 0.05 s: rates -4, 2, 4 rad/s -> RMS sqrt(36 / 3).
+  EXPECT_NEAR(s.steer_rate_rms, std::sqrt(12.0), 1e-12);
   EXPECT_NEAR(s.progress_m, 0.3 * kR, 0.02);
 }
 
@@ -192,7 +194,7 @@ TEST(Collection, EpisodeStatsByHand) {
 
 struct Summary {
   int episodes = 0, terminated = 0;
-  double sign_changes = 0, reversals = 0, lat_rms = 0, speed = 0, progress = 0;
+  double sign_changes = 0, reversals = 0, rate_rms = 0, lat_rms = 0, speed = 0, progress = 0;
 };
 
 Summary summarize(const std::vector<EpisodeLog>& logs, const map::Track& ref) {
@@ -203,12 +205,14 @@ Summary summarize(const std::vector<EpisodeLog>& logs, const map::Track& ref) {
     s.terminated += l.terminal() ? 1 : 0;
     s.sign_changes += st.steer_sign_changes_per_s;
     s.reversals += st.steer_reversals_per_s;
+    s.rate_rms += st.steer_rate_rms;
     s.lat_rms += st.lateral_error_rms_m;
     s.speed += st.mean_speed;
     s.progress += st.progress_m;
   }
   s.sign_changes /= s.episodes;
   s.reversals /= s.episodes;
+  s.rate_rms /= s.episodes;
   s.lat_rms /= s.episodes;
   s.speed /= s.episodes;
   s.progress /= s.episodes;
@@ -217,8 +221,9 @@ Summary summarize(const std::vector<EpisodeLog>& logs, const map::Track& ref) {
 
 void print(const char* what, const char* world, const Summary& s) {
   std::printf("[figures] %-48s %-4s episodes %d terminated %d  sign-changes/s %.2f  reversals/s %.2f  "
-              "lat-RMS %.3f m  speed %.2f m/s  progress %.1f m\n",
-              what, world, s.episodes, s.terminated, s.sign_changes, s.reversals, s.lat_rms, s.speed, s.progress);
+              "steer-rate-RMS %.2f rad/s  lat-RMS %.3f m  speed %.2f m/s  progress %.1f m\n",
+              what, world, s.episodes, s.terminated, s.sign_changes, s.reversals, s.rate_rms, s.lat_rms, s.speed,
+              s.progress);
 }
 
 std::vector<EpisodeRequest> requests(int n, std::uint64_t seed) {
@@ -266,16 +271,17 @@ TEST_F(LabMap, ModerateFtgMostlyLapsInSim) {
 TEST_F(LabMap, ShortLookaheadPurePursuitDeviatesAndTerminatesMoreInReal) {
   auto tm = load();
   if (!tm) GTEST_SKIP() << "../shared/maps/Infsaal3 is absent";
-  const char* name = "pure_pursuit2_0.6_0.4_centerline_0.3_0.5";
+  const char* name = "pure_pursuit2_0.6_0.5_centerline_0.3_0.5";
   auto agent = make(name, *tm);
   const map::Track ref = track_of(tm->raceline("centerline"));
   const Summary s = summarize(run_episodes(world_cfg("sim"), tm, *agent, requests(20, 6)), ref);
   const Summary r = summarize(run_episodes(world_cfg("real"), tm, *agent, requests(20, 6)), ref);
   print(name, "sim", s);
   print(name, "real", r);
-  // Robust: the real car leaves the line far more and terminates far more often. (The steering
-  // sign-change / reversal rates are printed but not asserted: see the report, they do not
-  // separate the worlds clearly because the delta scheme's own limit cycle dominates in sim.)
+  // The real car's steering oscillates (sign changes, RMS steering rate), it leaves the line far
+  // more and terminates far more often. (The reversal rate is printed, not asserted.)
+  EXPECT_GT(r.sign_changes, 1.4 * s.sign_changes);
+  EXPECT_GT(r.rate_rms, 1.3 * s.rate_rms);
   EXPECT_GT(r.lat_rms, 2.0 * s.lat_rms);
   EXPECT_GE(r.terminated, s.terminated + 10);
 }

@@ -283,6 +283,24 @@ TEST(Lidar, FastPathMatchesPreprocessedFullScan) {
         ASSERT_LE(fast(i, k), 1.0f);
       }
   }
+  // A gym-style config (1080 beams over 4.7 rad from -2.35 rad, THESIS_CODE_NOTES §2.2): the fast
+  // path keeps that config's beams 20k, i.e. angle -2.35 + 20k * 4.7 / 1079.
+  LidarConfig gym;
+  gym.angle_min_rad = -2.35;
+  gym.angle_increment_rad = 4.7 / 1079.0;
+  const Lidar gl(gym, grid, nullptr, CasterKind::kBresenham);
+  RangesXf gfast(30, 54);
+  cast_preprocessed(gl, poses, gfast);
+  for (int i = 0; i < 30; ++i)
+    for (int k = 0; k < 54; ++k) {
+      const double a = poses(i, 2) - 2.35 + 20.0 * k * 4.7 / 1079.0;
+      ASSERT_NEAR(gfast(i, k), std::min(box_exit(poses(i, 0), poses(i, 1), a), 10.0) / 10.0, 1e-4) << i << "," << k;
+    }
+  LidarConfig few;
+  few.num_beams = 1000;
+  const Lidar fl(few, grid, nullptr);
+  EXPECT_THROW_MSG(cast_preprocessed(fl, poses, gfast), f1ope::ConfigError, "map.E404");
+
   // Cap at 10 m: a long corridor-free map gives exactly 1.0.
   OccupancyGrid g;
   g.geometry.width = 600;

@@ -104,12 +104,15 @@ void expect_speed_limits(const Raceline& l, const RacelineOptions& o) {
     const double ds = std::hypot(l.x[q] - l.x[i], l.y[q] - l.y[i]);
     EXPECT_GE(l.v[i], o.v_min - 1e-12);
     EXPECT_LE(l.v[i], o.v_max + 1e-12);
+    // Above the v_min floor: a_lat = v^2 kappa <= limit; forward v_q^2 <= v_i^2 + 2 a ds; backward
+    // v_i^2 <= v_q^2 + 2 d ds (periodic, q = i + 1).
     if (l.v[i] > o.v_min + 1e-9) {
-      EXPECT_LE(l.v[i] * l.v[i] * std::abs(l.curvature[i]), o.lat_acc_max * (1 + 1e-9));  // a_lat = v^2 kappa
-      // forward: v_q^2 <= v_i^2 + 2 a ds; backward: v_i^2 <= v_q^2 + 2 d ds (periodic)
+      EXPECT_LE(l.v[i] * l.v[i] * std::abs(l.curvature[i]), o.lat_acc_max * (1 + 1e-9));
+      EXPECT_LE(l.v[i] * l.v[i], l.v[q] * l.v[q] + 2 * o.dec_max * ds + 1e-9);
     }
-    if (l.v[q] > o.v_min + 1e-9) EXPECT_LE(l.v[q] * l.v[q], l.v[i] * l.v[i] + 2 * o.acc_max * ds + 1e-9);
-    if (l.v[i] > o.v_min + 1e-9) EXPECT_LE(l.v[i] * l.v[i], l.v[q] * l.v[q] + 2 * o.dec_max * ds + 1e-9);
+    if (l.v[q] > o.v_min + 1e-9) {
+      EXPECT_LE(l.v[q] * l.v[q], l.v[i] * l.v[i] + 2 * o.acc_max * ds + 1e-9);
+    }
   }
 }
 
@@ -251,8 +254,11 @@ TEST(Racelines, GeneratedLinesOnStadium) {
   const double e_mc = total_squared_curvature(lines[0]);
   EXPECT_LT(e_mc, 0.8 * e_center);
   for (size_t k = 1; k < lines.size(); ++k) EXPECT_LE(e_mc, total_squared_curvature(lines[k]) * 1.02) << lines[k].name;
-  for (size_t k = 0; k < lines.size(); ++k)
-    if (k != 1) EXPECT_LE(closed_length(lines[1]), closed_length(lines[k]) + 1e-6) << lines[k].name;
+  for (size_t k = 0; k < lines.size(); ++k) {
+    if (k != 1) {
+      EXPECT_LE(closed_length(lines[1]), closed_length(lines[k]) + 1e-6) << lines[k].name;
+    }
+  }
   EXPECT_LT(closed_length(lines[1]), m.track.length());
   // The optimised line is faster: shorter lap time sum ds / v (trapezoidal in 1/v).
   auto lap_time = [](const Raceline& l) {

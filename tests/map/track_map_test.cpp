@@ -82,6 +82,15 @@ TEST(TrackMap, GeneratedMapRoundTrip) {
     ASSERT_EQ(m2.racelines[k].size(), m.racelines[k].size());
     EXPECT_NEAR((m2.racelines[k].x - m.racelines[k].x).cwiseAbs().maxCoeff(), 0.0, 1e-8);
   }
+  // A partial set: the CSV present is used, the missing ones are generated.
+  Raceline custom = m.racelines[3];
+  custom.v *= 0.5;
+  save_raceline_csv(yaml.parent_path() / "raceline3.csv", custom);
+  fs::remove(yaml.parent_path() / "raceline5.csv");
+  const TrackMap m3 = load_track_map(yaml);
+  EXPECT_TRUE(m3.racelines_generated);
+  EXPECT_NEAR(m3.raceline("raceline3").v[0], 0.5 * m.racelines[3].v[0], 1e-8);
+  EXPECT_NEAR((m3.raceline("raceline5").x - m.raceline("raceline5").x).cwiseAbs().maxCoeff(), 0.0, 1e-12);
 }
 
 TEST(TrackMap, FindsCenterlineWithMapSuffixStripped) {

@@ -400,6 +400,13 @@ TEST(IsEstimators, DegenerateWeightsAreReported) {
   const auto w = wis(to_batch(d2, 0.9));
   EXPECT_EQ(w.status, Status::kOk);
   EXPECT_DOUBLE_EQ(w.value, 2.0);
+  for (Method m : all_methods()) {
+    Options o;
+    o.mean_t_start = 0;  // the -inf log-ratio enters the PDWIS (Mean) fill
+    const auto r = estimate(m, to_batch(d2, 0.9, 3), o);
+    EXPECT_FALSE(std::isnan(r.value)) << to_string(m);
+    EXPECT_FALSE(std::isnan(r.log_abs_value)) << to_string(m);
+  }
   // PDWIS (Zero): at step 2 the only alive trajectory has zero weight -> partial.
   const auto z = pdwis_zero(to_batch(d2, 0.9));
   EXPECT_EQ(z.status, Status::kPartialZeroWeight);

@@ -69,6 +69,7 @@ struct EpisodeStats {
   /// Steering reversal rate (driver-behaviour metric, e.g. McDonald & Hoffman 1980): reversals of
   /// the steering command's direction by at least `reversal_gap_rad` (0.05 rad), per second.
   double steer_reversals_per_s = 0;
+  double steer_rate_rms = 0.0;          ///< [rad/s] RMS of (steer_t - steer_{t-1}) / period (oscillation energy)
   double lateral_error_rms_m = 0.0;     ///< RMS signed offset of the TRUE pose from `reference`
   double mean_speed = 0.0;              ///< [m/s] mean absolute speed command
   double progress_m = 0.0;              ///< [m] arc length travelled along `reference` (true pose, unwrapped)

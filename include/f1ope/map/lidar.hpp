@@ -53,8 +53,10 @@ class Lidar {
 
   const LidarConfig& config() const { return cfg_; }
   CasterKind caster_kind() const { return kind_; }
-  /// Car-frame beam angles [rad] (num_beams).
+  /// Car-frame beam angles [rad] (num_beams), and their float cos/sin tables.
   const Eigen::VectorXf& beam_angles() const { return angles_; }
+  const Eigen::VectorXf& cos_table() const { return cos_; }
+  const Eigen::VectorXf& sin_table() const { return sin_; }
 
  private:
   LidarConfig cfg_;
@@ -79,10 +81,11 @@ Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor> preprocess
     const Eigen::Ref<const RangesXf>& ranges_1080);
 /// The 54 car-frame angles (5k - 135) deg in rad.
 Eigen::VectorXf preprocessed_ray_angles();
-/// Fast path for rollouts: casts only the 54 preprocessed rays (angles above, independent of the
-/// lidar's beam config), capped at min(max_range, 10 m), normalised: out N x 54 in [0, 1].
-/// Matches preprocess_scans(scan(poses)) of the default config (same caster; the ray marcher may
-/// differ by its refinement tolerance, << 1 cell, for hits right at 10 m). No noise.
+/// Fast path for rollouts: casts only the 54 kept beams 0, 20, ..., 1060 of the lidar's config
+/// (default config: the angles above; a gym-style config keeps its own beam angles, as the thesis
+/// code's simulated scans do), capped at min(max_range, 10 m), normalised: out N x 54 in [0, 1].
+/// Equals preprocess_scans(scan(poses)) up to float rounding at the 10 m cap. No noise.
+/// Throws ConfigError map.E404 if the lidar has < 1061 beams, ShapeError for a wrong out shape.
 void cast_preprocessed(const Lidar& lidar, const Eigen::Ref<const PosesX>& poses,
                        Eigen::Ref<RangesXf> out_54);
 

@@ -21,7 +21,7 @@ struct TrackMap {
   std::vector<Raceline> racelines;  ///< "centerline" first, then "raceline1".."raceline8"
   std::filesystem::path yaml;
   std::filesystem::path centerline_csv;
-  bool racelines_generated = false; ///< true if the racelines were generated in memory
+  bool racelines_generated = false; ///< true if any raceline was generated in memory (no CSV)
 
   /// The raceline of that name; throws ConfigError listing the available names.
   const Raceline& raceline(const std::string& name) const;
@@ -34,8 +34,9 @@ struct TrackMap {
 std::filesystem::path find_centerline_csv(const std::filesystem::path& yaml);
 
 /// Loads grid + distance field (map_io), the centerline (widths from the distance field where the
-/// CSV has none) and racelines: <dir>/centerline.csv and <dir>/raceline1..8.csv if all present,
-/// else generated in memory with `options`. Throws IoError/ConfigError naming the file.
+/// CSV has none) and the racelines: each of <dir>/centerline.csv, <dir>/raceline1..8.csv that
+/// exists is loaded, any missing one is generated in memory with `options`. Throws
+/// IoError/ConfigError naming the file.
 TrackMap load_track_map(const std::filesystem::path& yaml, const RacelineOptions& options = {});
 
 }  // namespace f1ope::map

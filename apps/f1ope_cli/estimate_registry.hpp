@@ -1,0 +1,81 @@
+// Method registry of `f1ope_cli estimate`. Each estimator family registers named methods (the
+// --method value) with a function computing one target agent's estimate from an EstimateContext:
+//   F1OPE_REGISTER_ESTIMATE_METHOD("fqe-dd", [](f1ope::cli::EstimateContext& ctx) { ...; return out; });
+// in its own apps/f1ope_cli/cmd_estimate_<family>.cpp (static registration; the registry is a
+// function-local static, so the order of static initialisation does not matter). The IS family
+// is registered in cmd_estimate.cpp. Method-specific settings come through the generic
+// `--param key=value` option (EstimateArgs::params), so new methods need no new CLI flags.
+#pragma once
+
+#include <Eigen/Core>
+#include <cstdint>
+#include <functional>
+#include <map>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "f1ope/agents/stochastic_agent.hpp"
+#include "f1ope/data/dataset.hpp"
+#include "f1ope/eval/metrics.hpp"
+#include "f1ope/ope/start_groups.hpp"
+
+namespace f1ope::cli {
+
+/// Parsed `estimate` flags.
+struct EstimateArgs {
+  std::string method, data, eval, reward, variant = "equations", logprob_clip, out, diagnostics, dump_weights, map;
+  std::vector<std::string> targets;
+  bool all_eval = false;
+  double gamma = data::kDefaultGamma;
+  int bootstrap = 0;
+  std::uint64_t seed = 0;
+  double level = 0.95;
+  double radius = 1.0;
+  int min_group = 5;
+  std::string group_fallback = "error";
+  int t_start = 15;
+  std::map<std::string, std::string> params;  ///< --param key=value (method-specific settings)
+};
+
+/// Everything a method needs for one target agent.
+struct EstimateContext {
+  const EstimateArgs& args;
+  const data::Dataset& train;
+  const data::Dataset& eval;
+  std::string target;
+  const agents::StochasticAgent& agent;
+  data::Reward reward;
+  std::vector<ope::RowSet> groups;  ///< per eval start of the target: training trajectory numbers (§4.3.6)
+  Eigen::MatrixXd eval_starts;      ///< per eval start: (x, y) [m]
+  Eigen::MatrixXd target_log_prob;  ///< N_train x 2 per-dim log pi_target(a_t | s_t) on the training rows
+};
+
+/// One agent's result.
+struct AgentOutput {
+  eval::AgentEstimateEntry entry;  ///< goes to --out
+  std::string diagnostics_csv;     ///< rows for --diagnostics (may be empty)
+  std::string weights_csv;         ///< rows for --dump-weights (may be empty)
+};
+
+using EstimateMethodFn = std::function<AgentOutput(EstimateContext&)>;
+
+inline std::map<std::string, EstimateMethodFn>& estimate_method_registry() {
+  static std::map<std::string, EstimateMethodFn> registry;
+  return registry;
+}
+
+struct EstimateMethodRegistrar {
+  EstimateMethodRegistrar(const std::string& name, EstimateMethodFn fn) {
+    estimate_method_registry()[name] = std::move(fn);
+  }
+};
+
+}  // namespace f1ope::cli
+
+#define F1OPE_ESTIMATE_CONCAT2(a, b) a##b
+#define F1OPE_ESTIMATE_CONCAT(a, b) F1OPE_ESTIMATE_CONCAT2(a, b)
+/// Registers an `estimate --method NAME` implementation.
+#define F1OPE_REGISTER_ESTIMATE_METHOD(name, fn)                                                            \
+  static ::f1ope::cli::EstimateMethodRegistrar F1OPE_ESTIMATE_CONCAT(f1ope_estimate_method_, __LINE__)(name, \
+                                                                                                      fn)
