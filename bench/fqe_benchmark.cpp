@@ -135,8 +135,22 @@ void BM_FqeTrainStep(benchmark::State& state) {
   state.counters["threads"] = nt;
 }
 
+// The C51 projection alone (101 atoms x batch 256), single thread.
+void BM_C51Project(benchmark::State& state) {
+  const f1ope::ope::fqe::Support sup;
+  MatrixXf logits = random_matrix(101, kBatch, 5), p(101, kBatch), out(101, kBatch);
+  f1ope::ope::fqe::softmax_columns(logits, p);
+  const Eigen::VectorXf r = (random_matrix(kBatch, 1, 6).array().abs()).matrix();
+  const Eigen::VectorXf disc = Eigen::VectorXf::Constant(kBatch, 0.99f);
+  for (auto _ : state) {
+    f1ope::ope::fqe::c51_project(p, r, disc, sup, out);
+    benchmark::DoNotOptimize(out.data());
+  }
+}
+
 }  // namespace
 
+BENCHMARK(BM_C51Project)->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_GemmSameShapes)->ArgsProduct({{0, 1}, {1, 2}})->UseRealTime()->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_FqeTrainStep)
     ->ArgsProduct({{0, 1}, {1, 2}})

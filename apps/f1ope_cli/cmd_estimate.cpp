@@ -303,8 +303,17 @@ F1OPE_REGISTER_COMMANDS(50, [](CLI::App& root) {
   c->add_option("--out", args->out, "estimates file: .json (f1ope.estimates.v1) or .csv");
   c->add_option("--diagnostics", args->diagnostics, "per-step ESS / alive mass / hazard / survival CSV");
   c->add_option("--dump-weights", args->dump_weights, "cumulative log-ratio per training trajectory and step CSV");
-  c->add_option("--param", args->params, "method-specific setting key=value (repeatable; non-IS methods)");
-  c->callback([args] { run_estimate(*args); });
+  auto params = std::make_shared<std::vector<std::string>>();
+  c->add_option("--param", *params, "method-specific setting key=value (repeatable; non-IS methods)");
+  c->callback([args, params] {
+    for (const std::string& kv : *params) {
+      const auto eq = kv.find('=');
+      if (eq == std::string::npos || eq == 0)
+        F1OPE_THROW(ConfigError, "cli.E510", "--param '", kv, "': expected key=value");
+      args->params[kv.substr(0, eq)] = kv.substr(eq + 1);
+    }
+    run_estimate(*args);
+  });
 });
 
 }  // namespace
