@@ -154,7 +154,7 @@ BENCHMARK(BM_C51Project)->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_GemmSameShapes)->ArgsProduct({{0, 1}, {1, 2}})->UseRealTime()->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_FqeTrainStep)
     ->ArgsProduct({{0, 1}, {1, 2}})
-    ->Iterations(1000)
+    ->Iterations(300)
     ->UseRealTime()
     ->Unit(benchmark::kMicrosecond);
 

@@ -9,3 +9,6 @@
 #include "f1ope/ope/fqe/c51.hpp"
 #include "f1ope/ope/fqe/fqe.hpp"
 #include "f1ope/ope/dr/dr.hpp"
+#include "f1ope/ope/mb/transitions.hpp"
+#include "f1ope/ope/mb/rollout.hpp"
+#include "f1ope/ope/mb/simulation_baseline.hpp"

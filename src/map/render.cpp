@@ -124,7 +124,22 @@ cv::Mat render_mat(const TrackMap& map, const RenderOptions& o, const std::vecto
       wmax = std::max(wmax, cv::getTextSize(name, cv::FONT_HERSHEY_SIMPLEX, fs, 1, &base_line).width);
     }
     const int bw = wmax + 40, bh = lh * static_cast<int>(legend.size()) + 8;
-    const cv::Point tl(img.cols - bw - 6, 6);
+    // The corner where the box covers the fewest free / drawn pixels (the map's blocked colours
+    // are the only "empty" ones).
+    cv::Point tl(img.cols - bw - 6, 6);
+    long best = -1;
+    for (const cv::Point c : {cv::Point(img.cols - bw - 6, 6), cv::Point(6, 6), cv::Point(img.cols - bw - 6, img.rows - bh - 6),
+                              cv::Point(6, img.rows - bh - 6)}) {
+      const cv::Rect r = cv::Rect(c.x, c.y, bw, bh) & cv::Rect(0, 0, img.cols, img.rows);
+      long busy = 0;
+      for (int y = r.y; y < r.y + r.height; ++y)
+        for (int x = r.x; x < r.x + r.width; ++x) {
+          const auto& v = img.at<cv::Vec3b>(y, x);
+          const bool blocked_colour = (v == cv::Vec3b(40, 40, 40)) || (v == cv::Vec3b(170, 170, 170));
+          busy += blocked_colour ? 0 : 1;
+        }
+      if (best < 0 || busy < best) best = busy, tl = c;
+    }
     cv::Mat roi = img(cv::Rect(tl.x, tl.y, bw, bh) & cv::Rect(0, 0, img.cols, img.rows));
     roi = roi * 0.3 + cv::Scalar(255, 255, 255) * 0.7;
     for (size_t k = 0; k < legend.size(); ++k) {

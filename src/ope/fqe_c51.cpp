@@ -40,17 +40,22 @@ void c51_project(const Eigen::Ref<const Eigen::MatrixXf>& probs, const Eigen::Re
                 "; expected probs/out ", K, " x n and rewards/discount n");
   const float vmin = support.v_min, vmax = support.v_max, dz = support.delta();
   const float kmax = static_cast<float>(K - 1);
+  const Eigen::VectorXf z = support.atoms();
+  // Per column: a vectorisable pass for b, l, u and the two weights, then the scatter-add.
+  Eigen::ArrayXf b(K), lf(K), uf(K), wl(K), wu(K);
   out.setZero();
   for (Eigen::Index c = 0; c < n; ++c) {
     const float r = rewards(c), g = discount(c);
+    // Eq. 4.7: T z_j = clamp(r + gamma m z_j), b = (T z_j - v_min) / dz.
+    b = (((r + g * z.array()).max(vmin).min(vmax) - vmin) / dz).max(0.0f).min(kmax);
+    lf = b.floor();
+    uf = b.ceil();
+    const auto p = probs.col(c).array();
+    wl = p * (uf + (lf == uf).cast<float>() - b);  // [l == u]: the whole mass stays on the atom
+    wu = p * (b - lf);
     for (int j = 0; j < K; ++j) {
-      const float p = probs(j, c);
-      const float tz = std::clamp(r + g * support.atom(j), vmin, vmax);  // Eq. 4.7: T z_j
-      const float b = std::clamp((tz - vmin) / dz, 0.0f, kmax);
-      const float lf = std::floor(b), uf = std::ceil(b);
-      const int l = static_cast<int>(lf), u = static_cast<int>(uf);
-      out(l, c) += p * (uf + (l == u ? 1.0f : 0.0f) - b);
-      out(u, c) += p * (b - lf);
+      out(static_cast<Eigen::Index>(lf(j)), c) += wl(j);
+      out(static_cast<Eigen::Index>(uf(j)), c) += wu(j);
     }
   }
 }

@@ -7,13 +7,15 @@
 
 namespace f1ope::ope::mb {
 
-Eigen::Matrix<float, kStateDim, 1> dataset_state(const data::Dataset& ds, Eigen::Index row) {
-  Eigen::Matrix<float, kStateDim, 1> s;
+void dataset_state(const data::Dataset& ds, Eigen::Index row, float* out) {
   const double th = ds.obs.theta[row];
-  s << static_cast<float>(ds.obs.x[row]), static_cast<float>(ds.obs.y[row]), static_cast<float>(std::sin(th)),
-      static_cast<float>(std::cos(th)), static_cast<float>(ds.obs.vx[row]), static_cast<float>(ds.obs.vy[row]),
-      static_cast<float>(ds.obs.omega[row]);
-  return s;
+  out[kX] = static_cast<float>(ds.obs.x[row]);
+  out[kY] = static_cast<float>(ds.obs.y[row]);
+  out[kSin] = static_cast<float>(std::sin(th));
+  out[kCos] = static_cast<float>(std::cos(th));
+  out[kVx] = static_cast<float>(ds.obs.vx[row]);
+  out[kVy] = static_cast<float>(ds.obs.vy[row]);
+  out[kOmega] = static_cast<float>(ds.obs.omega[row]);
 }
 
 Transitions transitions_from_dataset(const data::Dataset& ds) {
@@ -31,8 +33,8 @@ Transitions transitions_from_dataset(const data::Dataset& ds) {
   Eigen::Index k = 0;
   for (const auto& tr : ds.trajectories) {
     for (Eigen::Index r = tr.start; r + 1 < tr.end_row(); ++r, ++k) {
-      out.states.col(k) = dataset_state(ds, r);
-      out.next_states.col(k) = dataset_state(ds, r + 1);
+      dataset_state(ds, r, out.states.col(k).data());
+      dataset_state(ds, r + 1, out.next_states.col(k).data());
       out.actions(0, k) = static_cast<float>(ds.obs.prev_steer[r + 1]);
       out.actions(1, k) = static_cast<float>(ds.obs.prev_speed[r + 1]);
     }

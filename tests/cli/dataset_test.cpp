@@ -181,3 +181,16 @@ TEST(CliDataset, TinyBuildIsDeterministicForAnyThreadCount) {
     EXPECT_EQ(v.reward(data::Reward::kLifetime).sum(), static_cast<double>(v.length() - 1));
   }
 }
+
+TEST(CliDataset, BadArguments) {
+  auto r = test::run_cli("dataset build --world worlds/real.yaml --map /nonexistent/map.yaml --scale 0 --out /tmp/never");
+  EXPECT_EQ(r.exit_code, 3);  // the map is read before the plan is made
+  F1OPE_REQUIRE_SHARED(yaml, "maps/Infsaal3/Infsaal3_map.yaml");
+  r = test::run_cli("dataset build --world " + test::source_path("worlds/real.yaml").string() + " --map " +
+                    yaml.string() + " --scale 0 --out " + (test::temp_dir("cli_bad_scale") / "o").string());
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.err.find("ProtocolOptions::scale = 0"), std::string::npos) << r.err;
+  r = test::run_cli("dataset export /nonexistent.h5 --csv /tmp/never.csv");
+  EXPECT_EQ(r.exit_code, 3);
+  EXPECT_NE(r.err.find("data.E110"), std::string::npos) << r.err;
+}

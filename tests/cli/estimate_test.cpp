@@ -238,6 +238,9 @@ TEST(CliEstimate, BadInputsFailWithIds) {
   r = test::run_cli(base_args(f) + " --method wis --all-eval --logprob-clip 2");
   EXPECT_EQ(r.exit_code, 2);
   EXPECT_NE(r.err.find("[f1ope.cli.E001] --logprob-clip"), std::string::npos) << r.err;
+  r = test::run_cli(base_args(f) + " --method wis --all-eval --param novalue");
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.err.find("[f1ope.cli.E510] --param 'novalue'"), std::string::npos) << r.err;
   r = test::run_cli("estimate --data " + f.train.string() + " --eval " + f.eval.string() +
                     " --reward speed --method wis --all-eval");
   EXPECT_EQ(r.exit_code, 2);

@@ -340,3 +340,24 @@ TEST(Track, BucketedGlobalProjectionEqualsLinearScan) {
     EXPECT_EQ(a.lateral_m, b.lateral_m);
   }
 }
+
+TEST(Track, ProgressTrackerStaysOnItsLeg) {
+  // Hairpin: out along y = 0 (10 m), back along y = 0.4. A car drifting towards the return leg
+  // on the way out keeps the outward leg's progress with the forward window, unlike the global
+  // projection.
+  Eigen::VectorXd x(4), y(4);
+  x << 0, 10, 10, 0;
+  y << 0, 0, 0.4, 0.4;
+  const Track t = Track::from_points(x, y).resampled(0.1);
+  f1ope::map::ProgressTracker tr(t, 2.0);  // 2 m forward window
+  EXPECT_EQ(tr.window_segments(), 20);
+  tr.reset(1.0, 0.05);
+  EXPECT_NEAR(tr.last().s_m, 1.0, 1e-9);
+  for (int k = 1; k <= 40; ++k) {
+    const double px = 1.0 + 0.1 * k, py = 0.25;  // closer to y = 0.4 than to y = 0
+    const auto p = tr.update(px, py);
+    EXPECT_NEAR(p.s_m, px, 1e-9) << k;
+    EXPECT_NEAR(p.lateral_m, 0.25, 1e-9);
+    EXPECT_GT(std::abs(t.project(px, py).s_m - px), 5.0);  // the global projection jumps legs
+  }
+}

@@ -36,20 +36,26 @@ std::vector<std::string> raceline_names();
 /// The centerline resampled at options.spacing_m, named "centerline", with speed profile.
 Raceline centerline_raceline(const Track& track, const RacelineOptions& options);
 
-/// Exactly 8 distinct closed lines "raceline1".."raceline8" inside the free space with a margin of
-/// options.safety_margin_m (where the track allows it), each with heading, curvature and speed:
-///   1 minimum-curvature line, 2-3 corner-cutting lines (partial smoothing), 4-5 offset lines
-///   (left/right of the centerline), 6-7 mixes, 8 a smoothed centerline.
-/// Deterministic. Throws ConfigError on invalid options.
+/// Exactly 8 distinct closed lines "raceline1".."raceline8" in the centerline's driving direction,
+/// each point keeping >= options.safety_margin_m from every wall (distance field; where the track
+/// is narrower than twice the margin the line falls back to the centerline), lateral offsets
+/// limited to options.max_offset_m, each with heading, curvature and speed profile:
+///   1 minimum curvature (box-constrained QP on lateral offsets, exact active-set solve,
+///     re-linearised twice), 2 shortest path (lightly curvature-regularised), 3 minimum curvature
+///     with margin + 0.3 m, 4 mean of 1 and 2, 5 half of 1's offsets (half corner cut),
+///     6 / 7 smoothed left / right offset lines (60 % of the room, <= 0.5 m), 8 half of 2's offsets.
+/// Deterministic. Throws ConfigError on invalid options or an empty distance field.
 std::vector<Raceline> generate_racelines(const Track& track, const DistanceField& dist, const RacelineOptions& options);
 
-/// Fills heading (tangent, REP-103) and signed curvature (+ = turning left) of a closed line from
-/// its points (central differences of the circumscribed circle through neighbours).
+/// Fills heading (direction of the chord p[i-1] -> p[i+1], REP-103) and signed curvature (+ =
+/// turning left) of a closed line: Menger curvature of the circle through p[i-1], p[i], p[i+1],
+/// averaged over 5 neighbouring points against sampling noise. Throws ConfigError (< 3 points).
 void compute_geometry(Raceline& line);
 
 /// Speed profile of a closed line: v_i = min(v_max, sqrt(lat_acc_max / |kappa_i|)), then a forward
 /// pass v_{i+1} <= sqrt(v_i^2 + 2 a_max ds) and a backward pass v_i <= sqrt(v_{i+1}^2 + 2 d_max ds),
-/// repeated over the seam until periodic, then floored at v_min. Computes curvature if absent.
+/// repeated over the seam until periodic, then floored at v_min (the floor wins over the limits).
+/// Computes heading/curvature if absent. Throws ConfigError on invalid options / < 3 points.
 void compute_speed_profile(Raceline& line, const RacelineOptions& options);
 
 /// Integral of kappa^2 ds over the closed line [1/m].

@@ -11,6 +11,7 @@
 #pragma once
 
 #include <Eigen/Core>
+#include <cmath>
 #include <filesystem>
 #include <string>
 #include <vector>
@@ -118,6 +119,29 @@ class Track {
   std::vector<int> bucket_start_, bucket_items_;
   double length_ = 0.0;
   std::filesystem::path source_;
+};
+
+/// Sequential progress along one trajectory, as the thesis code computes it (THESIS_CODE_NOTES
+/// §4.1): reset() projects onto the globally nearest segment, update() searches only the forward
+/// window of segments starting at the previous one (there: 200 segments of 0.1 m = 20 m), so a
+/// car never jumps to a nearby other part of the track. The window is given in metres and
+/// converted with the mean segment length. Holds a pointer: the track must outlive the tracker.
+class ProgressTracker {
+ public:
+  explicit ProgressTracker(const Track& track, double window_m = 20.0)
+      : track_(&track),
+        window_(static_cast<int>(std::ceil(window_m / (track.length() / track.size())))) {}
+  /// Global projection; starts a new trajectory.
+  TrackProjection reset(double x, double y) { return last_ = track_->project(x, y); }
+  /// Forward-window projection from the previous segment (reset() first).
+  TrackProjection update(double x, double y) { return last_ = track_->project(x, y, last_.segment, window_); }
+  const TrackProjection& last() const { return last_; }
+  int window_segments() const { return window_; }
+
+ private:
+  const Track* track_;
+  int window_;
+  TrackProjection last_;
 };
 
 /// Distance [m] from (x, y) to the nearest wall along the unit direction (dx, dy), by sphere

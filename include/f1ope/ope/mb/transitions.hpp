@@ -6,8 +6,9 @@
 
 namespace f1ope::ope::mb {
 
-/// State (Table 4.2 order) of dataset row `row`: [x, y, sin theta, cos theta, vx, vy, omega].
-Eigen::Matrix<float, kStateDim, 1> dataset_state(const data::Dataset& ds, Eigen::Index row);
+/// Writes the state (Table 4.2 order) of dataset row `row` into `out` (7 entries): [x, y,
+/// sin theta, cos theta, vx, vy, omega].
+void dataset_state(const data::Dataset& ds, Eigen::Index row, float* out);
 
 /// One transition per pair of consecutive rows (t, t+1) of every trajectory, in row order:
 ///   states.col(k)      = state of row t,
