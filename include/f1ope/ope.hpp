@@ -12,3 +12,4 @@
 #include "f1ope/ope/mb/transitions.hpp"
 #include "f1ope/ope/mb/rollout.hpp"
 #include "f1ope/ope/mb/simulation_baseline.hpp"
+#include "f1ope/ope/fqe/f1tenth.hpp"

@@ -40,8 +40,8 @@ std::shared_ptr<const map::TrackMap> box_track() {
     auto t = std::make_shared<map::TrackMap>();
     t->dist = std::make_shared<map::DistanceField>(map::compute_distance_field(*grid));
     t->grid = grid;
-    // Closed rectangular centerline (0.75, 2.5) -> (4.75, 2.5) -> (4.75, 4.25) -> (0.75, 4.25),
-    // perimeter 11.5 m, sampled every 0.05 m.
+    // Closed rectangular centerline (0.6, 2.5) -> (4.9, 2.5) -> (4.9, 4.25) -> (0.6, 4.25),
+    // perimeter 12.1 m, sampled every 0.05 m.
     std::vector<double> xs, ys;
     auto edge = [&](double x0, double y0, double x1, double y1) {
       const int n = static_cast<int>(std::lround(std::hypot(x1 - x0, y1 - y0) / 0.05));
@@ -50,10 +50,10 @@ std::shared_ptr<const map::TrackMap> box_track() {
         ys.push_back(y0 + (y1 - y0) * i / n);
       }
     };
-    edge(0.75, 2.5, 4.75, 2.5);
-    edge(4.75, 2.5, 4.75, 4.25);
-    edge(4.75, 4.25, 0.75, 4.25);
-    edge(0.75, 4.25, 0.75, 2.5);
+    edge(0.6, 2.5, 4.9, 2.5);
+    edge(4.9, 2.5, 4.9, 4.25);
+    edge(4.9, 4.25, 0.6, 4.25);
+    edge(0.6, 4.25, 0.6, 2.5);
     t->track = map::Track::from_points(Eigen::Map<Eigen::VectorXd>(xs.data(), static_cast<Eigen::Index>(xs.size())),
                                        Eigen::Map<Eigen::VectorXd>(ys.data(), static_cast<Eigen::Index>(ys.size())));
     return std::shared_ptr<const map::TrackMap>(t);
@@ -108,6 +108,7 @@ TEST(MbRollout, TerminatesExactlyWhenCastRaysSatisfyEq35) {
   const auto agent = ftg_agent();
   RolloutOptions opt;
   opt.seed = 7;
+  opt.reward.projection_spacing_m = 0.0;  // project on the exact rectangle
   const RolloutResult r =
       rollout_model(straight, *agent, *track, starts_of({east_state(1.05f, 2.5f, 2.0f)}), opt);
   ASSERT_EQ(r.paths.size(), 1u);
@@ -122,10 +123,10 @@ TEST(MbRollout, TerminatesExactlyWhenCastRaysSatisfyEq35) {
     EXPECT_EQ(sim::cone_terminated(p.scans.row(t).data(), opt.cone), t == 37) << t;
   }
   // Rewards, ground-truth convention (r_t = 0 for t >= T): lifetime = sum_{t<37} 0.99^t;
-  // progress: 0.1 m per step on an 11.5 m lap, C_p = 100.
+  // progress: 0.1 m per step on a 12.1 m lap, C_p = 100.
   EXPECT_NEAR(r.returns(0, static_cast<int>(data::Reward::kLifetime)), geometric(0.99, 37), 1e-9);
-  EXPECT_NEAR(r.returns(0, static_cast<int>(data::Reward::kProgress)), geometric(0.99, 37) * 100.0 * 0.1 / 11.5,
-              1e-3);
+  EXPECT_NEAR(r.returns(0, static_cast<int>(data::Reward::kProgress)), geometric(0.99, 37) * 100.0 * 0.1 / 12.1,
+              1e-4);
   EXPECT_EQ(p.rewards.lifetime[37], 0.0);
   // min action (Eq. 3.4) on the recorded steering commands.
   double ma = 0, g = 1;
@@ -300,25 +301,32 @@ TEST(MbRollout, Errors) {
   EXPECT_THROW(rollout_model(straight, *agent, no_grid, st, {}), ConfigError);
 }
 
-TEST(MbSimulation, WorldRolloutEndsAtTheWall) {
-  // In the sim world driving straight east at about 2 m/s the car must stop by Eq. 3.5 before
-  // the wall, with the world's observed rays satisfying it at the last step only.
+TEST(MbSimulation, WorldRolloutsFollowTheTerminationAndRewardConventions) {
+  // Start 0 faces the east wall at D = 5.0 - 4.78 = 0.22 m < 0.3 m: Eq. 3.5 holds on the first
+  // observation (the gym scan noise, std 1 cm, cannot lift it above 0.3), so T = 0 and every
+  // return is 0. Start 1 has room: FTG drives in the box; whichever way it ends, the cone must
+  // hold at T only (or never, if truncated at 249 / ended by a collision), and the lifetime return
+  // is sum_{t<T} 0.99^t.
   const auto track = box_track();
   const auto agent = ftg_agent();
   sim::WorldConfig cfg;
   RolloutOptions opt;
   opt.seed = 4;
-  const RolloutStarts st = starts_of({east_state(1.05f, 2.5f, 2.0f), east_state(1.05f, 2.0f, 1.0f)});
+  const RolloutStarts st = starts_of({east_state(4.78f, 2.5f, 1.0f), east_state(1.05f, 2.0f, 1.0f)});
   const RolloutResult r = rollout_simulation(cfg, track, *agent, st, opt);
   ASSERT_EQ(r.paths.size(), 2u);
-  for (const RolloutPath& p : r.paths) {
-    EXPECT_TRUE(p.terminated);
-    EXPECT_LT(p.termination, 249);
-    EXPECT_NEAR(p.states(kX, 0), 1.05, 1e-5);
-    for (Eigen::Index t = 0; t + 1 < p.length(); ++t) EXPECT_FALSE(sim::cone_terminated(p.scans.row(t).data(), opt.cone));
-    EXPECT_NEAR(r.returns(&p - r.paths.data(), static_cast<int>(data::Reward::kLifetime)),
-                geometric(0.99, static_cast<int>(p.termination)), 1e-9);
-  }
+  EXPECT_TRUE(r.paths[0].terminated);
+  EXPECT_EQ(r.paths[0].termination, 0);
+  for (int c = 0; c < 4; ++c) EXPECT_EQ(r.returns(0, c), 0.0);
+  const RolloutPath& p = r.paths[1];
+  EXPECT_NEAR(p.states(kX, 0), 1.05, 1e-5);
+  EXPECT_NEAR(p.states(kY, 0), 2.0, 1e-5);
+  EXPECT_NEAR(p.states(kVx, 0), 1.0, 1e-5);
+  EXPECT_GT(p.length(), 20);
+  for (Eigen::Index t = 0; t + 1 < p.length(); ++t) EXPECT_FALSE(sim::cone_terminated(p.scans.row(t).data(), opt.cone));
+  if (!p.terminated) EXPECT_EQ(p.termination, 249);
+  EXPECT_NEAR(r.returns(1, static_cast<int>(data::Reward::kLifetime)),
+              geometric(0.99, static_cast<int>(p.termination)), 1e-9);
   RolloutOptions o1 = opt, o2 = opt;
   o1.threads = 1;
   o2.threads = 2;

@@ -1,5 +1,6 @@
 // A closed reference line with a speed profile (thesis §3.2.2): what Pure Pursuit follows.
-// Points are ordered in the driving direction (clockwise on the bundled and the lab track);
+// Points are ordered in the driving direction (the CSV order; counter-clockwise in the REP-103
+// world frame on both the lab and the bundled track — the thesis plots use y down);
 // the last point connects back to the first.
 #pragma once
 

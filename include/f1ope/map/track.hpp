@@ -130,7 +130,7 @@ class ProgressTracker {
  public:
   explicit ProgressTracker(const Track& track, double window_m = 20.0)
       : track_(&track),
-        window_(static_cast<int>(std::ceil(window_m / (track.length() / track.size())))) {}
+        window_(static_cast<int>(std::ceil(window_m / (track.length() / track.size()) - 1e-9))) {}
   /// Global projection; starts a new trajectory.
   TrackProjection reset(double x, double y) { return last_ = track_->project(x, y); }
   /// Forward-window projection from the previous segment (reset() first).

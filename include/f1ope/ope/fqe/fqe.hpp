@@ -118,8 +118,11 @@ class FqeModel {
 
   /// Model file (nn bundle, kind "fqe-l2" | "fqe-dd"); `attributes` are stored alongside (e.g.
   /// target agent, reward, normalisation). Atomic write; load throws IoError naming the file.
+  /// `state_norm`, if given, is stored as the bundle normaliser "state" (the feature statistics
+  /// the states were normalised with; read back with bundle->normalizer("state")).
   void save(const std::filesystem::path& path,
-            const std::vector<std::pair<std::string, std::string>>& attributes = {}) const;
+            const std::vector<std::pair<std::string, std::string>>& attributes = {},
+            const nn::Normalizer* state_norm = nullptr) const;
   static FqeModel load(const std::filesystem::path& path, nn::ModelBundle* bundle = nullptr);
 
  private:

@@ -1,0 +1,53 @@
+// F1TENTH adapter of FQE / DR: Dataset rows -> the 10-dim normalised Q-network state features,
+// transitions with the bootstrap mask and self-looped last next state (THESIS_CODE_NOTES §2.1,
+// §2.3, §2.4, §8), and a next-action sampler that runs the stochastic target agent at given
+// observations, optionally with lidar ray-cast from the map at the pose (§8: FQE; §10: DR uses
+// the recorded scans).
+#pragma once
+
+#include <Eigen/Core>
+
+#include <vector>
+
+#include "f1ope/agents/stochastic_agent.hpp"
+#include "f1ope/data/dataset.hpp"
+#include "f1ope/map/lidar.hpp"
+#include "f1ope/nn/serialize.hpp"
+#include "f1ope/ope/fqe/fqe.hpp"
+#include "f1ope/sim/observation.hpp"
+
+namespace f1ope::ope::fqe {
+
+/// Number of state features: [x, y, sin theta, cos theta, omega, vx, vy, prev_steer, prev_speed,
+/// t / 250] (§2.1 key order, time obs last).
+inline constexpr int kF1tenthStateDim = 10;
+/// Horizon used for the time observation t / 250 (§2.1).
+inline constexpr double kTimeObsHorizon = 250.0;
+
+/// Raw (unnormalised) state features of every row of `obs`: 10 x N, column-major.
+MatrixXf raw_state_features(const sim::ObservationBatch& obs);
+
+/// Training-set normaliser of §2.3: per-dimension mean and unbiased std (torch.std) over all
+/// columns, std floored at 1e-8; sin and cos dims (2, 3) use mean 0, std 1. Throws ShapeError
+/// (ope.E120) on fewer than 2 columns or a row count != 10.
+nn::Normalizer fit_state_normalizer(const Eigen::Ref<const MatrixXf>& raw_features);
+
+/// Observations of the next rows: row r -> row r + 1 of the same trajectory, the last row of each
+/// trajectory -> itself (self-loop, §2.4).
+sim::ObservationBatch next_observations(const data::Dataset& ds);
+
+/// All transitions of `ds` (rows in dataset order): states = norm(raw features of row r),
+/// actions = the raw delta actions (2 x N, §8: not normalised), rewards = ds.rewards[reward],
+/// mask = 0 on the last row of every trajectory (crash or truncation, §8) and 1 elsewhere,
+/// next_states = norm(features of next_observations). Throws ShapeError (ope.E120) when the
+/// normaliser's dimension is not 10, ConfigError (ope.E121) on an invalid dataset.
+TransitionSet make_transitions(const data::Dataset& ds, data::Reward reward, const nn::Normalizer& norm);
+
+/// Sampler of target-agent delta actions at the N observations `obs` (copied): item i uses
+/// Rng(derive_seed(seed, i)); out is 2 x N (float). If `lidar` is given, the observations' scans
+/// are replaced once by the noise-free 54-ray cast at (x, y, theta) (map::cast_preprocessed).
+/// `agent` must outlive the sampler.
+ActionSampler make_agent_sampler(const agents::StochasticAgent& agent, sim::ObservationBatch obs,
+                                 const map::Lidar* lidar = nullptr);
+
+}  // namespace f1ope::ope::fqe

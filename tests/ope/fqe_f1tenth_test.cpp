@@ -1,0 +1,110 @@
+// F1TENTH adapter: state features (§2.1), normaliser (§2.3), next states and masks (§2.4, §8),
+// target-agent sampler determinism.
+#include "f1ope/ope/fqe/f1tenth.hpp"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "data/synthetic_dataset.hpp"
+#include "f1ope/agents/agent_spec.hpp"
+#include "f1ope/core/error.hpp"
+#include "support/test_util.hpp"
+
+namespace {
+
+using namespace f1ope::ope::fqe;
+using Eigen::MatrixXf;
+
+TEST(FqeF1tenth, RawFeaturesFollowTheDocumentedOrder) {
+  f1ope::sim::ObservationBatch o;
+  o.resize(1);
+  o.x(0) = 1.5;
+  o.y(0) = -2.0;
+  o.theta(0) = 3.14159265358979323846 / 6.0;
+  o.omega(0) = 0.3;
+  o.vx(0) = 2.5;
+  o.vy(0) = 0.1;
+  o.prev_steer(0) = -0.2;
+  o.prev_speed(0) = 1.75;
+  o.timestep(0) = 125;
+  const MatrixXf f = raw_state_features(o);
+  ASSERT_EQ(f.rows(), 10);
+  const float expect[10] = {1.5f, -2.0f, 0.5f, std::sqrt(3.0f) / 2.0f, 0.3f, 2.5f, 0.1f, -0.2f, 1.75f, 0.5f};
+  for (int d = 0; d < 10; ++d) EXPECT_NEAR(f(d, 0), expect[d], 1e-6f) << d;
+}
+
+TEST(FqeF1tenth, NormaliserUsesTheUnbiasedStdAndLeavesSinCos) {
+  MatrixXf raw = MatrixXf::Zero(10, 3);
+  raw.row(0) << 1.0f, 2.0f, 6.0f;  // mean 3, unbiased var (4 + 1 + 9) / 2 = 7
+  raw.row(2) << 0.5f, 0.7f, 0.9f;  // sin: mean 0, std 1 regardless
+  raw.row(9) << 0.2f, 0.2f, 0.2f;  // constant: std floored at 1e-8
+  const f1ope::nn::Normalizer n = fit_state_normalizer(raw);
+  EXPECT_NEAR(n.mean(0), 3.0f, 1e-6f);
+  EXPECT_NEAR(n.std(0), std::sqrt(7.0f), 1e-6f);
+  EXPECT_EQ(n.mean(2), 0.0f);
+  EXPECT_EQ(n.std(2), 1.0f);
+  EXPECT_EQ(n.std(3), 1.0f);
+  EXPECT_NEAR(n.std(9), 1e-8f, 1e-12f);
+  EXPECT_THROW_MSG(fit_state_normalizer(MatrixXf::Zero(9, 3)), f1ope::ShapeError, "[f1ope.ope.E120]");
+  EXPECT_THROW_MSG(fit_state_normalizer(MatrixXf::Zero(10, 1)), f1ope::ShapeError, "N >= 2");
+}
+
+TEST(FqeF1tenth, TransitionsSelfLoopAndMaskEveryTrajectoryEnd) {
+  const f1ope::data::Dataset ds = f1ope::test::small_dataset();
+  const MatrixXf raw = raw_state_features(ds.obs);
+  const f1ope::nn::Normalizer norm = fit_state_normalizer(raw);
+  const TransitionSet t = make_transitions(ds, f1ope::data::Reward::kProgress, norm);
+  ASSERT_EQ(t.size(), ds.num_rows());
+  t.validate();
+  for (const auto& tr : ds.trajectories)
+    for (Eigen::Index r = tr.start; r < tr.end_row(); ++r) {
+      const bool last = r + 1 == tr.end_row();
+      EXPECT_EQ(t.mask(r), last ? 0.0f : 1.0f) << r;
+      const Eigen::Index s = last ? r : r + 1;
+      EXPECT_TRUE(t.next_states.col(r) == t.states.col(s)) << r;
+      EXPECT_NEAR(t.states(0, r), (raw(0, r) - norm.mean(0)) / norm.std(0), 1e-5f);
+      EXPECT_FLOAT_EQ(t.actions(0, r), static_cast<float>(ds.actions(r, 0)));
+      EXPECT_FLOAT_EQ(t.actions(1, r), static_cast<float>(ds.actions(r, 1)));
+      EXPECT_FLOAT_EQ(t.rewards(r), static_cast<float>(ds.rewards.progress(r)));
+    }
+  EXPECT_THROW_MSG(make_transitions(ds, f1ope::data::Reward::kProgress, f1ope::nn::Normalizer::identity(9)),
+                   f1ope::ShapeError, "[f1ope.ope.E120]");
+}
+
+TEST(FqeF1tenth, AgentSamplerIsDeterministicPerItem) {
+  const f1ope::data::Dataset ds = f1ope::test::small_dataset();
+  const auto agent = f1ope::agents::make_agent(
+      f1ope::agents::parse_agent_name("StochasticContinousFTGAgent_0.5_2_0.7_0.03_0.1_5.0_0.3_0.5"));
+  const ActionSampler s = make_agent_sampler(*agent, ds.obs);
+  const Eigen::Index n = ds.num_rows();
+  MatrixXf a(2, n), b(2, n), c(2, n);
+  s(11, a);
+  s(11, b);
+  s(12, c);
+  EXPECT_TRUE(a == b);
+  EXPECT_FALSE(a == c);
+  EXPECT_TRUE(a.allFinite());
+  // Item i depends only on its own stream: a sampler over the first rows reproduces them.
+  f1ope::sim::ObservationBatch head;
+  head.resize(3);
+  for (Eigen::Index i = 0; i < 3; ++i) {
+    head.scans.row(i) = ds.obs.scans.row(i);
+    head.x(i) = ds.obs.x(i);
+    head.y(i) = ds.obs.y(i);
+    head.theta(i) = ds.obs.theta(i);
+    head.vx(i) = ds.obs.vx(i);
+    head.vy(i) = ds.obs.vy(i);
+    head.omega(i) = ds.obs.omega(i);
+    head.prev_steer(i) = ds.obs.prev_steer(i);
+    head.prev_speed(i) = ds.obs.prev_speed(i);
+    head.timestep(i) = ds.obs.timestep(i);
+  }
+  MatrixXf h(2, 3);
+  make_agent_sampler(*agent, head)(11, h);
+  EXPECT_TRUE(h == a.leftCols(3));
+  MatrixXf wrong(2, 2);
+  EXPECT_THROW_MSG(s(1, wrong), f1ope::ShapeError, "[f1ope.ope.E120]");
+}
+
+}  // namespace
