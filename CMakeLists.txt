@@ -39,6 +39,11 @@ target_compile_options(f1ope_build_flags INTERFACE -Wall -Wextra -Wpedantic
   $<$<BOOL:${F1OPE_WERROR}>:-Werror>
   $<$<BOOL:${F1OPE_NATIVE}>:-march=native>
   $<$<BOOL:${F1OPE_SANITIZE}>:-fsanitize=address,undefined -fno-omit-frame-pointer>)
+# GCC 12 reports false -Wmaybe-uninitialized positives inside its own AVX-512 intrinsics headers
+# ("__Y may be used uninitialized", GCC bug 105593) for every Eigen product under -march=native.
+if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
+  target_compile_options(f1ope_build_flags INTERFACE -Wno-maybe-uninitialized)
+endif()
 target_link_options(f1ope_build_flags INTERFACE
   $<$<BOOL:${F1OPE_SANITIZE}>:-fsanitize=address,undefined>)
 

@@ -1,8 +1,6 @@
 // Timing of every IS estimator on the thesis's problem size: 480 behaviour trajectories x 250
 // steps (§4.3; anchor: the authors' numpy TPDWIS 0.24-0.42 s per call, PDWIS about the same, WIS
 // 9.5 ms; target <= 0.5 ms per call). Run: build/<you>/bench/ope_benchmark --benchmark_repetitions=5
-// GCC 12 + Eigen AVX-512 reductions emit a false -Wmaybe-uninitialized (avx512fintrin.h).
-#pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
 #include <benchmark/benchmark.h>
 
 #include "f1ope/core/rng.hpp"

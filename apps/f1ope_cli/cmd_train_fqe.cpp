@@ -13,7 +13,9 @@
 #include "f1ope/core/progress.hpp"
 #include "f1ope/data/dataset.hpp"
 #include "f1ope/data/hdf5_io.hpp"
+#include "f1ope/map/distance_field.hpp"
 #include "f1ope/map/lidar.hpp"
+#include "f1ope/map/map_io.hpp"
 #include "f1ope/map/track_map.hpp"
 #include "f1ope/ope/fqe/f1tenth.hpp"
 #include "f1ope/ope/fqe/fqe.hpp"
@@ -40,10 +42,16 @@ void run_train_fqe(const TrainFqeArgs& a) {
   if (!opt.validate(&err)) F1OPE_THROW(ConfigError, "cli.E450", "train-fqe: ", err);
   const data::Reward reward = data::parse_reward(a.reward);
   const data::Dataset ds = data::read_dataset(a.data);
-  const auto tm = std::make_shared<const map::TrackMap>(map::load_track_map(a.map));
   const agents::AgentSpec spec = agents::resolve_agent_spec(a.target);
-  const auto agent = agents::make_agent(spec, [&](const std::string& n) -> const map::Raceline& { return tm->raceline(n); });
-  const map::Lidar lidar(map::LidarConfig{}, tm->grid, tm->dist);
+  // Racelines (and hence the centerline CSV) are needed only by Pure Pursuit targets.
+  std::shared_ptr<const map::TrackMap> tm;
+  const auto agent = agents::make_agent(spec, [&](const std::string& n) -> const map::Raceline& {
+    if (!tm) tm = std::make_shared<const map::TrackMap>(map::load_track_map(a.map));
+    return tm->raceline(n);
+  });
+  auto grid = std::make_shared<const map::OccupancyGrid>(map::load_occupancy_grid(a.map));
+  auto dist = std::make_shared<const map::DistanceField>(map::compute_distance_field(*grid));
+  const map::Lidar lidar(map::LidarConfig{}, grid, dist);
   const nn::Normalizer norm = ope::fqe::fit_state_normalizer(ope::fqe::raw_state_features(ds.obs));
   const ope::fqe::TransitionSet tr = ope::fqe::make_transitions(ds, reward, norm);
   const ope::fqe::ActionSampler sampler =

@@ -1,6 +1,4 @@
 // Importance-sampling estimators in log space (see include/f1ope/ope/is/estimators.hpp).
-// GCC 12 + Eigen AVX-512 reductions emit a false -Wmaybe-uninitialized (avx512fintrin.h).
-#pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
 #include "f1ope/ope/is/estimators.hpp"
 
 

@@ -1,5 +1,3 @@
-// GCC 12 + Eigen AVX-512 reductions emit a false -Wmaybe-uninitialized (avx512fintrin.h).
-#pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
 #include "f1ope/ope/trajectory_batch.hpp"
 
 

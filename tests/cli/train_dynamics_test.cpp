@@ -26,9 +26,11 @@ fs::path train_file() {
   }();
   return p;
 }
-std::string base(const fs::path& out, const std::string& model = "dm-ll") {
+// Common flags; `seed` and `hidden` are separate so a test can vary them (CLI11 rejects repeats).
+std::string base(const fs::path& out, const std::string& model = "dm-ll", const std::string& seed = "9",
+                 const std::string& hidden = "16,16") {
   return "train-dynamics --model " + model + " --data " + train_file().string() + " --out " + out.string() +
-         " --steps 15 --batch 16 --hidden 16,16 --seed 9 --quiet";
+         " --steps 15 --batch 16 --hidden " + hidden + " --seed " + seed + " --quiet";
 }
 }  // namespace
 
@@ -45,7 +47,7 @@ TEST(CliTrainDynamics, TrainsAndSavesALoadableModelDeterministically) {
   // Same seed, other thread count -> byte-identical file; another seed -> a different model.
   ASSERT_EQ(test::run_cli(base(dir / "b.bin") + " --ensemble 2 --threads 1").exit_code, 0);
   EXPECT_EQ(read_file(dir / "a.bin"), read_file(dir / "b.bin"));
-  ASSERT_EQ(test::run_cli(base(dir / "c.bin") + " --ensemble 2 --seed 10").exit_code, 0);
+  ASSERT_EQ(test::run_cli(base(dir / "c.bin", "dm-ll", "10") + " --ensemble 2").exit_code, 0);
   EXPECT_NE(read_file(dir / "a.bin"), read_file(dir / "c.bin"));
   // The progress bar shows the loss.
   const auto v = test::run_cli("train-dynamics --model nm-mse --data " + train_file().string() + " --out " +
@@ -62,9 +64,9 @@ TEST(CliTrainDynamics, BadInput) {
   r = test::run_cli(base(dir / "x.bin") + " --ensemble 0");
   EXPECT_EQ(r.exit_code, 2);
   EXPECT_NE(r.err.find("cli.E402"), std::string::npos) << r.err;
-  r = test::run_cli(base(dir / "x.bin") + " --hidden 16,abc");
+  r = test::run_cli(base(dir / "x.bin", "dm-ll", "9", "16,abc"));
   EXPECT_EQ(r.exit_code, 2);
-  r = test::run_cli(base(dir / "x.bin") + " --hidden 16,0");
+  r = test::run_cli(base(dir / "x.bin", "dm-ll", "9", "16,0"));
   EXPECT_EQ(r.exit_code, 2);
   EXPECT_NE(r.err.find("cli.E401"), std::string::npos) << r.err;
   r = test::run_cli("train-dynamics --model am --data " + (dir / "missing.h5").string() + " --out " +
