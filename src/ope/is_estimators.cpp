@@ -429,43 +429,33 @@ EstimateResult wis(const TrajectoryBatch& b) {
 EstimateResult phwis(const TrajectoryBatch& b, Variant v) { return phwis_impl(b, v, false); }
 EstimateResult hphwis(const TrajectoryBatch& b, Variant v) { return phwis_impl(b, v, true); }
 
-EstimateResult pdwis_constant(const TrajectoryBatch& b) {
-  // Eq. 4.12 with p_t = 1 after T (PDWIS (C)): every trajectory in every normaliser.
+namespace {
+// Shared body of the per-decision WIS family: t_start < 0 holds the ratio constant after T,
+// otherwise extends with the mean log-ratio over t_start..T; alive_only normalises over {T >= t}.
+EstimateResult pdwis_family(const TrajectoryBatch& b, int t_start, bool alive_only) {
   int degenerate = 0, nonzero = 0;
   double v = 0.0;
-  const Summary p = per_decision_weighted(b, -1, false, v, degenerate, nonzero);
+  const Summary p = per_decision_weighted(b, t_start, alive_only, v, degenerate, nonzero);
   EstimateResult r = base_result(b, p);
   if (r.n == 0) return r;
   set_value(r, v);
   finish_degenerate(r, degenerate, nonzero);
   return r;
 }
+}  // namespace
+
+// Eq. 4.12 with p_t = 1 after T (PDWIS (C)): every trajectory in every normaliser.
+EstimateResult pdwis_constant(const TrajectoryBatch& b) { return pdwis_family(b, -1, false); }
 
 EstimateResult pdwis_mean(const TrajectoryBatch& b, int t_start) {
   if (t_start < 0) F1OPE_THROW(ConfigError, "ope.E012", "pdwis_mean: t_start = ", t_start, ": must be >= 0");
   // §4.3.4 PDWIS (Mean): after T extend with the mean log-ratio over steps t_start..T; T < t_start
   // -> the trajectory's weight is 0 after T (the code's -inf fill).
-  int degenerate = 0, nonzero = 0;
-  double v = 0.0;
-  const Summary p = per_decision_weighted(b, t_start, false, v, degenerate, nonzero);
-  EstimateResult r = base_result(b, p);
-  if (r.n == 0) return r;
-  set_value(r, v);
-  finish_degenerate(r, degenerate, nonzero);
-  return r;
+  return pdwis_family(b, t_start, false);
 }
 
-EstimateResult pdwis_zero(const TrajectoryBatch& b) {
-  // Eq. 4.13–4.14: normalise over {T >= t} only.
-  int degenerate = 0, nonzero = 0;
-  double v = 0.0;
-  const Summary p = per_decision_weighted(b, -1, true, v, degenerate, nonzero);
-  EstimateResult r = base_result(b, p);
-  if (r.n == 0) return r;
-  set_value(r, v);
-  finish_degenerate(r, degenerate, nonzero);
-  return r;
-}
+// Eq. 4.13-4.14 PDWIS (Zero): normalise over {T >= t} only.
+EstimateResult pdwis_zero(const TrajectoryBatch& b) { return pdwis_family(b, -1, true); }
 
 EstimateResult tpdwis(const TrajectoryBatch& b, Variant v) {
   int degenerate = 0, nonzero = 0;

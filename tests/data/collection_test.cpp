@@ -14,52 +14,18 @@
 #include "f1ope/map/distance_field.hpp"
 #include "f1ope/map/track_map.hpp"
 #include "f1ope/sim/termination.hpp"
+#include "support/ring_track.hpp"
 #include "support/test_util.hpp"
 
 namespace f1ope::data {
 namespace {
 
-constexpr double kCx = 3.5, kCy = 3.5, kRin = 1.4, kRout = 2.8, kR = 2.1;
-
-// Ring corridor 1.4..2.8 m around (3.5, 3.5); centerline r = 2.1 m clockwise with v = 2 m/s.
-std::shared_ptr<const map::TrackMap> ring_track() {
-  static std::shared_ptr<const map::TrackMap> tm = [] {
-    auto grid = std::make_shared<map::OccupancyGrid>();
-    grid->geometry.width = 140;
-    grid->geometry.height = 140;
-    grid->geometry.resolution = 0.05;
-    grid->cells.resize(140 * 140);
-    for (int r = 0; r < 140; ++r)
-      for (int c = 0; c < 140; ++c) {
-        double x, y;
-        grid->geometry.cell_to_world(c, r, &x, &y);
-        const double d = std::hypot(x - kCx, y - kCy);
-        grid->cells[static_cast<size_t>(grid->geometry.index(c, r))] =
-            (d >= kRin && d <= kRout) ? map::Occupancy::kFree : map::Occupancy::kOccupied;
-      }
-    auto t = std::make_shared<map::TrackMap>();
-    t->dist = std::make_shared<map::DistanceField>(map::compute_distance_field(*grid));
-    t->grid = grid;
-    const int n = 200;
-    map::Raceline c;
-    c.name = "centerline";
-    c.x.resize(n);
-    c.y.resize(n);
-    c.v = Eigen::VectorXd::Constant(n, 2.0);
-    for (int i = 0; i < n; ++i) {
-      const double a = -kTwoPi * i / n;
-      c.x[i] = kCx + kR * std::cos(a);
-      c.y[i] = kCy + kR * std::sin(a);
-    }
-    t->track = map::Track::from_points(c.x, c.y);
-    t->racelines.push_back(c);
-    c.name = "raceline1";  // the same line with a speed profile far beyond the grip
-    c.v.setConstant(5.0);
-    t->racelines.push_back(c);
-    return std::shared_ptr<const map::TrackMap>(t);
-  }();
-  return tm;
-}
+using test::ring::kCx;
+using test::ring::kCy;
+using test::ring::kR;
+using test::ring::kRin;
+using test::ring::kRout;
+using test::ring::ring_track;
 
 sim::WorldConfig world_cfg(const char* name) {
   sim::WorldConfig c = sim::load_world_config(test::source_path(std::string("worlds/") + name + ".yaml"));

@@ -12,43 +12,18 @@
 #include "f1ope/core/math.hpp"
 #include "f1ope/map/distance_field.hpp"
 #include "f1ope/sim/termination.hpp"
+#include "support/ring_track.hpp"
 #include "support/test_util.hpp"
 
 namespace f1ope::sim {
 namespace {
 
-constexpr double kCx = 3.5, kCy = 3.5, kRin = 1.4, kRout = 2.8, kR = 2.1;
-
-std::shared_ptr<const map::TrackMap> ring_track() {
-  static std::shared_ptr<const map::TrackMap> tm = [] {
-    auto grid = std::make_shared<map::OccupancyGrid>();
-    grid->geometry.width = 140;
-    grid->geometry.height = 140;
-    grid->geometry.resolution = 0.05;
-    grid->cells.resize(140 * 140);
-    for (int r = 0; r < 140; ++r)
-      for (int c = 0; c < 140; ++c) {
-        double x, y;
-        grid->geometry.cell_to_world(c, r, &x, &y);
-        const double d = std::hypot(x - kCx, y - kCy);
-        grid->cells[static_cast<size_t>(grid->geometry.index(c, r))] =
-            (d >= kRin && d <= kRout) ? map::Occupancy::kFree : map::Occupancy::kOccupied;
-      }
-    auto t = std::make_shared<map::TrackMap>();
-    t->dist = std::make_shared<map::DistanceField>(map::compute_distance_field(*grid));
-    t->grid = grid;
-    const int n = 200;
-    Eigen::VectorXd x(n), y(n);
-    for (int i = 0; i < n; ++i) {  // clockwise
-      const double a = -kTwoPi * i / n;
-      x[i] = kCx + kR * std::cos(a);
-      y[i] = kCy + kR * std::sin(a);
-    }
-    t->track = map::Track::from_points(x, y);
-    return std::shared_ptr<const map::TrackMap>(t);
-  }();
-  return tm;
-}
+using test::ring::kCx;
+using test::ring::kCy;
+using test::ring::kR;
+using test::ring::kRin;
+using test::ring::kRout;
+using test::ring::ring_track;
 
 // Start on the centerline at angle 0 (east of the centre), heading clockwise (south).
 Pose2 start_pose() { return {kCx + kR, kCy, -kPi / 2}; }
