@@ -1,0 +1,237 @@
+// `f1ope_cli estimate --method fqe | dr-is | dr-pdis | dr-wis | dr-tpdwis --model FILE`: FQE
+// (Eq. 2.6, §4.2) and doubly robust (Eq. 4.25-4.26, §4.4) estimates with a model trained by
+// `f1ope_cli train-fqe`. The model's stored target agent and reward must equal --target / --reward.
+//
+//  - fqe: V = (1/M) sum_e (1/K) sum_k Q(s0_e, a_k), a_k ~ pi(s0_e), over the target's M evaluation
+//    starts (first rows of its eval trajectories), features normalised with the model's stored
+//    "state" normaliser, lidar at s0 ray-cast from the map (as the next actions in training, §8),
+//    K = 20 (§8; --param n_actions=K).
+//  - dr-*: the IS estimator of the suffix applied to r^_t = r_t + gamma m_t V(s_{t+1}) - Q(s_t, a_t)
+//    of the training trajectories plus the mean initial value of each start group (Eq. 4.26);
+//    next actions use the recorded next scans (THESIS_CODE_NOTES §10), initial actions the first
+//    row of each training trajectory. --param n_next_actions=N (5), n_initial_actions=K (20),
+//    mask_next_value=true|false (false: thesis code, DECISIONS.md / dr.hpp).
+// Sampling seeds come from --seed. Bootstrap CIs are not provided for these methods.
+#include <Eigen/Core>
+
+#include <cmath>
+#include <cstdint>
+#include <memory>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "cli_common.hpp"
+#include "estimate_registry.hpp"
+#include "f1ope/core/error.hpp"
+#include "f1ope/data/dataset.hpp"
+#include "f1ope/map/distance_field.hpp"
+#include "f1ope/map/lidar.hpp"
+#include "f1ope/map/map_io.hpp"
+#include "f1ope/nn/serialize.hpp"
+#include "f1ope/ope/dr/dr.hpp"
+#include "f1ope/ope/fqe/f1tenth.hpp"
+#include "f1ope/ope/fqe/fqe.hpp"
+#include "f1ope/ope/is/estimators.hpp"
+#include "f1ope/ope/trajectory_batch.hpp"
+#include "f1ope/sim/observation.hpp"
+
+namespace {
+
+using namespace f1ope;
+using cli::AgentOutput;
+using cli::EstimateContext;
+
+/// Rows `rows` of `obs` (in that order).
+sim::ObservationBatch select_rows(const sim::ObservationBatch& obs, const std::vector<Eigen::Index>& rows) {
+  sim::ObservationBatch o;
+  o.resize(static_cast<Eigen::Index>(rows.size()));
+  for (std::size_t k = 0; k < rows.size(); ++k) {
+    const Eigen::Index i = static_cast<Eigen::Index>(k), r = rows[k];
+    o.scans.row(i) = obs.scans.row(r);
+    o.x(i) = obs.x(r);
+    o.y(i) = obs.y(r);
+    o.theta(i) = obs.theta(r);
+    o.vx(i) = obs.vx(r);
+    o.vy(i) = obs.vy(r);
+    o.omega(i) = obs.omega(r);
+    o.prev_steer(i) = obs.prev_steer(r);
+    o.prev_speed(i) = obs.prev_speed(r);
+    o.timestep(i) = obs.timestep(r);
+  }
+  return o;
+}
+
+/// Method settings from --param (unknown keys are an error so that typos do not go unnoticed).
+struct FqeParams {
+  int n_actions = 20;          ///< fqe: actions per start (§8)
+  int n_next_actions = 5;      ///< dr: N of Eq. 4.25
+  int n_initial_actions = 20;  ///< dr: actions per initial state, Eq. 4.26
+  bool mask_next_value = true;
+};
+
+int parse_positive_int(const std::string& key, const std::string& v) {
+  std::size_t pos = 0;
+  long long n = 0;
+  try {
+    n = std::stoll(v, &pos);
+  } catch (const std::exception&) {
+    pos = 0;
+  }
+  if (pos != v.size() || v.empty() || n < 1 || n > 1000000)
+    F1OPE_THROW(ConfigError, "cli.E546", "--param ", key, "=", v, ": expected an integer in [1, 1000000]");
+  return static_cast<int>(n);
+}
+
+FqeParams parse_params(const EstimateContext& ctx, bool dr) {
+  FqeParams p;
+  for (const auto& [k, v] : ctx.args.params) {
+    if (!dr && k == "n_actions") {
+      p.n_actions = parse_positive_int(k, v);
+    } else if (dr && k == "n_next_actions") {
+      p.n_next_actions = parse_positive_int(k, v);
+    } else if (dr && k == "n_initial_actions") {
+      p.n_initial_actions = parse_positive_int(k, v);
+    } else if (dr && k == "mask_next_value") {
+      if (v != "true" && v != "false")
+        F1OPE_THROW(ConfigError, "cli.E546", "--param mask_next_value=", v, ": expected true|false");
+      p.mask_next_value = v == "true";
+    } else {
+      F1OPE_THROW(ConfigError, "cli.E545", "--param '", k, "': not a setting of --method ", ctx.args.method,
+                  " (valid: ", dr ? "n_next_actions, n_initial_actions, mask_next_value" : "n_actions", ")");
+    }
+  }
+  return p;
+}
+
+struct LoadedModel {
+  ope::fqe::FqeModel model;
+  nn::ModelBundle bundle;
+  nn::Normalizer norm;
+};
+
+/// Loads --model and checks that it was trained for this target agent and reward.
+LoadedModel load_model(const EstimateContext& ctx) {
+  const std::string& path = ctx.args.model;
+  if (path.empty())
+    F1OPE_THROW(ConfigError, "cli.E540", "--method ", ctx.args.method,
+                " needs --model FILE (a model written by `f1ope_cli train-fqe`)");
+  LoadedModel m;
+  m.model = ope::fqe::FqeModel::load(path, &m.bundle);
+  const std::string& target = m.bundle.attribute("target", path);
+  if (target != ctx.agent.name())
+    F1OPE_THROW(ConfigError, "cli.E541", "--model ", path, ": trained for target '", target, "', not for --target '",
+                ctx.agent.name(), "'");
+  const std::string& reward = m.bundle.attribute("reward", path);
+  if (reward != data::reward_name(ctx.reward))
+    F1OPE_THROW(ConfigError, "cli.E542", "--model ", path, ": trained for reward '", reward, "', not for --reward '",
+                data::reward_name(ctx.reward), "'");
+  m.norm = m.bundle.normalizer("state", path);
+  if (m.model.state_dim() != ope::fqe::kF1tenthStateDim || m.norm.dim() != ope::fqe::kF1tenthStateDim ||
+      m.model.action_dim() != 2)
+    F1OPE_THROW(ConfigError, "cli.E543", "--model ", path, ": state/action dimension ", m.model.state_dim(), "/",
+                m.model.action_dim(), " (normaliser ", m.norm.dim(), "), expected ", ope::fqe::kF1tenthStateDim,
+                "/2 (F1TENTH FQE model)");
+  return m;
+}
+
+void reject_bootstrap(const EstimateContext& ctx) {
+  if (ctx.args.bootstrap > 0)
+    F1OPE_THROW(ConfigError, "cli.E547", "--bootstrap: not supported by --method ", ctx.args.method,
+                " (FQE / DR give point estimates only)");
+}
+
+AgentOutput run_fqe(EstimateContext& ctx) {
+  reject_bootstrap(ctx);
+  const FqeParams p = parse_params(ctx, false);
+  const LoadedModel m = load_model(ctx);
+  // Map for the lidar ray cast at s0: --map, else the model's training map, else the eval dataset's.
+  std::string map_path = ctx.args.map;
+  if (map_path.empty() && m.bundle.has_attribute("map")) map_path = m.bundle.attribute("map");
+  if (map_path.empty()) map_path = ctx.eval.meta.map_path;
+  if (map_path.empty())
+    F1OPE_THROW(ConfigError, "cli.E544", "--method fqe: no map for the lidar ray cast at the start states: pass --map");
+  auto grid = std::make_shared<const map::OccupancyGrid>(map::load_occupancy_grid(map_path));
+  auto dist = std::make_shared<const map::DistanceField>(map::compute_distance_field(*grid));
+  const map::Lidar lidar(map::LidarConfig{}, grid, dist);
+
+  std::vector<Eigen::Index> rows;
+  for (const Eigen::Index t : ctx.eval.agent_trajectories(ctx.target))
+    rows.push_back(ctx.eval.trajectories[static_cast<std::size_t>(t)].start);
+  const sim::ObservationBatch obs0 = select_rows(ctx.eval.obs, rows);
+  const ope::fqe::MatrixXf s0 = m.norm.normalize(ope::fqe::raw_state_features(obs0));
+  const ope::fqe::ActionSampler sampler = ope::fqe::make_agent_sampler(ctx.agent, obs0, &lidar);
+  const ope::fqe::FqeEstimate est = ope::fqe::estimate_fqe(m.model, s0, sampler, p.n_actions, ctx.args.seed);  // Eq. 2.6
+
+  AgentOutput out;
+  out.entry.agent = ctx.target;
+  out.entry.mean = est.value;
+  out.entry.n_starts = static_cast<int>(rows.size());
+  out.entry.status = std::isfinite(est.value) ? "ok" : "non-finite";
+  return out;
+}
+
+AgentOutput run_dr(const std::string& method, EstimateContext& ctx) {
+  reject_bootstrap(ctx);
+  const FqeParams p = parse_params(ctx, true);
+  const LoadedModel m = load_model(ctx);
+  const data::Dataset& train = ctx.train;
+
+  std::optional<ope::LogProbClip> clip;
+  if (!ctx.args.logprob_clip.empty()) {
+    const auto v = cli::parse_doubles(ctx.args.logprob_clip, "--logprob-clip", 2);
+    clip = ope::LogProbClip{v[0], v[1]};
+  }
+  const Eigen::Index n = train.num_trajectories();
+  Eigen::VectorXi lengths(n);
+  std::vector<Eigen::Index> first_rows(static_cast<std::size_t>(n));
+  Eigen::Index row = 0;
+  for (Eigen::Index i = 0; i < n; ++i) {
+    const auto& info = train.trajectories[static_cast<std::size_t>(i)];
+    // estimate_dr expects the transitions of trajectory i back to back in trajectory order.
+    if (info.start != row)
+      F1OPE_THROW(ConfigError, "cli.E548", "--data ", ctx.args.data, ": trajectory ", i, " starts at row ", info.start,
+                  ", expected ", row, " (rows must be stored trajectory after trajectory)");
+    lengths(i) = static_cast<int>(info.length);
+    first_rows[static_cast<std::size_t>(i)] = info.start;
+    row += info.length;
+  }
+  const ope::TrajectoryBatch batch = ope::build_trajectory_batch(ctx.target_log_prob, train.log_probs,
+                                                                 train.rewards[ctx.reward], lengths, ctx.args.gamma, clip);
+  const ope::fqe::TransitionSet tr = ope::fqe::make_transitions(train, ctx.reward, m.norm);
+  // §10: next actions at the recorded next scans; initial actions at each trajectory's first row.
+  const ope::fqe::ActionSampler next_sampler =
+      ope::fqe::make_agent_sampler(ctx.agent, ope::fqe::next_observations(train));
+  const ope::fqe::ActionSampler init_sampler =
+      ope::fqe::make_agent_sampler(ctx.agent, select_rows(train.obs, first_rows));
+
+  ope::dr::DrOptions opt;
+  opt.method = ope::dr::parse_dr_method(method);
+  opt.is_options.variant = ope::is::parse_variant(ctx.args.variant);
+  opt.is_options.mean_t_start = ctx.args.t_start;
+  opt.n_next_actions = p.n_next_actions;
+  opt.n_initial_actions = p.n_initial_actions;
+  opt.mask_next_value = p.mask_next_value;
+  opt.seed = ctx.args.seed;
+  const ope::dr::DrEstimate est =
+      ope::dr::estimate_dr(m.model, batch, tr, next_sampler, init_sampler, ctx.groups, opt);  // Eq. 4.26
+
+  AgentOutput out;
+  out.entry.agent = ctx.target;
+  out.entry.mean = est.value;
+  out.entry.n_starts = est.average.n_used;
+  out.entry.n_excluded = est.average.n_excluded;
+  if (est.average.n_used == 0)
+    out.entry.status = "undefined";  // every start group's IS part was undefined (empty / zero weight)
+  else
+    out.entry.status = std::isfinite(est.value) ? "ok" : "non-finite";
+  return out;
+}
+
+F1OPE_REGISTER_ESTIMATE_METHOD("fqe", run_fqe);
+F1OPE_REGISTER_ESTIMATE_METHOD("dr-is", [](EstimateContext& ctx) { return run_dr("dr-is", ctx); });
+F1OPE_REGISTER_ESTIMATE_METHOD("dr-pdis", [](EstimateContext& ctx) { return run_dr("dr-pdis", ctx); });
+F1OPE_REGISTER_ESTIMATE_METHOD("dr-wis", [](EstimateContext& ctx) { return run_dr("dr-wis", ctx); });
+F1OPE_REGISTER_ESTIMATE_METHOD("dr-tpdwis", [](EstimateContext& ctx) { return run_dr("dr-tpdwis", ctx); });
+
+}  // namespace

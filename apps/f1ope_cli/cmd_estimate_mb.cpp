@@ -1,0 +1,187 @@
+// `f1ope_cli estimate --method mb|simulation`: model-based OPE (thesis §4.1.6) and its Simulation
+// baseline (§4.1.1/§5), registered in the estimate method registry (estimate_registry.hpp).
+//
+//   mb:         rollouts of the target agent in a trained dynamics model (--model FILE, the
+//               train-dynamics output; ope::mb::estimate_model_based);
+//   simulation: the same rollouts in the idealised sim world (--world YAML, default the built-in
+//               sim world = worlds/sim.yaml defaults; ope::mb::estimate_simulation).
+// Starts = the recorded initial states of the target's evaluation trajectories; estimate = mean
+// over rollouts of sum_t gamma^t r_t (--reward, --gamma); `std` = std (ddof 0) over rollouts of
+// the discounted returns; with --bootstrap B a percentile CI of the mean from B resamples of the
+// rollouts. Seeds: target agent j of the eval file (its agent index, so the value does not
+// depend on which other targets are selected) rolls out with derive_seed(--seed, j).
+// Method settings (--param key=value): horizon (250), batch_size (256), threads (0),
+// speed_min (0.5), speed_max (7.0). For mb the lidar beams and Eq. 3.5 cone come from --world
+// when given (else the sim defaults). Model, world and track are loaded once per process.
+#include <algorithm>
+#include <cmath>
+#include <cstdint>
+#include <map>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "estimate_registry.hpp"
+#include "f1ope/core/error.hpp"
+#include "f1ope/core/rng.hpp"
+#include "f1ope/map/track_map.hpp"
+#include "f1ope/ope/mb/dynamics_model.hpp"
+#include "f1ope/ope/mb/rollout.hpp"
+#include "f1ope/ope/mb/simulation_baseline.hpp"
+#include "f1ope/sim/world_config.hpp"
+
+namespace {
+
+using namespace f1ope;
+using cli::AgentOutput;
+using cli::EstimateContext;
+
+/// Track of the rollouts: --map, else the eval file's map path; cached per path.
+std::shared_ptr<const map::TrackMap> rollout_track(const EstimateContext& ctx) {
+  static std::map<std::string, std::shared_ptr<const map::TrackMap>> cache;
+  const std::string path = !ctx.args.map.empty() ? ctx.args.map : ctx.eval.meta.map_path;
+  if (path.empty())
+    F1OPE_THROW(ConfigError, "cli.E541", "--method ", ctx.args.method, ": ", ctx.args.eval,
+                " names no map; pass --map");
+  auto it = cache.find(path);
+  if (it == cache.end()) it = cache.emplace(path, std::make_shared<const map::TrackMap>(map::load_track_map(path))).first;
+  return it->second;
+}
+
+const sim::WorldConfig& world_config(const EstimateContext& ctx) {
+  static std::map<std::string, sim::WorldConfig> cache;
+  auto it = cache.find(ctx.args.world);
+  if (it == cache.end())
+    it = cache.emplace(ctx.args.world, ctx.args.world.empty() ? sim::WorldConfig{} : sim::load_world_config(ctx.args.world))
+             .first;
+  return it->second;
+}
+
+const ope::mb::DynamicsModel& dynamics_model(const EstimateContext& ctx) {
+  static std::map<std::string, std::shared_ptr<const ope::mb::DynamicsModel>> cache;
+  if (ctx.args.model.empty())
+    F1OPE_THROW(ConfigError, "cli.E542", "--method mb: needs --model FILE (a train-dynamics model)");
+  auto it = cache.find(ctx.args.model);
+  if (it == cache.end())
+    it = cache
+             .emplace(ctx.args.model,
+                      std::make_shared<const ope::mb::DynamicsModel>(ope::mb::DynamicsModel::load(ctx.args.model)))
+             .first;
+  return *it->second;
+}
+
+long long param_int(const EstimateContext& ctx, const std::string& key, const std::string& v) {
+  std::size_t used = 0;
+  long long x = 0;
+  try {
+    x = std::stoll(v, &used);
+  } catch (const std::exception&) {
+    used = 0;
+  }
+  if (used == 0 || used != v.size())
+    F1OPE_THROW(ConfigError, "cli.E543", "--param ", key, "=", v, ": expected an integer (method ", ctx.args.method,
+                ")");
+  return x;
+}
+
+double param_double(const EstimateContext& ctx, const std::string& key, const std::string& v) {
+  std::size_t used = 0;
+  double x = 0;
+  try {
+    x = std::stod(v, &used);
+  } catch (const std::exception&) {
+    used = 0;
+  }
+  if (used == 0 || used != v.size() || !std::isfinite(x))
+    F1OPE_THROW(ConfigError, "cli.E543", "--param ", key, "=", v, ": expected a finite number (method ",
+                ctx.args.method, ")");
+  return x;
+}
+
+ope::mb::RolloutOptions rollout_options(const EstimateContext& ctx) {
+  ope::mb::RolloutOptions o;
+  o.gamma = ctx.args.gamma;
+  const int j = ctx.eval.agent_index(ctx.target);
+  o.seed = derive_seed(ctx.args.seed, static_cast<std::uint64_t>(j < 0 ? 0 : j));
+  for (const auto& [k, v] : ctx.args.params) {
+    if (k == "horizon")
+      o.horizon = static_cast<int>(param_int(ctx, k, v));
+    else if (k == "batch_size")
+      o.batch_size = static_cast<int>(param_int(ctx, k, v));
+    else if (k == "threads")
+      o.threads = static_cast<int>(param_int(ctx, k, v));
+    else if (k == "speed_min")
+      o.speed_min = param_double(ctx, k, v);
+    else if (k == "speed_max")
+      o.speed_max = param_double(ctx, k, v);
+    else
+      F1OPE_THROW(ConfigError, "cli.E544", "--param ", k, ": unknown for --method ", ctx.args.method,
+                  " (valid: horizon, batch_size, threads, speed_min, speed_max)");
+  }
+  std::string err;
+  if (!o.validate(&err)) F1OPE_THROW(ConfigError, "cli.E545", "--method ", ctx.args.method, ": ", err);
+  return o;
+}
+
+/// Entry from the rollout returns of one target; percentile bootstrap CI of the mean over
+/// rollouts when --bootstrap > 0 (resample b from Rng(derive_seed(seed, j, b))).
+AgentOutput to_output(const EstimateContext& ctx, const ope::mb::AgentRolloutEstimate& est) {
+  AgentOutput out;
+  eval::AgentEstimateEntry& e = out.entry;
+  e.agent = ctx.target;
+  e.mean = est.result.mean(ctx.reward);
+  e.std = est.result.stddev(ctx.reward);
+  e.n_starts = static_cast<int>(est.starts.size());
+  e.status = std::isfinite(e.mean) ? "ok" : "non-finite";
+  const int B = ctx.args.bootstrap;
+  const Eigen::Index n = est.result.returns.rows();
+  if (B > 0 && n > 0) {
+    Eigen::Index col = 0;
+    for (Eigen::Index c = 0; c < static_cast<Eigen::Index>(data::kAllRewards.size()); ++c)
+      if (data::kAllRewards[static_cast<std::size_t>(c)] == ctx.reward) col = c;
+    const Eigen::VectorXd g = est.result.returns.col(col);
+    const int j = std::max(0, ctx.eval.agent_index(ctx.target));
+    std::vector<double> means(static_cast<std::size_t>(B));
+    for (int b = 0; b < B; ++b) {
+      Rng rng(derive_seed(ctx.args.seed, static_cast<std::uint64_t>(j), static_cast<std::uint64_t>(b) + 1));
+      double s = 0.0;
+      for (Eigen::Index i = 0; i < n; ++i) s += g(static_cast<Eigen::Index>(rng.uniform() * static_cast<double>(n)) % n);
+      means[static_cast<std::size_t>(b)] = s / static_cast<double>(n);
+    }
+    std::sort(means.begin(), means.end());
+    // Percentile CI (linear interpolation between order statistics).
+    const auto q = [&](double p) {
+      const double h = p * static_cast<double>(B - 1);
+      const auto lo = static_cast<std::size_t>(std::floor(h));
+      const std::size_t hi = std::min(lo + 1, means.size() - 1);
+      return means[lo] + (h - static_cast<double>(lo)) * (means[hi] - means[lo]);
+    };
+    e.ci_low = q((1.0 - ctx.args.level) / 2.0);
+    e.ci_high = q(1.0 - (1.0 - ctx.args.level) / 2.0);
+  }
+  return out;
+}
+
+AgentOutput run_mb(EstimateContext& ctx) {
+  const ope::mb::DynamicsModel& model = dynamics_model(ctx);
+  const auto track = rollout_track(ctx);
+  ope::mb::RolloutOptions o = rollout_options(ctx);
+  if (!ctx.args.world.empty()) {
+    const sim::WorldConfig& w = world_config(ctx);
+    o.lidar = w.lidar;
+    o.cone = w.cone;
+  }
+  return to_output(ctx, ope::mb::estimate_model_based(model, ctx.agent, ctx.eval, *track, o));
+}
+
+AgentOutput run_simulation(EstimateContext& ctx) {
+  const auto track = rollout_track(ctx);
+  const sim::WorldConfig& w = world_config(ctx);
+  const ope::mb::RolloutOptions o = rollout_options(ctx);
+  return to_output(ctx, ope::mb::estimate_simulation(w, track, ctx.agent, ctx.eval, o));
+}
+
+F1OPE_REGISTER_ESTIMATE_METHOD("mb", run_mb);
+F1OPE_REGISTER_ESTIMATE_METHOD("simulation", run_simulation);
+
+}  // namespace
