@@ -9,7 +9,7 @@
 // over rollouts of sum_t gamma^t r_t (--reward, --gamma); `std` = std (ddof 0) over rollouts of
 // the discounted returns; with --bootstrap B a percentile CI of the mean from B resamples of the
 // rollouts. Seeds: target agent j of the eval file (its agent index, so the value does not
-// depend on which other targets are selected) rolls out with derive_seed(--seed, j).
+// depend on which other targets are selected) rolls out with derive_seed(--seed, j, 0).
 // Method settings (--param key=value): horizon (250), batch_size (256), threads (0),
 // speed_min (0.5), speed_max (7.0). For mb the lidar beams and Eq. 3.5 cone come from --world
 // when given (else the sim defaults). Model, world and track are loaded once per process.
@@ -102,7 +102,7 @@ ope::mb::RolloutOptions rollout_options(const EstimateContext& ctx) {
   ope::mb::RolloutOptions o;
   o.gamma = ctx.args.gamma;
   const int j = ctx.eval.agent_index(ctx.target);
-  o.seed = derive_seed(ctx.args.seed, static_cast<std::uint64_t>(j < 0 ? 0 : j));
+  o.seed = derive_seed(ctx.args.seed, static_cast<std::uint64_t>(j < 0 ? 0 : j), 0);  // rollout streams
   for (const auto& [k, v] : ctx.args.params) {
     if (k == "horizon")
       o.horizon = static_cast<int>(param_int(ctx, k, v));
@@ -124,7 +124,8 @@ ope::mb::RolloutOptions rollout_options(const EstimateContext& ctx) {
 }
 
 /// Entry from the rollout returns of one target; percentile bootstrap CI of the mean over
-/// rollouts when --bootstrap > 0 (resample b from Rng(derive_seed(seed, j, b))).
+/// rollouts when --bootstrap > 0 (resample b from Rng(derive_seed(derive_seed(seed, j, 1), b)); the
+/// rollouts use derive_seed(seed, j, 0), so the streams never coincide).
 AgentOutput to_output(const EstimateContext& ctx, const ope::mb::AgentRolloutEstimate& est) {
   AgentOutput out;
   eval::AgentEstimateEntry& e = out.entry;
@@ -143,7 +144,7 @@ AgentOutput to_output(const EstimateContext& ctx, const ope::mb::AgentRolloutEst
     const int j = std::max(0, ctx.eval.agent_index(ctx.target));
     std::vector<double> means(static_cast<std::size_t>(B));
     for (int b = 0; b < B; ++b) {
-      Rng rng(derive_seed(ctx.args.seed, static_cast<std::uint64_t>(j), static_cast<std::uint64_t>(b) + 1));
+      Rng rng(derive_seed(derive_seed(ctx.args.seed, static_cast<std::uint64_t>(j), 1), static_cast<std::uint64_t>(b)));
       double s = 0.0;
       for (Eigen::Index i = 0; i < n; ++i) s += g(static_cast<Eigen::Index>(rng.uniform() * static_cast<double>(n)) % n);
       means[static_cast<std::size_t>(b)] = s / static_cast<double>(n);

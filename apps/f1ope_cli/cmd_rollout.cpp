@@ -14,10 +14,19 @@
 #include "f1ope/sim/world.hpp"
 #include "f1ope/sim/world_config.hpp"
 
+namespace f1ope::cli {
+struct ModelRolloutArgs {  // cmd_rollout_model.cpp: `rollout --model` (model-based rollouts vs recorded paths)
+  std::string model, eval, map, agent, out, png;
+  unsigned long long seed = 0;
+  int horizon = 250;
+};
+void run_model_rollout(const ModelRolloutArgs& a);
+}  // namespace f1ope::cli
+
 namespace {
 
 struct RolloutArgs {
-  std::string world, map, agent, out, png;
+  std::string world, map, agent, out, png, model, eval;
   int start = 0;
   unsigned long long seed = 0;
   int car_instance = -1;
@@ -25,6 +34,15 @@ struct RolloutArgs {
 
 void run_rollout(const RolloutArgs& a) {
   using namespace f1ope;
+  if (!a.model.empty()) {
+    if (!a.world.empty() || a.start != 0 || a.car_instance >= 0)
+      F1OPE_THROW(ConfigError, "cli.E210", "rollout --model: --world/--start/--car-instance do not apply (starts come "
+                                           "from --eval)");
+    cli::run_model_rollout({a.model, a.eval, a.map, a.agent, a.out, a.png, a.seed, 250});
+    return;
+  }
+  if (a.world.empty() || a.map.empty() || a.out.empty())
+    F1OPE_THROW(ConfigError, "cli.E202", "rollout: --world, --map and --out are required (unless --model)");
   sim::WorldConfig cfg = sim::load_world_config(a.world);
   if (a.car_instance >= 0) {
     if (cfg.type != sim::WorldType::kReal)
@@ -76,12 +94,14 @@ void run_rollout(const RolloutArgs& a) {
 F1OPE_REGISTER_COMMANDS(20, [](CLI::App& root) {
   auto args = std::make_shared<RolloutArgs>();
   CLI::App* c = root.add_subcommand("rollout", "Run one collection episode (thesis §3.3) and write its trajectory");
-  c->add_option("--world", args->world, "world YAML (worlds/sim.yaml or worlds/real.yaml)")->required();
-  c->add_option("--map", args->map, "map YAML (ROS map_server format, with centerline)")->required();
+  c->add_option("--world", args->world, "world YAML (worlds/sim.yaml or worlds/real.yaml); required without --model");
+  c->add_option("--map", args->map, "map YAML (ROS map_server format, with centerline); required without --model");
   c->add_option("--agent", args->agent, "thesis agent name string or agent spec YAML")->required();
   c->add_option("--start", args->start, "start point 0..9 (thesis §3.3)")->capture_default_str();
   c->add_option("--seed", args->seed, "episode seed (world and agent noise derive from it)")->capture_default_str();
-  c->add_option("--out", args->out, "output trajectory CSV")->required();
+  c->add_option("--out", args->out, "output trajectory CSV (--model: predicted/recorded paths CSV, optional)");
+  c->add_option("--model", args->model, "dynamics model (train-dynamics): roll out from the --eval starts instead");
+  c->add_option("--eval", args->eval, "with --model: dataset whose --agent trajectories give the starts");
   c->add_option("--png", args->png, "also draw the path on the map to this PNG");
   c->add_option("--car-instance", args->car_instance, "real world only: car instance k (overrides the YAML)");
   c->callback([args] { run_rollout(*args); });

@@ -25,7 +25,6 @@ namespace f1ope::cli {
 /// Parsed `estimate` flags.
 struct EstimateArgs {
   std::string method, data, eval, reward, variant = "equations", logprob_clip, out, diagnostics, dump_weights, map;
-  std::string model;  ///< --model FILE: trained model of model-based methods (mb: DynamicsModel)
   std::string world;  ///< --world YAML: world of the simulation baseline (empty: built-in sim world)
   std::string model;  ///< --model FILE (model-based / FQE / DR methods)
   std::vector<std::string> targets;

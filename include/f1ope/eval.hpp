@@ -1,3 +1,6 @@
 #pragma once
 // Umbrella of the eval module: add every public header of the module here.
 #include "f1ope/eval/metrics.hpp"
+#include "f1ope/eval/job_cache.hpp"
+#include "f1ope/eval/benchmark.hpp"
+#include "f1ope/eval/report.hpp"

@@ -1,0 +1,160 @@
+// `f1ope_cli benchmark`: the OPE benchmark grid of §5 (issue 8). Steps: dataset (reuse --data-dir
+// with train.h5/eval.h5/ground_truth.json, else build it with `dataset build` into
+// <out>/data) -> every method x reward x target x seed job (eval/benchmark.hpp), each cached as
+// <out>/jobs/<key>.json -> metrics over seeds -> report dir (results.json, results.csv,
+// report.md). Rerunning skips finished jobs; `--only` runs a subset; the report is written
+// whenever every job of the grid has a result in the cache (so a grid split over machines is
+// reported after their jobs/ directories are merged).
+#include <unistd.h>
+
+#include <chrono>
+#include <cstdlib>
+#include <filesystem>
+#include <iomanip>
+#include <iostream>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "command_registry.hpp"
+#include "f1ope/core/error.hpp"
+#include "f1ope/eval/benchmark.hpp"
+#include "f1ope/eval/job_cache.hpp"
+#include "f1ope/eval/report.hpp"
+
+namespace {
+
+using namespace f1ope;
+namespace fs = std::filesystem;
+
+struct BenchmarkArgs {
+  std::string profile = "quick", out = "out/benchmark", data_dir, only;
+  std::vector<std::string> sets;
+  int jobs = 1;
+  bool list_jobs = false, quiet = false;
+};
+
+fs::path self_exe() {
+  std::error_code ec;
+  const fs::path p = fs::read_symlink("/proc/self/exe", ec);
+  return ec ? fs::path("f1ope_cli") : p;
+}
+
+// A profile name resolves to profiles/<name>.yaml under the working directory, then under the
+// source tree two levels above the executable (build/<dir>/f1ope_cli).
+fs::path resolve_profile(const std::string& name) {
+  if (fs::is_regular_file(name)) return name;
+  const std::vector<fs::path> candidates = {fs::path("profiles") / (name + ".yaml"),
+                                            self_exe().parent_path() / ".." / ".." / "profiles" / (name + ".yaml")};
+  for (const auto& c : candidates)
+    if (fs::is_regular_file(c)) return c;
+  F1OPE_THROW(ConfigError, "cli.E701", "--profile '", name, "': neither a file nor profiles/", name,
+              ".yaml (tried ", candidates[0].string(), ", ", candidates[1].string(), ")");
+}
+
+std::string shell_quote(const std::string& s) {
+  std::string q = "'";
+  for (char c : s) q += c == '\'' ? std::string("'\\''") : std::string(1, c);
+  return q + "'";
+}
+
+bool has_data(const fs::path& d) {
+  return fs::is_regular_file(d / "train.h5") && fs::is_regular_file(d / "eval.h5") &&
+         fs::is_regular_file(d / "ground_truth.json");
+}
+
+// Dataset step: `dataset build` of this executable (the collection lives in cmd_dataset.cpp).
+void build_dataset(const eval::BenchmarkConfig& cfg, const fs::path& dir, int jobs, bool quiet) {
+  std::ostringstream cmd;
+  cmd << shell_quote(self_exe().string()) << " dataset build --world " << shell_quote(cfg.world) << " --map "
+      << shell_quote(cfg.map) << " --out " << shell_quote(dir.string()) << " --seed " << cfg.dataset_seed
+      << " --scale " << std::setprecision(17) << cfg.dataset_scale << " --jobs " << jobs << (quiet ? " --quiet" : "");
+  std::cout << "benchmark: building the dataset: " << cmd.str() << "\n" << std::flush;
+  const int rc = std::system(cmd.str().c_str());
+  if (rc != 0 || !has_data(dir))
+    F1OPE_THROW(IoError, "cli.E702", "benchmark: dataset build into ", dir.string(), " failed (status ", rc, ")");
+}
+
+void run_benchmark(const BenchmarkArgs& a) {
+  const fs::path profile = resolve_profile(a.profile);
+  eval::BenchmarkConfig cfg = eval::load_profile(profile);
+  for (const auto& kv : a.sets) eval::apply_override(cfg, kv);
+  const std::vector<eval::Job> grid = eval::make_grid(cfg);
+  const std::vector<eval::Job> jobs = a.only.empty() ? grid : eval::filter_jobs(grid, a.only);
+  if (a.list_jobs) {
+    for (const auto& j : jobs) std::cout << j.id() << "\n";
+    std::cerr << jobs.size() << " of " << grid.size() << " jobs (profile " << cfg.profile << ")\n";
+    return;
+  }
+  if (jobs.empty()) F1OPE_THROW(ConfigError, "cli.E703", "--only '", a.only, "': matches none of the ", grid.size(), " jobs");
+
+  const fs::path out = a.out;
+  const fs::path data_dir = a.data_dir.empty() ? out / "data" : fs::path(a.data_dir);
+  if (!has_data(data_dir)) {
+    if (!a.data_dir.empty())
+      F1OPE_THROW(IoError, "cli.E704", "--data-dir ", data_dir.string(),
+                  ": needs train.h5, eval.h5 and ground_truth.json");
+    build_dataset(cfg, data_dir, a.jobs, a.quiet);
+  }
+  const eval::BenchmarkInputs inputs = eval::load_inputs(data_dir, cfg.map);
+  const eval::JobCache cache(out);
+  auto keys_of = [&](const std::vector<eval::Job>& js) {
+    std::vector<std::string> k;
+    for (const auto& j : js) k.push_back(eval::job_key(j, cfg, inputs.data_hash));
+    return k;
+  };
+  const std::vector<std::string> keys = keys_of(jobs);
+  std::cout << "benchmark: profile " << cfg.profile << " (" << profile.string() << "), " << jobs.size() << " of "
+            << grid.size() << " jobs, " << a.jobs << " worker(s), cache " << cache.dir().string() << "\n"
+            << std::flush;
+  const auto t0 = std::chrono::steady_clock::now();
+  const eval::RunStats st = eval::run_jobs(
+      jobs, keys, cache, [&](const eval::Job& j) { return eval::run_method(inputs, cfg, j); }, a.jobs, !a.quiet);
+  const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  std::cout << "benchmark: " << st.executed << " executed, " << st.cached << " cached (of " << st.total << ") in "
+            << std::setprecision(3) << secs << " s\n";
+
+  // Report once the whole grid is in the cache.
+  const std::vector<std::string> grid_keys = keys_of(grid);
+  std::vector<eval::EstimatesFile> results;
+  int missing = 0;
+  for (const auto& k : grid_keys) {
+    auto r = cache.load(k);
+    if (r)
+      results.push_back(std::move(*r));
+    else
+      ++missing;
+  }
+  if (missing > 0) {
+    std::cout << "benchmark: " << missing << " of " << grid.size()
+              << " grid jobs have no result yet; the report is written when the grid is complete\n";
+    return;
+  }
+  const std::vector<eval::CellResult> cells = eval::aggregate(grid, results, inputs.ground_truth_path);
+  eval::write_report(out, cells, cfg, inputs);
+  std::vector<std::string> rewards;
+  for (const auto& c : cells)
+    if (std::find(rewards.begin(), rewards.end(), c.reward) == rewards.end()) rewards.push_back(c.reward);
+  for (const auto& r : rewards) std::cout << "\nreward " << r << "\n" << eval::reward_table_markdown(cells, r);
+  std::cout << "\nwrote " << (out / "results.json").string() << ", " << (out / "results.csv").string() << ", "
+            << (out / "report.md").string() << "\n";
+}
+
+F1OPE_REGISTER_COMMANDS(70, [](CLI::App& root) {
+  auto args = std::make_shared<BenchmarkArgs>();
+  auto* c = root.add_subcommand("benchmark", "Run the OPE benchmark grid (§5) with on-disk caching and a report");
+  c->add_option("--profile", args->profile, "profile name (profiles/<name>.yaml: quick|paper) or YAML path")
+      ->capture_default_str();
+  c->add_option("--set", args->sets, "override a profile value key=value (repeatable; lists comma-separated)");
+  c->add_option("--out", args->out, "output directory (jobs/, data/, results.json, results.csv, report.md)")
+      ->capture_default_str();
+  c->add_option("--data-dir", args->data_dir, "reuse a dataset directory (train.h5, eval.h5, ground_truth.json)");
+  c->add_option("--jobs", args->jobs, "parallel jobs (never changes results)")->capture_default_str();
+  c->add_flag("--list-jobs", args->list_jobs, "print the job ids of the grid (after --only) and exit");
+  c->add_option("--only", args->only, "run only jobs whose id (method/reward/target/seedN) matches this glob "
+                                      "(no wildcard: substring)");
+  c->add_flag("--quiet", args->quiet, "no progress bar");
+  c->callback([args] { run_benchmark(*args); });
+});
+
+}  // namespace

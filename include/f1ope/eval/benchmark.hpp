@@ -1,0 +1,115 @@
+// `f1ope_cli benchmark` job grid (issue 8, thesis §5): every method x reward x target x seed is
+// one independent Job, cached on disk (job_cache.hpp) under a key of its inputs, run in
+// parallel on a thread pool, and aggregated into SRC / R@1 / MAE mean +- population std over
+// seeds (§5.1, metrics.hpp).
+//
+// Methods are dispatched through a library registry (name -> MethodFn). The IS family (is, pdis,
+// wis, phwis, hphwis, pdwis-c, pdwis-mean, pdwis-zero, tpdwis) is built in; adding a method is one
+// call: register_benchmark_method("fqe-dd", fn).
+#pragma once
+
+#include <cstdint>
+#include <filesystem>
+#include <functional>
+#include <map>
+#include <string>
+#include <vector>
+
+#include "f1ope/data/dataset.hpp"
+#include "f1ope/eval/job_cache.hpp"
+#include "f1ope/eval/metrics.hpp"
+
+namespace f1ope::eval {
+
+/// Benchmark configuration (a profile YAML, profiles/*.yaml, plus --set overrides).
+struct BenchmarkConfig {
+  std::string profile = "custom";
+  std::vector<std::string> methods;  ///< registry names
+  std::vector<std::string> rewards = {"progress", "checkpoint", "lifetime", "min_action"};
+  std::vector<std::uint64_t> seeds = {0};
+  std::string target = "all";  ///< "all" = every eval agent in one job, or one agent name
+  double gamma = data::kDefaultGamma;
+  std::string variant = "equations";  ///< IS variant (DECISIONS.md)
+  double radius = 1.0;                ///< r_start [m] (§4.3.6)
+  int min_group = 5;
+  std::string group_fallback = "error";  ///< error|nearest
+  int t_start = 15;                      ///< PDWIS (Mean)
+  int bootstrap = 0;                     ///< bootstrap resamples per job (seeded by the job seed)
+  std::map<std::string, std::string> params;  ///< method-specific settings (params.<key>)
+  // Dataset step (used only when the data directory lacks train.h5/eval.h5/ground_truth.json).
+  std::string world = "worlds/real.yaml";                 ///< world YAML of the collection
+  std::string map = "maps/lab_circuit/lab_circuit.yaml";  ///< map YAML (also the PP racelines)
+  std::uint64_t dataset_seed = 0;
+  double dataset_scale = 1.0;  ///< trajectories per agent multiplier (dataset build --scale)
+};
+
+/// Loads a profile YAML. Throws IoError (eval.E110) on a missing/unparsable file, ConfigError
+/// (eval.E111) on an unknown key or a bad value (naming the key).
+BenchmarkConfig load_profile(const std::filesystem::path& path);
+/// Applies one `key=value` override (same keys as the YAML; lists comma-separated, e.g.
+/// `seeds=0,1,2`; `params.K=V`). Throws ConfigError (eval.E112) on a malformed pair, (eval.E111)
+/// on an unknown key or bad value.
+void apply_override(BenchmarkConfig& cfg, const std::string& key_value);
+/// Canonical text of the method-relevant settings (enters the cache key and the report).
+std::string method_config_text(const BenchmarkConfig& cfg, const std::string& method);
+
+struct Job {
+  std::string method, reward, target = "all";
+  std::uint64_t seed = 0;
+  /// "<method>/<reward>/<target>/seed<seed>", the name matched by --only.
+  std::string id() const;
+};
+
+/// Grid in method-major order. Throws ConfigError (eval.E113) on an empty methods/rewards/seeds
+/// list, an unknown method (listing the registered ones) or an unknown reward.
+std::vector<Job> make_grid(const BenchmarkConfig& cfg);
+/// Shell-style glob (`*`, `?`) over the whole string.
+bool glob_match(const std::string& pattern, const std::string& text);
+/// Jobs whose id matches the glob; a pattern without wildcards matches as a substring.
+std::vector<Job> filter_jobs(const std::vector<Job>& jobs, const std::string& pattern);
+
+/// Inputs every job reads (shared read-only across threads).
+struct BenchmarkInputs {
+  data::Dataset train, eval;
+  std::filesystem::path train_path, eval_path, ground_truth_path;
+  std::string map_path;  ///< map YAML of Pure Pursuit racelines (empty: the eval dataset's)
+  std::string data_hash;  ///< hash of the three files' contents
+};
+/// Reads train.h5, eval.h5 and ground_truth.json from a directory and hashes them.
+BenchmarkInputs load_inputs(const std::filesystem::path& data_dir, const std::string& map_path = {});
+
+/// Cache key: data hash, method config, job identity, f1ope version.
+std::string job_key(const Job& job, const BenchmarkConfig& cfg, const std::string& data_hash);
+
+using MethodFn = std::function<EstimatesFile(const BenchmarkInputs&, const BenchmarkConfig&, const Job&)>;
+/// Registers (or replaces) a method. Thread-safe w.r.t. other registrations, not w.r.t. runs.
+void register_benchmark_method(const std::string& name, MethodFn fn);
+/// Registered method names (sorted); IS family always present.
+std::vector<std::string> benchmark_methods();
+/// Runs one job through the registry. Throws ConfigError (eval.E113) on an unknown method.
+EstimatesFile run_method(const BenchmarkInputs& in, const BenchmarkConfig& cfg, const Job& job);
+
+struct RunStats {
+  int total = 0, cached = 0, executed = 0;
+};
+/// Runs every job whose result is not in the cache with `n_threads` workers (each job computes
+/// alone from its identity, so results never depend on scheduling); stores each result as soon
+/// as it finishes. On a job exception the workers stop taking new jobs, finished results stay
+/// stored, and the first exception is rethrown. `run` is called for uncached jobs only.
+RunStats run_jobs(const std::vector<Job>& jobs, const std::vector<std::string>& keys, const JobCache& cache,
+                  const std::function<EstimatesFile(const Job&)>& run, int n_threads, bool progress);
+
+/// One (method, reward) cell: per-seed metrics and their summary.
+struct CellResult {
+  std::string method, reward;
+  std::vector<std::uint64_t> seeds;
+  std::vector<Metrics> runs;
+  std::vector<EstimatesFile> estimates;  ///< per seed (target "all" or merged targets)
+  MetricsSummary summary;
+};
+/// Groups job results by (method, reward), merges per-target jobs of one seed, scores each seed
+/// against the ground truth and summarizes. Missing results throw EstimationError (eval.E114).
+std::vector<CellResult> aggregate(const std::vector<Job>& jobs, const std::vector<EstimatesFile>& results,
+                                  const std::filesystem::path& ground_truth);
+
+}  // namespace f1ope::eval

@@ -1,0 +1,503 @@
+#include "f1ope/eval/benchmark.hpp"
+
+#include <yaml-cpp/yaml.h>
+
+#include <algorithm>
+#include <atomic>
+#include <exception>
+#include <iomanip>
+#include <limits>
+#include <memory>
+#include <mutex>
+#include <optional>
+#include <sstream>
+#include <thread>
+
+#include "f1ope/agents/agent_spec.hpp"
+#include "f1ope/agents/stochastic_agent.hpp"
+#include "f1ope/core/error.hpp"
+#include "f1ope/core/progress.hpp"
+#include "f1ope/core/version.hpp"
+#include "f1ope/data/hdf5_io.hpp"
+#include "f1ope/map/track_map.hpp"
+#include "f1ope/ope/is/estimators.hpp"
+#include "f1ope/ope/is/evaluation.hpp"
+#include "f1ope/ope/start_groups.hpp"
+#include "f1ope/ope/trajectory_batch.hpp"
+
+namespace f1ope::eval {
+
+namespace fs = std::filesystem;
+
+namespace {
+
+std::string fmt17(double v) {
+  std::ostringstream os;
+  os << std::setprecision(17) << v;
+  return os.str();
+}
+
+std::vector<std::string> split_list(const std::string& s) {
+  std::vector<std::string> out;
+  std::string item;
+  std::istringstream is(s);
+  while (std::getline(is, item, ',')) {
+    const auto b = item.find_first_not_of(" \t");
+    const auto e = item.find_last_not_of(" \t");
+    if (b != std::string::npos) out.push_back(item.substr(b, e - b + 1));
+  }
+  return out;
+}
+
+template <class T>
+T parse_scalar(const std::string& key, const std::string& v) {
+  std::istringstream is(v);
+  T out{};
+  is >> out;
+  if (is.fail() || !is.eof())
+    F1OPE_THROW(ConfigError, "eval.E111", "benchmark config '", key, "': '", v, "' is not a valid value");
+  return out;
+}
+
+// Sets one key from its text value (lists comma-separated).
+void set_key(BenchmarkConfig& c, const std::string& key, const std::string& v) {
+  if (key == "profile") {
+    c.profile = v;
+  } else if (key == "methods") {
+    c.methods = split_list(v);
+  } else if (key == "rewards") {
+    c.rewards = split_list(v);
+  } else if (key == "seeds") {
+    c.seeds.clear();
+    for (const auto& s : split_list(v)) {
+      if (s.empty() || s[0] == '-')
+        F1OPE_THROW(ConfigError, "eval.E111", "benchmark config 'seeds': '", s, "' is not a non-negative integer");
+      c.seeds.push_back(parse_scalar<std::uint64_t>("seeds", s));
+    }
+  } else if (key == "target") {
+    if (v.empty()) F1OPE_THROW(ConfigError, "eval.E111", "benchmark config 'target': empty");
+    c.target = v;
+  } else if (key == "gamma") {
+    c.gamma = parse_scalar<double>(key, v);
+    if (!(c.gamma > 0.0 && c.gamma <= 1.0))
+      F1OPE_THROW(ConfigError, "eval.E111", "benchmark config 'gamma': ", v, " must be in (0, 1]");
+  } else if (key == "variant") {
+    (void)ope::is::parse_variant(v);
+    c.variant = v;
+  } else if (key == "radius") {
+    c.radius = parse_scalar<double>(key, v);
+    if (!(c.radius > 0.0)) F1OPE_THROW(ConfigError, "eval.E111", "benchmark config 'radius': ", v, " must be > 0");
+  } else if (key == "min_group") {
+    c.min_group = parse_scalar<int>(key, v);
+    if (c.min_group < 1) F1OPE_THROW(ConfigError, "eval.E111", "benchmark config 'min_group': ", v, " must be >= 1");
+  } else if (key == "group_fallback") {
+    if (v != "error" && v != "nearest")
+      F1OPE_THROW(ConfigError, "eval.E111", "benchmark config 'group_fallback': '", v, "' must be error|nearest");
+    c.group_fallback = v;
+  } else if (key == "t_start") {
+    c.t_start = parse_scalar<int>(key, v);
+    if (c.t_start < 0) F1OPE_THROW(ConfigError, "eval.E111", "benchmark config 't_start': ", v, " must be >= 0");
+  } else if (key == "bootstrap") {
+    c.bootstrap = parse_scalar<int>(key, v);
+    if (c.bootstrap < 0) F1OPE_THROW(ConfigError, "eval.E111", "benchmark config 'bootstrap': ", v, " must be >= 0");
+  } else if (key == "world") {
+    c.world = v;
+  } else if (key == "map") {
+    c.map = v;
+  } else if (key == "dataset_seed") {
+    if (v.empty() || v[0] == '-')
+      F1OPE_THROW(ConfigError, "eval.E111", "benchmark config 'dataset_seed': '", v, "' is not a non-negative integer");
+    c.dataset_seed = parse_scalar<std::uint64_t>(key, v);
+  } else if (key == "dataset_scale") {
+    c.dataset_scale = parse_scalar<double>(key, v);
+    if (!(c.dataset_scale > 0.0))
+      F1OPE_THROW(ConfigError, "eval.E111", "benchmark config 'dataset_scale': ", v, " must be > 0");
+  } else if (key.rfind("params.", 0) == 0 && key.size() > 7) {
+    c.params[key.substr(7)] = v;
+  } else {
+    F1OPE_THROW(ConfigError, "eval.E111", "benchmark config: unknown key '", key,
+                "' (valid: profile, methods, rewards, seeds, target, gamma, variant, radius, min_group, "
+                "group_fallback, t_start, bootstrap, world, map, dataset_seed, dataset_scale, params.<key>)");
+  }
+}
+
+std::string yaml_text(const YAML::Node& n, const std::string& key) {
+  if (n.IsScalar()) return n.as<std::string>();
+  if (n.IsSequence()) {
+    std::string s;
+    for (const auto& e : n) {
+      if (!e.IsScalar()) F1OPE_THROW(ConfigError, "eval.E111", "benchmark config '", key, "': list of scalars expected");
+      s += (s.empty() ? "" : ",") + e.as<std::string>();
+    }
+    return s;
+  }
+  F1OPE_THROW(ConfigError, "eval.E111", "benchmark config '", key, "': scalar or list expected");
+}
+
+struct Registry {
+  std::mutex mu;
+  std::map<std::string, MethodFn> fns;
+};
+
+Eigen::MatrixXd trajectory_starts(const data::Dataset& ds, const std::vector<Eigen::Index>& traj) {
+  Eigen::MatrixXd s(static_cast<Eigen::Index>(traj.size()), 2);
+  for (std::size_t k = 0; k < traj.size(); ++k) {
+    const Eigen::Index r = ds.trajectories[static_cast<std::size_t>(traj[k])].start;
+    s(static_cast<Eigen::Index>(k), 0) = ds.obs.x(r);
+    s(static_cast<Eigen::Index>(k), 1) = ds.obs.y(r);
+  }
+  return s;
+}
+
+// IS family (§4.3): per target, exact target log-probs on the logged training actions, start
+// groups within r_start of each eval start (§4.3.6), estimate = mean over eval starts.
+EstimatesFile run_is_job(ope::is::Method m, const BenchmarkInputs& in, const BenchmarkConfig& cfg, const Job& job) {
+  const data::Reward reward = data::parse_reward(job.reward);
+  std::vector<std::string> targets;
+  if (job.target == "all") {
+    targets = in.eval.agent_names(data::AgentRole::kEval);
+    if (targets.empty())
+      F1OPE_THROW(ConfigError, "eval.E120", in.eval_path.string(), " has no agent with role 'eval'");
+  } else {
+    if (in.eval.agent_index(job.target) < 0)
+      F1OPE_THROW(ConfigError, "eval.E121", "target '", job.target, "': not an agent of ", in.eval_path.string());
+    targets = {job.target};
+  }
+  ope::StartGroupOptions gopt;
+  gopt.radius = cfg.radius;
+  gopt.min_size = cfg.min_group;
+  gopt.fallback = cfg.group_fallback == "nearest" ? ope::GroupFallback::kNearest : ope::GroupFallback::kError;
+  std::vector<Eigen::Index> all_train(static_cast<std::size_t>(in.train.num_trajectories()));
+  for (std::size_t i = 0; i < all_train.size(); ++i) all_train[i] = static_cast<Eigen::Index>(i);
+  const Eigen::MatrixXd train_starts = trajectory_starts(in.train, all_train);
+  Eigen::VectorXi lengths(in.train.num_trajectories());
+  for (Eigen::Index i = 0; i < lengths.size(); ++i)
+    lengths(i) = static_cast<int>(in.train.trajectories[static_cast<std::size_t>(i)].length);
+
+  std::shared_ptr<const map::TrackMap> track;
+  const agents::RacelineResolver resolver = [&](const std::string& name) -> const map::Raceline& {
+    if (!track) {
+      const std::string path = !in.map_path.empty() ? in.map_path : in.eval.meta.map_path;
+      if (path.empty())
+        F1OPE_THROW(ConfigError, "eval.E122", "a Pure Pursuit target needs its raceline: pass the map");
+      track = std::make_shared<const map::TrackMap>(map::load_track_map(path));
+    }
+    return track->raceline(name);
+  };
+
+  ope::is::Options opt;
+  opt.variant = ope::is::parse_variant(cfg.variant);
+  opt.mean_t_start = cfg.t_start;
+  std::optional<ope::BootstrapOptions> boot;
+  if (cfg.bootstrap > 0) boot = ope::BootstrapOptions{cfg.bootstrap, job.seed, 0.95};
+
+  EstimatesFile file;
+  file.method = job.method;
+  file.variant = cfg.variant;
+  file.reward = job.reward;
+  file.gamma = cfg.gamma;
+  if (boot) {
+    file.bootstrap_resamples = boot->n_resamples;
+    file.bootstrap_seed = boot->seed;
+    file.bootstrap_level = boot->level;
+  }
+  for (const std::string& name : targets) {
+    const std::vector<Eigen::Index> eval_traj = in.eval.agent_trajectories(name);
+    if (eval_traj.empty())
+      F1OPE_THROW(EstimationError, "eval.E123", "target '", name, "': no evaluation trajectories in ",
+                  in.eval_path.string());
+    const std::unique_ptr<agents::StochasticAgent> agent =
+        agents::make_agent(agents::resolve_agent_spec(name), resolver);
+    const std::vector<ope::RowSet> groups =
+        ope::group_by_start(train_starts, trajectory_starts(in.eval, eval_traj), gopt);
+    agents::LogProbsX lp;
+    agent->log_prob(in.train.obs, in.train.actions, &lp);
+    const Eigen::MatrixXd target_lp = lp;
+    if (target_lp.hasNaN())
+      F1OPE_THROW(EstimationError, "eval.E124", "target '", name, "': NaN target log-prob on ",
+                  in.train_path.string());
+    const ope::TrajectoryBatch batch = ope::build_trajectory_batch(target_lp, in.train.log_probs,
+                                                                   in.train.rewards[reward], lengths, cfg.gamma);
+    const ope::is::AgentEstimate a = ope::is::estimate_agent(m, batch, groups, opt, boot);
+    AgentEstimateEntry e;
+    e.agent = name;
+    e.mean = a.value;
+    e.n_starts = a.n_starts;
+    e.n_excluded = a.n_excluded;
+    e.status = ope::is::to_string(a.status);
+    if (a.status == ope::is::Status::kOverflow) {
+      e.mean = std::numeric_limits<double>::infinity();
+      double best = -std::numeric_limits<double>::infinity();
+      for (const auto& r : a.per_start) best = std::max(best, r.log_abs_value);
+      e.log_abs_value = best;
+    }
+    if (a.bootstrap) {
+      e.std = a.bootstrap->std;
+      e.ci_low = a.bootstrap->ci_low;
+      e.ci_high = a.bootstrap->ci_high;
+    }
+    file.agents.push_back(e);
+  }
+  return file;
+}
+
+Registry& registry() {
+  static Registry* r = [] {
+    auto* reg = new Registry;
+    for (ope::is::Method m : ope::is::all_methods())
+      reg->fns[ope::is::to_string(m)] = [m](const BenchmarkInputs& in, const BenchmarkConfig& c, const Job& j) {
+        return run_is_job(m, in, c, j);
+      };
+    return reg;
+  }();
+  return *r;
+}
+
+}  // namespace
+
+BenchmarkConfig load_profile(const fs::path& path) {
+  YAML::Node root;
+  try {
+    root = YAML::LoadFile(path.string());
+  } catch (const std::exception& e) {
+    F1OPE_THROW(IoError, "eval.E110", "cannot load profile ", path.string(), ": ", e.what());
+  }
+  if (!root.IsMap()) F1OPE_THROW(IoError, "eval.E110", "profile ", path.string(), ": top level must be a mapping");
+  BenchmarkConfig c;
+  c.profile = path.stem().string();
+  for (const auto& kv : root) {
+    const std::string key = kv.first.as<std::string>();
+    if (key == "params") {
+      if (!kv.second.IsMap())
+        F1OPE_THROW(ConfigError, "eval.E111", "profile ", path.string(), " 'params': mapping expected");
+      for (const auto& p : kv.second) c.params[p.first.as<std::string>()] = yaml_text(p.second, "params");
+      continue;
+    }
+    try {
+      set_key(c, key, yaml_text(kv.second, key));
+    } catch (const ConfigError& e) {
+      F1OPE_THROW(ConfigError, "eval.E111", "profile ", path.string(), ": ", e.what());
+    }
+  }
+  return c;
+}
+
+void apply_override(BenchmarkConfig& cfg, const std::string& kv) {
+  const auto eq = kv.find('=');
+  if (eq == std::string::npos || eq == 0)
+    F1OPE_THROW(ConfigError, "eval.E112", "--set '", kv, "': expected key=value");
+  set_key(cfg, kv.substr(0, eq), kv.substr(eq + 1));
+}
+
+std::string method_config_text(const BenchmarkConfig& c, const std::string& method) {
+  std::ostringstream os;
+  os << "method=" << method << ";gamma=" << fmt17(c.gamma) << ";variant=" << c.variant
+     << ";radius=" << fmt17(c.radius) << ";min_group=" << c.min_group << ";group_fallback=" << c.group_fallback
+     << ";t_start=" << c.t_start << ";bootstrap=" << c.bootstrap;
+  for (const auto& [k, v] : c.params) os << ";params." << k << "=" << v;  // std::map: sorted
+  return os.str();
+}
+
+std::string Job::id() const { return method + "/" + reward + "/" + target + "/seed" + std::to_string(seed); }
+
+std::vector<Job> make_grid(const BenchmarkConfig& cfg) {
+  if (cfg.methods.empty()) F1OPE_THROW(ConfigError, "eval.E113", "benchmark: 'methods' is empty");
+  if (cfg.rewards.empty()) F1OPE_THROW(ConfigError, "eval.E113", "benchmark: 'rewards' is empty");
+  if (cfg.seeds.empty()) F1OPE_THROW(ConfigError, "eval.E113", "benchmark: 'seeds' is empty");
+  const std::vector<std::string> known = benchmark_methods();
+  for (const auto& m : cfg.methods)
+    if (std::find(known.begin(), known.end(), m) == known.end()) {
+      std::string names;
+      for (const auto& k : known) names += (names.empty() ? "" : "|") + k;
+      F1OPE_THROW(ConfigError, "eval.E113", "benchmark: method '", m, "' is not registered (valid: ", names, ")");
+    }
+  for (const auto& r : cfg.rewards) {
+    try {
+      (void)data::parse_reward(r);
+    } catch (const ConfigError& e) {
+      F1OPE_THROW(ConfigError, "eval.E113", "benchmark 'rewards': ", e.what());
+    }
+  }
+  std::vector<Job> jobs;
+  for (const auto& m : cfg.methods)
+    for (const auto& r : cfg.rewards)
+      for (const auto s : cfg.seeds) jobs.push_back(Job{m, r, cfg.target, s});
+  return jobs;
+}
+
+bool glob_match(const std::string& p, const std::string& t) {
+  // Iterative wildcard matching with backtracking to the last '*'.
+  std::size_t i = 0, j = 0, star = std::string::npos, mark = 0;
+  while (j < t.size()) {
+    if (i < p.size() && (p[i] == '?' || p[i] == t[j])) {
+      ++i;
+      ++j;
+    } else if (i < p.size() && p[i] == '*') {
+      star = i++;
+      mark = j;
+    } else if (star != std::string::npos) {
+      i = star + 1;
+      j = ++mark;
+    } else {
+      return false;
+    }
+  }
+  while (i < p.size() && p[i] == '*') ++i;
+  return i == p.size();
+}
+
+std::vector<Job> filter_jobs(const std::vector<Job>& jobs, const std::string& pattern) {
+  const bool wild = pattern.find_first_of("*?") != std::string::npos;
+  std::vector<Job> out;
+  for (const auto& j : jobs) {
+    const std::string id = j.id();
+    if (wild ? glob_match(pattern, id) : id.find(pattern) != std::string::npos) out.push_back(j);
+  }
+  return out;
+}
+
+BenchmarkInputs load_inputs(const fs::path& dir, const std::string& map_path) {
+  BenchmarkInputs in;
+  in.train_path = dir / "train.h5";
+  in.eval_path = dir / "eval.h5";
+  in.ground_truth_path = dir / "ground_truth.json";
+  for (const auto& p : {in.train_path, in.eval_path, in.ground_truth_path})
+    if (!fs::is_regular_file(p))
+      F1OPE_THROW(IoError, "eval.E115", "benchmark data dir ", dir.string(), ": missing ", p.filename().string(),
+                  " (needs train.h5, eval.h5, ground_truth.json)");
+  in.train = data::read_dataset(in.train_path);
+  in.eval = data::read_dataset(in.eval_path);
+  in.map_path = map_path;
+  in.data_hash = cache_key({hash_file_content(in.train_path), hash_file_content(in.eval_path),
+                            hash_file_content(in.ground_truth_path), map_path});
+  return in;
+}
+
+std::string job_key(const Job& job, const BenchmarkConfig& cfg, const std::string& data_hash) {
+  return cache_key({"f1ope.benchmark.job.v1", version(), data_hash, method_config_text(cfg, job.method), job.reward,
+                    job.target, std::to_string(job.seed)});
+}
+
+void register_benchmark_method(const std::string& name, MethodFn fn) {
+  Registry& r = registry();
+  std::lock_guard<std::mutex> lock(r.mu);
+  r.fns[name] = std::move(fn);
+}
+
+std::vector<std::string> benchmark_methods() {
+  Registry& r = registry();
+  std::lock_guard<std::mutex> lock(r.mu);
+  std::vector<std::string> out;
+  for (const auto& [k, v] : r.fns) out.push_back(k);
+  return out;
+}
+
+EstimatesFile run_method(const BenchmarkInputs& in, const BenchmarkConfig& cfg, const Job& job) {
+  MethodFn fn;
+  {
+    Registry& r = registry();
+    std::lock_guard<std::mutex> lock(r.mu);
+    const auto it = r.fns.find(job.method);
+    if (it == r.fns.end())
+      F1OPE_THROW(ConfigError, "eval.E113", "benchmark: method '", job.method, "' is not registered");
+    fn = it->second;
+  }
+  return fn(in, cfg, job);
+}
+
+RunStats run_jobs(const std::vector<Job>& jobs, const std::vector<std::string>& keys, const JobCache& cache,
+                  const std::function<EstimatesFile(const Job&)>& run, int n_threads, bool progress) {
+  if (keys.size() != jobs.size())
+    F1OPE_THROW(ShapeError, "eval.E116", "run_jobs: ", jobs.size(), " jobs but ", keys.size(), " keys");
+  if (n_threads < 1) F1OPE_THROW(ConfigError, "eval.E117", "--jobs ", n_threads, ": must be >= 1");
+  RunStats st;
+  st.total = static_cast<int>(jobs.size());
+  std::vector<std::size_t> todo;
+  for (std::size_t i = 0; i < jobs.size(); ++i) {
+    if (cache.has(keys[i]))
+      ++st.cached;
+    else
+      todo.push_back(i);
+  }
+  ProgressBar bar("benchmark", static_cast<long long>(todo.size()), !progress);
+  std::atomic<std::size_t> next{0};
+  std::atomic<bool> failed{false};
+  std::atomic<int> executed{0};
+  std::exception_ptr first_error;
+  std::mutex err_mu;
+  auto worker = [&] {
+    while (!failed.load()) {
+      const std::size_t k = next.fetch_add(1);
+      if (k >= todo.size()) return;
+      const std::size_t i = todo[k];
+      try {
+        const EstimatesFile r = run(jobs[i]);
+        cache.store(keys[i], r);
+        ++executed;
+        bar.tick(1, jobs[i].id());
+      } catch (...) {
+        std::lock_guard<std::mutex> lock(err_mu);
+        if (!first_error) first_error = std::current_exception();
+        failed = true;
+      }
+    }
+  };
+  const int n = std::max(1, std::min<int>(n_threads, static_cast<int>(todo.size())));
+  if (n == 1) {
+    worker();
+  } else {
+    std::vector<std::thread> pool;
+    for (int t = 0; t < n; ++t) pool.emplace_back(worker);
+    for (auto& th : pool) th.join();
+  }
+  bar.finish();
+  st.executed = executed.load();
+  if (first_error) std::rethrow_exception(first_error);
+  return st;
+}
+
+std::vector<CellResult> aggregate(const std::vector<Job>& jobs, const std::vector<EstimatesFile>& results,
+                                  const fs::path& ground_truth) {
+  if (jobs.size() != results.size())
+    F1OPE_THROW(ShapeError, "eval.E114", "aggregate: ", jobs.size(), " jobs but ", results.size(), " results");
+  // (method, reward) in grid order -> seed (in grid order) -> merged estimates.
+  std::vector<CellResult> cells;
+  std::map<std::pair<std::string, std::string>, std::size_t> cell_of;
+  for (std::size_t i = 0; i < jobs.size(); ++i) {
+    const Job& j = jobs[i];
+    const auto key = std::make_pair(j.method, j.reward);
+    auto it = cell_of.find(key);
+    if (it == cell_of.end()) {
+      it = cell_of.emplace(key, cells.size()).first;
+      CellResult c;
+      c.method = j.method;
+      c.reward = j.reward;
+      cells.push_back(std::move(c));
+    }
+    CellResult& c = cells[it->second];
+    const auto sit = std::find(c.seeds.begin(), c.seeds.end(), j.seed);
+    if (sit == c.seeds.end()) {
+      c.seeds.push_back(j.seed);
+      c.estimates.push_back(results[i]);
+    } else {  // another target of the same seed: merge its agents
+      auto& dst = c.estimates[static_cast<std::size_t>(sit - c.seeds.begin())].agents;
+      dst.insert(dst.end(), results[i].agents.begin(), results[i].agents.end());
+    }
+  }
+  std::map<std::string, std::vector<std::pair<std::string, double>>> gt;
+  for (CellResult& c : cells) {
+    auto git = gt.find(c.reward);
+    if (git == gt.end()) git = gt.emplace(c.reward, read_ground_truth(ground_truth, c.reward)).first;
+    for (std::size_t s = 0; s < c.seeds.size(); ++s) {
+      const Paired p = pair_with_ground_truth(git->second, c.estimates[s]);
+      if (p.agents.size() < 2)
+        F1OPE_THROW(EstimationError, "eval.E114", "benchmark ", c.method, "/", c.reward, "/seed", c.seeds[s], ": only ",
+                    p.agents.size(), " agent(s) with both ground truth and estimate; need >= 2");
+      c.runs.push_back(compute_metrics(p.truth, p.estimate));
+    }
+    c.summary = summarize(c.runs);
+  }
+  return cells;
+}
+
+}  // namespace f1ope::eval
