@@ -488,14 +488,22 @@ std::vector<CellResult> aggregate(const std::vector<Job>& jobs, const std::vecto
   for (CellResult& c : cells) {
     auto git = gt.find(c.reward);
     if (git == gt.end()) git = gt.emplace(c.reward, read_ground_truth(ground_truth, c.reward)).first;
+    std::vector<Metrics> ok;
     for (std::size_t s = 0; s < c.seeds.size(); ++s) {
-      const Paired p = pair_with_ground_truth(git->second, c.estimates[s]);
-      if (p.agents.size() < 2)
-        F1OPE_THROW(EstimationError, "eval.E114", "benchmark ", c.method, "/", c.reward, "/seed", c.seeds[s], ": only ",
-                    p.agents.size(), " agent(s) with both ground truth and estimate; need >= 2");
-      c.runs.push_back(compute_metrics(p.truth, p.estimate));
+      try {
+        const Paired p = pair_with_ground_truth(git->second, c.estimates[s]);
+        if (p.agents.size() < 2)
+          F1OPE_THROW(EstimationError, "eval.E118", "only ", p.agents.size(),
+                      " agent(s) with both ground truth and estimate; need >= 2");
+        c.runs.emplace_back(compute_metrics(p.truth, p.estimate));
+        c.errors.emplace_back();
+        ok.push_back(*c.runs.back());
+      } catch (const EstimationError& e) {
+        c.runs.emplace_back(std::nullopt);
+        c.errors.emplace_back(e.what());
+      }
     }
-    c.summary = summarize(c.runs);
+    if (!ok.empty()) c.summary = summarize(ok);
   }
   return cells;
 }

@@ -4,10 +4,14 @@
 #include <cmath>
 #include <cstdio>
 #include <iomanip>
+#include <map>
 #include <nlohmann/json.hpp>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
 #include <sstream>
 
 #include "f1ope/core/atomic_file.hpp"
+#include "f1ope/core/error.hpp"
 #include "f1ope/core/version.hpp"
 #include "f1ope/data/protocol.hpp"
 
@@ -19,7 +23,7 @@ using ojson = nlohmann::ordered_json;
 
 std::string fixed3(double v) {
   char buf[64];
-  std::snprintf(buf, sizeof buf, "%.3f", v);
+  std::snprintf(buf, sizeof buf, std::fabs(v) >= 1e6 ? "%.3e" : "%.3f", v);
   return buf;
 }
 std::string fmt17(double v) {
@@ -50,6 +54,18 @@ int best_index(const std::vector<const CellResult*>& cells, const MeanStd Metric
 
 }  // namespace
 
+std::string method_display_name(const std::string& m) {
+  static const std::map<std::string, std::string> names = {
+      {"is", "IS"},           {"pdis", "PDIS"},         {"wis", "WIS"},
+      {"phwis", "PHWIS"},     {"hphwis", "HPHWIS"},     {"pdwis-c", "PDWIS(C)"},
+      {"pdwis-mean", "PDWIS(Mean)"}, {"pdwis-zero", "PDWIS(Zero)"}, {"tpdwis", "TPDWIS"},
+      {"simulation", "Simulation"}, {"fqe-l2", "FQE-L2"}, {"fqe-dd", "FQE-DD"},
+      {"dr-is", "DR-IS"},     {"dr-pdis", "DR-PDIS"},   {"dr-wis", "DR-WIS"},
+      {"dr-tpdwis", "DR-TPDWIS"}};
+  const auto it = names.find(m);
+  return it == names.end() ? m : it->second;
+}
+
 std::string format_mean_std(const MeanStd& v) {
   if (v.n == 0) return "n/a";
   return fixed3(v.mean) + " ± " + fixed3(v.std);
@@ -72,16 +88,67 @@ std::string reward_table_markdown(const std::vector<CellResult>& all, const std:
   std::ostringstream os;
   os << "| Method | SRC ↑ | R@1 ↓ | MAE ↓ | seeds |\n|---|---|---|---|---|\n";
   for (const CellResult* c : cells) {
-    os << "| " << c->method;
+    os << "| " << method_display_name(c->method);
     for (int k = 0; k < 3; ++k) {
       const MeanStd& v = c->summary.*fields[k];
       const std::string s = format_mean_std(v);
       const bool bold = v.n > 0 && !best_text[k].empty() && fixed3(v.mean) == best_text[k];
       os << " | " << (bold ? "**" + s + "**" : s);
     }
-    os << " | " << c->seeds.size() << " |\n";
+    int scored = 0;
+    for (const auto& r : c->runs) scored += r.has_value();
+    os << " | " << scored;
+    if (scored != static_cast<int>(c->seeds.size())) os << " of " << c->seeds.size() << " (not scorable: see results.json)";
+    os << " |\n";
   }
   return os.str();
+}
+
+void write_src_bar_chart(const std::filesystem::path& png, const std::vector<CellResult>& all,
+                         const std::string& reward) {
+  std::vector<const CellResult*> cells;
+  for (const auto& c : all)
+    if (c.reward == reward) cells.push_back(&c);
+  const int n = static_cast<int>(cells.size());
+  const int width = kChartLeft + n * kChartBarPitch + 20, height = kChartTop + kChartHeight + 110;
+  cv::Mat img(height, width, CV_8UC3, cv::Scalar(255, 255, 255));
+  auto row_of = [](double src) {  // SRC +1 -> kChartTop, -1 -> kChartTop + kChartHeight
+    const double v = std::clamp(src, -1.0, 1.0);
+    return static_cast<int>(std::lround(kChartTop + (1.0 - v) * 0.5 * kChartHeight));
+  };
+  const cv::Scalar grid(210, 210, 210), black(0, 0, 0), bar(180, 119, 31);
+  for (double v : {-1.0, -0.5, 0.0, 0.5, 1.0}) {
+    const int y = row_of(v);
+    cv::line(img, {kChartLeft, y}, {width - 20, y}, v == 0.0 ? black : grid, 1);
+    char buf[16];
+    std::snprintf(buf, sizeof buf, "%.1f", v);
+    cv::putText(img, buf, {8, y + 4}, cv::FONT_HERSHEY_SIMPLEX, 0.4, black, 1, cv::LINE_AA);
+  }
+  for (int i = 0; i < n; ++i) {
+    const MeanStd& s = cells[static_cast<std::size_t>(i)]->summary.spearman;
+    const int x0 = kChartLeft + i * kChartBarPitch + 8, x1 = kChartLeft + (i + 1) * kChartBarPitch - 8;
+    if (s.n > 0) {
+      const int y0 = row_of(0.0), y1 = row_of(s.mean);
+      if (y0 != y1) cv::rectangle(img, {x0, std::min(y0, y1)}, {x1 - 1, std::max(y0, y1) - 1}, bar, cv::FILLED);
+      if (s.std > 0) {  // whisker +- std
+        const int xc = (x0 + x1) / 2;
+        cv::line(img, {xc, row_of(s.mean - s.std)}, {xc, row_of(s.mean + s.std)}, black, 1);
+      }
+    }
+    // Rotated label below the plot.
+    const std::string label = method_display_name(cells[static_cast<std::size_t>(i)]->method);
+    cv::Mat text(20, 105, CV_8UC3, cv::Scalar(255, 255, 255));
+    cv::putText(text, label, {2, 14}, cv::FONT_HERSHEY_SIMPLEX, 0.4, black, 1, cv::LINE_AA);
+    cv::Mat rot;
+    cv::rotate(text, rot, cv::ROTATE_90_COUNTERCLOCKWISE);
+    const int lx = (x0 + x1) / 2 - 10, ly = kChartTop + kChartHeight + 4;
+    if (lx >= 0 && lx + rot.cols <= width && ly + rot.rows <= height) rot.copyTo(img(cv::Rect(lx, ly, rot.cols, rot.rows)));
+  }
+  cv::putText(img, "SRC per method, reward " + reward, {kChartLeft, 24}, cv::FONT_HERSHEY_SIMPLEX, 0.5, black, 1,
+              cv::LINE_AA);
+  std::vector<uchar> buf;
+  if (!cv::imencode(".png", img, buf)) F1OPE_THROW(IoError, "eval.E130", "cannot encode the SRC chart ", png.string());
+  write_file_atomically(png, std::string(buf.begin(), buf.end()));
 }
 
 void write_report(const std::filesystem::path& dir, const std::vector<CellResult>& cells, const BenchmarkConfig& cfg,
@@ -134,10 +201,14 @@ void write_report(const std::filesystem::path& dir, const std::vector<CellResult
     for (std::size_t s = 0; s < c.seeds.size(); ++s) {
       ojson r;
       r["seed"] = c.seeds[s];
-      r["spearman"] = c.runs[s].spearman ? ojson(*c.runs[s].spearman) : ojson(nullptr);
-      r["regret_at_1"] = c.runs[s].regret_at_1;
-      r["mae"] = c.runs[s].mae;
-      r["n_agents"] = c.runs[s].n_agents;
+      if (const auto& m = c.runs[s]) {
+        r["spearman"] = m->spearman ? ojson(*m->spearman) : ojson(nullptr);
+        r["regret_at_1"] = m->regret_at_1;
+        r["mae"] = m->mae;
+        r["n_agents"] = m->n_agents;
+      } else {
+        r["error"] = c.errors[s];
+      }
       ojson est = ojson::object();
       for (const auto& a : c.estimates[s].agents)
         est[a.agent] = {{"mean", std::isfinite(a.mean) ? ojson(a.mean) : ojson(nullptr)},
@@ -163,7 +234,8 @@ void write_report(const std::filesystem::path& dir, const std::vector<CellResult
      << "lower is better); mean ± population std over seeds. Best per reward and column in **bold**.\n\n";
   int table = 1;
   for (const auto& r : rewards) {
-    md << "## Table " << table++ << ": reward `" << r << "`\n\n" << reward_table_markdown(cells, r) << "\n";
+    md << "## Table " << table++ << ": reward `" << r << "`\n\n" << reward_table_markdown(cells, r) << "\n"
+       << "![SRC per method, reward " << r << "](src_" << r << ".png)\n\n";
   }
   md << "## Dataset composition (Table 3.4)\n\n```\n"
      << data::composition_table_text(in.train.composition(), in.eval.composition()) << "```\n\n"
@@ -171,6 +243,7 @@ void write_report(const std::filesystem::path& dir, const std::vector<CellResult
      << in.ground_truth_path.string() << "` (hash " << in.data_hash << ").\n\n"
      << "## Configuration\n\n```json\n" << config.dump(2) << "\n```\n";
 
+  for (const auto& r : rewards) write_src_bar_chart(dir / ("src_" + r + ".png"), cells, r);
   write_file_atomically(dir / "results.json", j.dump(2) + "\n");
   write_file_atomically(dir / "results.csv", csv.str());
   write_file_atomically(dir / "report.md", md.str());

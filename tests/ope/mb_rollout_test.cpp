@@ -324,7 +324,9 @@ TEST(MbSimulation, WorldRolloutsFollowTheTerminationAndRewardConventions) {
   EXPECT_NEAR(p.states(kVx, 0), 1.0, 1e-5);
   EXPECT_GT(p.length(), 20);
   for (Eigen::Index t = 0; t + 1 < p.length(); ++t) EXPECT_FALSE(sim::cone_terminated(p.scans.row(t).data(), opt.cone));
-  if (!p.terminated) EXPECT_EQ(p.termination, 249);
+  if (!p.terminated) {
+    EXPECT_EQ(p.termination, 249);
+  }
   EXPECT_NEAR(r.returns(1, static_cast<int>(data::Reward::kLifetime)),
               geometric(0.99, static_cast<int>(p.termination)), 1e-9);
   RolloutOptions o1 = opt, o2 = opt;

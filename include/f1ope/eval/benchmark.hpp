@@ -12,6 +12,7 @@
 #include <filesystem>
 #include <functional>
 #include <map>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -103,12 +104,15 @@ RunStats run_jobs(const std::vector<Job>& jobs, const std::vector<std::string>& 
 struct CellResult {
   std::string method, reward;
   std::vector<std::uint64_t> seeds;
-  std::vector<Metrics> runs;
-  std::vector<EstimatesFile> estimates;  ///< per seed (target "all" or merged targets)
-  MetricsSummary summary;
+  std::vector<std::optional<Metrics>> runs;  ///< per seed; nullopt when not scorable (see errors)
+  std::vector<std::string> errors;           ///< per seed; why it is not scorable (e.g. IS overflow)
+  std::vector<EstimatesFile> estimates;      ///< per seed (target "all" or merged targets)
+  MetricsSummary summary;                    ///< over the scorable seeds (n = 0: none)
 };
 /// Groups job results by (method, reward), merges per-target jobs of one seed, scores each seed
-/// against the ground truth and summarizes. Missing results throw EstimationError (eval.E114).
+/// against the ground truth and summarizes. A seed whose estimates cannot be scored (an overflow
+/// estimate, fewer than 2 agents with ground truth) is recorded in `errors` and left out of the
+/// summary. Size mismatch throws ShapeError (eval.E114).
 std::vector<CellResult> aggregate(const std::vector<Job>& jobs, const std::vector<EstimatesFile>& results,
                                   const std::filesystem::path& ground_truth);
 

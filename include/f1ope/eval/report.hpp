@@ -12,11 +12,23 @@
 
 namespace f1ope::eval {
 
+/// Thesis-style display name of a registry method ("pdwis-c" -> "PDWIS(C)", "fqe-dd" -> "FQE-DD");
+/// unknown names are returned unchanged.
+std::string method_display_name(const std::string& method);
 /// "0.123 ± 0.045" (3 decimals); "n/a" when no run defined the metric.
 std::string format_mean_std(const MeanStd& v);
 /// Markdown table of one reward.
 std::string reward_table_markdown(const std::vector<CellResult>& cells, const std::string& reward);
-/// Writes results.json, results.csv, report.md atomically into dir.
+/// Bar chart (PNG, OpenCV) of SRC mean per method for one reward (Figs. 5.2-5.4 style), with
+/// +-std whiskers. Geometry (pixels): plot area rows [kChartTop, kChartTop + kChartHeight]
+/// maps SRC +1 .. -1 linearly (0 at the middle); bar i spans columns
+/// [kChartLeft + i*kChartBarPitch + 8, kChartLeft + (i+1)*kChartBarPitch - 8); image width
+/// kChartLeft + n*kChartBarPitch + 20, height kChartTop + kChartHeight + 110 (labels below).
+/// Bars are drawn in BGR (180, 119, 31), background white. Undefined SRC: no bar.
+constexpr int kChartLeft = 60, kChartTop = 40, kChartHeight = 300, kChartBarPitch = 56;
+void write_src_bar_chart(const std::filesystem::path& png, const std::vector<CellResult>& cells,
+                         const std::string& reward);
+/// Writes results.json, results.csv, report.md and src_<reward>.png atomically into dir.
 void write_report(const std::filesystem::path& dir, const std::vector<CellResult>& cells,
                   const BenchmarkConfig& cfg, const BenchmarkInputs& inputs);
 

@@ -1,0 +1,174 @@
+// End-to-end tests of `f1ope_cli benchmark` (cmd_benchmark.cpp): the dataset step (a tiny
+// `dataset build --scale 0.02` into <out>/data), --list-jobs / --only, caching and resume
+// (executed/cached counts), --jobs independence, agreement of the cached estimates with
+// `f1ope_cli estimate`, and the report files.
+#include <gtest/gtest.h>
+
+#include <nlohmann/json.hpp>
+#include <sstream>
+#include <string>
+
+#include "f1ope/core/atomic_file.hpp"
+#include "f1ope/eval/metrics.hpp"
+#include "support/test_util.hpp"
+
+namespace {
+
+using namespace f1ope;
+namespace fs = std::filesystem;
+
+std::string quick() { return test::source_path("profiles/quick.yaml").string(); }
+
+// Small grid: 2 methods x 2 rewards x 1 seed on the lab circuit.
+std::string grid_args() {
+  return " --profile " + quick() + " --quiet --set methods=wis,tpdwis --set rewards=progress,lifetime --set world=" +
+         test::source_path("worlds/real.yaml").string() +
+         " --set map=" + test::source_path("maps/lab_circuit/lab_circuit.yaml").string() +
+         " --set dataset_scale=0.02 --set dataset_seed=3 --set group_fallback=nearest";
+}
+
+struct Fixture {
+  fs::path root;
+  std::string first_out, error;
+  bool ok = false;
+};
+
+// One benchmark run that builds its dataset (<root>/first/data) and runs the wis/progress job.
+const Fixture& fixture() {
+  static const Fixture f = [] {
+    Fixture x;
+    x.root = test::temp_dir("cli_benchmark");
+    const auto r = test::run_cli("benchmark" + grid_args() + " --only wis/progress/* --out " +
+                                 (x.root / "first").string());
+    x.first_out = r.out;
+    if (r.exit_code != 0) {
+      x.error = r.err;
+      return x;
+    }
+    x.ok = true;
+    return x;
+  }();
+  return f;
+}
+
+fs::path data_dir() { return fixture().root / "first" / "data"; }
+
+int count_lines(const std::string& s) { return static_cast<int>(std::count(s.begin(), s.end(), '\n')); }
+
+}  // namespace
+
+TEST(CliBenchmark, ListJobsAndOnly) {
+  auto r = test::run_cli("benchmark --profile " + quick() + " --list-jobs");
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_EQ(count_lines(r.out), 9 * 4);  // 9 IS methods x 4 rewards x 1 seed
+  EXPECT_NE(r.out.find("tpdwis/min_action/all/seed0\n"), std::string::npos) << r.out;
+  r = test::run_cli("benchmark --profile " + quick() + " --list-jobs --set seeds=0,1,2 --only 'wis/*'");
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_EQ(r.out, "wis/progress/all/seed0\nwis/progress/all/seed1\nwis/progress/all/seed2\n"
+                   "wis/checkpoint/all/seed0\nwis/checkpoint/all/seed1\nwis/checkpoint/all/seed2\n"
+                   "wis/lifetime/all/seed0\nwis/lifetime/all/seed1\nwis/lifetime/all/seed2\n"
+                   "wis/min_action/all/seed0\nwis/min_action/all/seed1\nwis/min_action/all/seed2\n");
+  EXPECT_NE(r.err.find("12 of 108 jobs"), std::string::npos) << r.err;
+  // The paper profile resolves by name (profiles/ next to the source tree).
+  r = test::run_cli("benchmark --profile paper --list-jobs");
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_EQ(count_lines(r.out), 9 * 4 * 5);
+}
+
+TEST(CliBenchmark, BuildsDatasetRunsSubsetThenResumes) {
+  const Fixture& f = fixture();
+  ASSERT_TRUE(f.ok) << f.error;
+  EXPECT_NE(f.first_out.find("building the dataset"), std::string::npos) << f.first_out;
+  EXPECT_NE(f.first_out.find("1 executed, 0 cached (of 1)"), std::string::npos) << f.first_out;
+  EXPECT_NE(f.first_out.find("3 of 4 grid jobs have no result yet"), std::string::npos) << f.first_out;
+  const fs::path out = f.root / "first";
+  EXPECT_FALSE(fs::exists(out / "report.md"));
+  // The full grid runs only the 3 missing jobs, then reports.
+  auto r = test::run_cli("benchmark" + grid_args() + " --out " + out.string() + " --jobs 2");
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_NE(r.out.find("3 executed, 1 cached (of 4)"), std::string::npos) << r.out;
+  ASSERT_TRUE(fs::exists(out / "report.md"));
+  // A rerun executes nothing and writes the same results.
+  const std::string before = read_file(out / "results.json");
+  r = test::run_cli("benchmark" + grid_args() + " --out " + out.string());
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_NE(r.out.find("0 executed, 4 cached (of 4)"), std::string::npos) << r.out;
+  EXPECT_EQ(read_file(out / "results.json"), before);
+  int n_jobs = 0;
+  for (const auto& e : fs::directory_iterator(out / "jobs")) n_jobs += e.path().extension() == ".json";
+  EXPECT_EQ(n_jobs, 4);
+  // A changed method setting invalidates the cache (new keys).
+  r = test::run_cli("benchmark" + grid_args() + " --out " + out.string() + " --set radius=1.5 --only wis/*");
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_NE(r.out.find("2 executed, 0 cached (of 2)"), std::string::npos) << r.out;
+}
+
+TEST(CliBenchmark, ResultsMatchEstimateCommandAndJobsCount) {
+  const Fixture& f = fixture();
+  ASSERT_TRUE(f.ok) << f.error;
+  const fs::path o1 = f.root / "j1", o2 = f.root / "j2";
+  auto r = test::run_cli("benchmark" + grid_args() + " --data-dir " + data_dir().string() + " --out " + o1.string() +
+                         " --jobs 1");
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  r = test::run_cli("benchmark" + grid_args() + " --data-dir " + data_dir().string() + " --out " + o2.string() +
+                    " --jobs 2");
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_EQ(read_file(o1 / "results.json"), read_file(o2 / "results.json"));
+
+  // Same estimates as `estimate --method tpdwis` with the profile's start grouping.
+  const fs::path est = f.root / "tpdwis_lifetime.json";
+  r = test::run_cli("estimate --method tpdwis --data " + (data_dir() / "train.h5").string() + " --eval " +
+                    (data_dir() / "eval.h5").string() + " --all-eval --reward lifetime --group-fallback nearest" +
+                    " --map " + test::source_path("maps/lab_circuit/lab_circuit.yaml").string() + " --out " +
+                    est.string());
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const eval::EstimatesFile ref = eval::read_estimates(est);
+  const auto j = nlohmann::json::parse(read_file(o1 / "results.json"));
+  const nlohmann::json* cell = nullptr;
+  for (const auto& c : j["results"])
+    if (c["method"] == "tpdwis" && c["reward"] == "lifetime") cell = &c;
+  ASSERT_NE(cell, nullptr);
+  const auto& got = (*cell)["per_seed"][0]["estimates"];
+  ASSERT_EQ(got.size(), ref.agents.size());
+  for (const auto& a : ref.agents) EXPECT_EQ(got[a.agent]["mean"].get<double>(), a.mean) << a.agent;
+  // Its metrics are those of the estimates against the ground truth.
+  const auto gt = eval::read_ground_truth(data_dir() / "ground_truth.json", "lifetime");
+  const eval::Paired p = eval::pair_with_ground_truth(gt, ref);
+  const eval::Metrics m = eval::compute_metrics(p.truth, p.estimate);
+  EXPECT_DOUBLE_EQ((*cell)["mae"]["mean"].get<double>(), m.mae);
+  EXPECT_DOUBLE_EQ((*cell)["regret_at_1"]["mean"].get<double>(), m.regret_at_1);
+  EXPECT_DOUBLE_EQ((*cell)["mae"]["std"].get<double>(), 0.0);  // one seed
+
+  const std::string md = read_file(o1 / "report.md");
+  EXPECT_NE(md.find("## Table 1: reward `progress`"), std::string::npos) << md;
+  EXPECT_NE(md.find("## Table 2: reward `lifetime`"), std::string::npos) << md;
+  EXPECT_NE(md.find("| WIS | "), std::string::npos) << md;
+  EXPECT_NE(md.find("| TPDWIS | "), std::string::npos) << md;
+  EXPECT_NE(md.find("Nr. Trajectories"), std::string::npos) << md;
+  const std::string csv = read_file(o1 / "results.csv");
+  EXPECT_EQ(count_lines(csv), 1 + 4 * 3);
+}
+
+TEST(CliBenchmark, Errors) {
+  auto r = test::run_cli("benchmark --profile no_such_profile --list-jobs");
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.err.find("cli.E701"), std::string::npos) << r.err;
+  r = test::run_cli("benchmark --profile " + quick() + " --list-jobs --set gamma=2");
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.err.find("eval.E111"), std::string::npos) << r.err;
+  r = test::run_cli("benchmark --profile " + quick() + " --list-jobs --set methods=wis,nope");
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.err.find("eval.E113"), std::string::npos) << r.err;
+  r = test::run_cli("benchmark --profile " + quick() + " --only 'zzz*' --out /tmp/never_bm");
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.err.find("cli.E703"), std::string::npos) << r.err;
+  r = test::run_cli("benchmark --profile " + quick() + " --data-dir /nonexistent/dir --out /tmp/never_bm");
+  EXPECT_EQ(r.exit_code, 3);
+  EXPECT_NE(r.err.find("cli.E704"), std::string::npos) << r.err;
+  r = test::run_cli("benchmark --profile " + quick() + " --jobs 0 --data-dir " + data_dir().string() +
+                    " --out " + (fixture().root / "e").string());
+  if (fixture().ok) {
+    EXPECT_EQ(r.exit_code, 2);
+    EXPECT_NE(r.err.find("eval.E117"), std::string::npos) << r.err;
+  }
+}
