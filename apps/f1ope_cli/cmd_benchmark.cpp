@@ -4,7 +4,8 @@
 // <out>/jobs/<key>.json -> metrics over seeds -> report dir (results.json, results.csv,
 // report.md). Rerunning skips finished jobs; `--only` runs a subset; the report is written
 // whenever every job of the grid has a result in the cache (so a grid split over machines is
-// reported after their jobs/ directories are merged).
+// reported after their jobs/ directories are merged). Methods: the library registry (IS family)
+// plus every `estimate` registry method (bridged, see run_estimate_method).
 #include <unistd.h>
 
 #include <algorithm>
@@ -19,6 +20,7 @@
 #include <vector>
 
 #include "command_registry.hpp"
+#include "estimate_registry.hpp"
 #include "f1ope/core/error.hpp"
 #include "f1ope/eval/benchmark.hpp"
 #include "f1ope/eval/job_cache.hpp"
@@ -77,7 +79,61 @@ void build_dataset(const eval::BenchmarkConfig& cfg, const fs::path& dir, int jo
     F1OPE_THROW(IoError, "cli.E702", "benchmark: dataset build into ", dir.string(), " failed (status ", rc, ")");
 }
 
+// Bridge: a method of the `estimate` registry (estimate_registry.hpp) that the library registry
+// lacks (mb, simulation, fqe, dr-*) runs as a benchmark method with the job's settings: seed =
+// job seed, method settings from params.* (params.model -> --model, params.world -> --world,
+// the rest -> --param). So any F1OPE_REGISTER_ESTIMATE_METHOD is a benchmark method too.
+eval::EstimatesFile run_estimate_method(const cli::EstimateMethodFn& fn, const std::string& name,
+                                        const eval::BenchmarkInputs& in, const eval::BenchmarkConfig& cfg,
+                                        const eval::Job& job) {
+  cli::EstimateArgs a;
+  a.method = name;
+  a.data = in.train_path.string();
+  a.eval = in.eval_path.string();
+  a.reward = job.reward;
+  a.variant = cfg.variant;
+  a.gamma = cfg.gamma;
+  a.seed = job.seed;
+  a.bootstrap = cfg.bootstrap;
+  a.radius = cfg.radius;
+  a.min_group = cfg.min_group;
+  a.group_fallback = cfg.group_fallback;
+  a.t_start = cfg.t_start;
+  a.map = in.map_path;
+  for (const auto& [k, v] : cfg.params) {
+    if (k == "model")
+      a.model = v;
+    else if (k == "world")
+      a.world = v;
+    else
+      a.params[k] = v;
+  }
+  const data::Reward reward = data::parse_reward(job.reward);
+  eval::EstimatesFile file;
+  file.method = name;
+  file.variant = cfg.variant;
+  file.reward = job.reward;
+  file.gamma = cfg.gamma;
+  for (eval::TargetInputs& t : eval::prepare_targets(in, cfg, job)) {
+    cli::EstimateContext ctx{a, in.train, in.eval, t.name, *t.agent, reward, t.groups, t.eval_starts,
+                             t.target_log_prob};
+    file.agents.push_back(fn(ctx).entry);
+  }
+  return file;
+}
+
+void register_estimate_bridges() {
+  const std::vector<std::string> have = eval::benchmark_methods();
+  for (const auto& [name, fn] : cli::estimate_method_registry()) {
+    if (std::find(have.begin(), have.end(), name) != have.end()) continue;
+    eval::register_benchmark_method(
+        name, [name = name, fn = fn](const eval::BenchmarkInputs& in, const eval::BenchmarkConfig& cfg,
+                                     const eval::Job& job) { return run_estimate_method(fn, name, in, cfg, job); });
+  }
+}
+
 void run_benchmark(const BenchmarkArgs& a) {
+  register_estimate_bridges();
   const fs::path profile = resolve_profile(a.profile);
   eval::BenchmarkConfig cfg = eval::load_profile(profile);
   for (const auto& kv : a.sets) eval::apply_override(cfg, kv);

@@ -149,10 +149,9 @@ Eigen::MatrixXd trajectory_starts(const data::Dataset& ds, const std::vector<Eig
   return s;
 }
 
-// IS family (§4.3): per target, exact target log-probs on the logged training actions, start
-// groups within r_start of each eval start (§4.3.6), estimate = mean over eval starts.
-EstimatesFile run_is_job(ope::is::Method m, const BenchmarkInputs& in, const BenchmarkConfig& cfg, const Job& job) {
-  const data::Reward reward = data::parse_reward(job.reward);
+}  // namespace
+
+std::vector<TargetInputs> prepare_targets(const BenchmarkInputs& in, const BenchmarkConfig& cfg, const Job& job) {
   std::vector<std::string> targets;
   if (job.target == "all") {
     targets = in.eval.agent_names(data::AgentRole::kEval);
@@ -170,11 +169,8 @@ EstimatesFile run_is_job(ope::is::Method m, const BenchmarkInputs& in, const Ben
   std::vector<Eigen::Index> all_train(static_cast<std::size_t>(in.train.num_trajectories()));
   for (std::size_t i = 0; i < all_train.size(); ++i) all_train[i] = static_cast<Eigen::Index>(i);
   const Eigen::MatrixXd train_starts = trajectory_starts(in.train, all_train);
-  Eigen::VectorXi lengths(in.train.num_trajectories());
-  for (Eigen::Index i = 0; i < lengths.size(); ++i)
-    lengths(i) = static_cast<int>(in.train.trajectories[static_cast<std::size_t>(i)].length);
 
-  std::shared_ptr<const map::TrackMap> track;
+  std::shared_ptr<const map::TrackMap> track;  // loaded on the first Pure Pursuit target
   const agents::RacelineResolver resolver = [&](const std::string& name) -> const map::Raceline& {
     if (!track) {
       const std::string path = !in.map_path.empty() ? in.map_path : in.eval.meta.map_path;
@@ -184,6 +180,39 @@ EstimatesFile run_is_job(ope::is::Method m, const BenchmarkInputs& in, const Ben
     }
     return track->raceline(name);
   };
+  std::vector<TargetInputs> out;
+  for (const std::string& name : targets) {
+    TargetInputs t;
+    t.name = name;
+    const std::vector<Eigen::Index> eval_traj = in.eval.agent_trajectories(name);
+    if (eval_traj.empty())
+      F1OPE_THROW(EstimationError, "eval.E123", "target '", name, "': no evaluation trajectories in ",
+                  in.eval_path.string());
+    t.agent = agents::make_agent(agents::resolve_agent_spec(name), resolver);
+    t.eval_starts = trajectory_starts(in.eval, eval_traj);
+    t.groups = ope::group_by_start(train_starts, t.eval_starts, gopt);
+    agents::LogProbsX lp;
+    t.agent->log_prob(in.train.obs, in.train.actions, &lp);
+    t.target_log_prob = lp;
+    if (t.target_log_prob.hasNaN())
+      F1OPE_THROW(EstimationError, "eval.E124", "target '", name, "': NaN target log-prob on ",
+                  in.train_path.string());
+    out.push_back(std::move(t));
+  }
+  for (auto& t : out) t.keep_alive = track;  // set after the loop: the map loads lazily
+  return out;
+}
+
+namespace {
+
+// IS family (§4.3): per target, exact target log-probs on the logged training actions, start
+// groups within r_start of each eval start (§4.3.6), estimate = mean over eval starts.
+EstimatesFile run_is_job(ope::is::Method m, const BenchmarkInputs& in, const BenchmarkConfig& cfg, const Job& job) {
+  const data::Reward reward = data::parse_reward(job.reward);
+  const std::vector<TargetInputs> targets = prepare_targets(in, cfg, job);
+  Eigen::VectorXi lengths(in.train.num_trajectories());
+  for (Eigen::Index i = 0; i < lengths.size(); ++i)
+    lengths(i) = static_cast<int>(in.train.trajectories[static_cast<std::size_t>(i)].length);
 
   ope::is::Options opt;
   opt.variant = ope::is::parse_variant(cfg.variant);
@@ -201,21 +230,10 @@ EstimatesFile run_is_job(ope::is::Method m, const BenchmarkInputs& in, const Ben
     file.bootstrap_seed = boot->seed;
     file.bootstrap_level = boot->level;
   }
-  for (const std::string& name : targets) {
-    const std::vector<Eigen::Index> eval_traj = in.eval.agent_trajectories(name);
-    if (eval_traj.empty())
-      F1OPE_THROW(EstimationError, "eval.E123", "target '", name, "': no evaluation trajectories in ",
-                  in.eval_path.string());
-    const std::unique_ptr<agents::StochasticAgent> agent =
-        agents::make_agent(agents::resolve_agent_spec(name), resolver);
-    const std::vector<ope::RowSet> groups =
-        ope::group_by_start(train_starts, trajectory_starts(in.eval, eval_traj), gopt);
-    agents::LogProbsX lp;
-    agent->log_prob(in.train.obs, in.train.actions, &lp);
-    const Eigen::MatrixXd target_lp = lp;
-    if (target_lp.hasNaN())
-      F1OPE_THROW(EstimationError, "eval.E124", "target '", name, "': NaN target log-prob on ",
-                  in.train_path.string());
+  for (const TargetInputs& t : targets) {
+    const std::string& name = t.name;
+    const Eigen::MatrixXd& target_lp = t.target_log_prob;
+    const std::vector<ope::RowSet>& groups = t.groups;
     const ope::TrajectoryBatch batch = ope::build_trajectory_batch(target_lp, in.train.log_probs,
                                                                    in.train.rewards[reward], lengths, cfg.gamma);
     const ope::is::AgentEstimate a = ope::is::estimate_agent(m, batch, groups, opt, boot);

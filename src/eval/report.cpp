@@ -104,8 +104,8 @@ std::string reward_table_markdown(const std::vector<CellResult>& all, const std:
   return os.str();
 }
 
-void write_src_bar_chart(const std::filesystem::path& png, const std::vector<CellResult>& all,
-                         const std::string& reward) {
+namespace {
+cv::Mat draw_src_bar_chart(const std::vector<CellResult>& all, const std::string& reward) {
   std::vector<const CellResult*> cells;
   for (const auto& c : all)
     if (c.reward == reward) cells.push_back(&c);
@@ -146,6 +146,22 @@ void write_src_bar_chart(const std::filesystem::path& png, const std::vector<Cel
   }
   cv::putText(img, "SRC per method, reward " + reward, {kChartLeft, 24}, cv::FONT_HERSHEY_SIMPLEX, 0.5, black, 1,
               cv::LINE_AA);
+  return img;
+}
+}  // namespace
+
+Image8 render_src_bar_chart(const std::vector<CellResult>& cells, const std::string& reward) {
+  const cv::Mat img = draw_src_bar_chart(cells, reward);
+  Image8 out;
+  out.width = img.cols;
+  out.height = img.rows;
+  out.bgr.assign(img.data, img.data + img.total() * img.elemSize());  // continuous (freshly allocated)
+  return out;
+}
+
+void write_src_bar_chart(const std::filesystem::path& png, const std::vector<CellResult>& cells,
+                         const std::string& reward) {
+  const cv::Mat img = draw_src_bar_chart(cells, reward);
   std::vector<uchar> buf;
   if (!cv::imencode(".png", img, buf)) F1OPE_THROW(IoError, "eval.E130", "cannot encode the SRC chart ", png.string());
   write_file_atomically(png, std::string(buf.begin(), buf.end()));

@@ -172,3 +172,28 @@ TEST(CliBenchmark, Errors) {
     EXPECT_NE(r.err.find("eval.E117"), std::string::npos) << r.err;
   }
 }
+
+// Methods of the `estimate` registry without a library implementation (here the Simulation
+// baseline of cmd_estimate_mb.cpp) run through the bridge with the job seed.
+TEST(CliBenchmark, BridgedEstimateMethodMatchesEstimateCommand) {
+  const Fixture& f = fixture();
+  ASSERT_TRUE(f.ok) << f.error;
+  const fs::path out = f.root / "bridge";
+  auto r = test::run_cli("benchmark" + grid_args() + " --set methods=simulation --set rewards=progress --set seeds=3" +
+                         " --data-dir " + data_dir().string() + " --out " + out.string());
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_NE(r.out.find("1 executed, 0 cached (of 1)"), std::string::npos) << r.out;
+  const fs::path est = f.root / "simulation_progress.json";
+  r = test::run_cli("estimate --method simulation --seed 3 --data " + (data_dir() / "train.h5").string() + " --eval " +
+                    (data_dir() / "eval.h5").string() + " --all-eval --reward progress --group-fallback nearest" +
+                    " --map " + test::source_path("maps/lab_circuit/lab_circuit.yaml").string() + " --out " +
+                    est.string());
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const eval::EstimatesFile ref = eval::read_estimates(est);
+  const auto j = nlohmann::json::parse(read_file(out / "results.json"));
+  ASSERT_EQ(j["results"].size(), 1u);
+  const auto& got = j["results"][0]["per_seed"][0]["estimates"];
+  ASSERT_EQ(got.size(), ref.agents.size());
+  for (const auto& a : ref.agents) EXPECT_EQ(got[a.agent]["mean"].get<double>(), a.mean) << a.agent;
+  EXPECT_NE(read_file(out / "report.md").find("| Simulation | "), std::string::npos);
+}

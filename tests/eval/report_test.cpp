@@ -5,7 +5,6 @@
 #include <gtest/gtest.h>
 
 #include <nlohmann/json.hpp>
-#include <opencv2/imgcodecs.hpp>
 
 #include "data/synthetic_dataset.hpp"
 #include "f1ope/core/atomic_file.hpp"
@@ -140,12 +139,15 @@ TEST(Report, SrcBarChartGeometry) {
   cells[0].summary.spearman.std = 0.0;
   cells[1].summary.spearman.std = 0.0;
   write_src_bar_chart(png, cells, "progress");
-  const cv::Mat img = cv::imread(png.string(), cv::IMREAD_COLOR);
-  ASSERT_FALSE(img.empty());
-  EXPECT_EQ(img.cols, kChartLeft + 2 * kChartBarPitch + 20);  // 2 progress methods
-  EXPECT_EQ(img.rows, kChartTop + kChartHeight + 110);
+  const std::string bytes = read_file(png);
+  ASSERT_GE(bytes.size(), 8u);
+  EXPECT_EQ(bytes.substr(0, 8), std::string("\x89PNG\r\n\x1a\n", 8));
+  const Image8 img = render_src_bar_chart(cells, "progress");
+  EXPECT_EQ(img.width, kChartLeft + 2 * kChartBarPitch + 20);  // 2 progress methods
+  EXPECT_EQ(img.height, kChartTop + kChartHeight + 110);
+  ASSERT_EQ(img.bgr.size(), static_cast<std::size_t>(img.width * img.height * 3));
   auto is_bar = [&](int x, int y) {
-    const cv::Vec3b p = img.at<cv::Vec3b>(y, x);
+    const unsigned char* p = &img.bgr[static_cast<std::size_t>(3 * (y * img.width + x))];
     return p[0] == 180 && p[1] == 119 && p[2] == 31;
   };
   const int zero = kChartTop + kChartHeight / 2;                // SRC 0

@@ -12,13 +12,16 @@
 #include <filesystem>
 #include <functional>
 #include <map>
+#include <memory>
 #include <optional>
 #include <string>
 #include <vector>
 
+#include "f1ope/agents/stochastic_agent.hpp"
 #include "f1ope/data/dataset.hpp"
 #include "f1ope/eval/job_cache.hpp"
 #include "f1ope/eval/metrics.hpp"
+#include "f1ope/ope/start_groups.hpp"
 
 namespace f1ope::eval {
 
@@ -78,6 +81,21 @@ struct BenchmarkInputs {
 };
 /// Reads train.h5, eval.h5 and ground_truth.json from a directory and hashes them.
 BenchmarkInputs load_inputs(const std::filesystem::path& data_dir, const std::string& map_path = {});
+
+/// Per-target inputs of a job (§4.3.6), shared by every method: the target agent, the
+/// training-trajectory start groups of each of its eval starts, its eval starts (x, y) [m], and its
+/// per-dim log-probs of the logged training actions (N_train x 2).
+struct TargetInputs {
+  std::string name;
+  std::shared_ptr<const void> keep_alive;  ///< owns the map a Pure Pursuit agent's raceline lives in
+  std::unique_ptr<agents::StochasticAgent> agent;
+  std::vector<ope::RowSet> groups;
+  Eigen::MatrixXd eval_starts, target_log_prob;
+};
+/// Targets of a job ("all": every eval agent, else the named one). Throws ConfigError (eval.E120
+/// no eval agent, E121 unknown target, E122 PP target without a map), EstimationError (E123 no
+/// eval trajectories, E124 NaN log-prob) and the start-grouping errors (ope.E02x).
+std::vector<TargetInputs> prepare_targets(const BenchmarkInputs& in, const BenchmarkConfig& cfg, const Job& job);
 
 /// Cache key: data hash, method config, job identity, f1ope version.
 std::string job_key(const Job& job, const BenchmarkConfig& cfg, const std::string& data_hash);

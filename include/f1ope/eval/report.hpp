@@ -26,6 +26,13 @@ std::string reward_table_markdown(const std::vector<CellResult>& cells, const st
 /// kChartLeft + n*kChartBarPitch + 20, height kChartTop + kChartHeight + 110 (labels below).
 /// Bars are drawn in BGR (180, 119, 31), background white. Undefined SRC: no bar.
 constexpr int kChartLeft = 60, kChartTop = 40, kChartHeight = 300, kChartBarPitch = 56;
+/// The chart as raw 8-bit BGR pixels, row-major (pixel (x, y) at 3 * (y * width + x)).
+struct Image8 {
+  int width = 0, height = 0;
+  std::vector<unsigned char> bgr;
+};
+Image8 render_src_bar_chart(const std::vector<CellResult>& cells, const std::string& reward);
+/// render_src_bar_chart encoded as PNG. Throws IoError (eval.E130) when encoding fails.
 void write_src_bar_chart(const std::filesystem::path& png, const std::vector<CellResult>& cells,
                          const std::string& reward);
 /// Writes results.json, results.csv, report.md and src_<reward>.png atomically into dir.
