@@ -31,6 +31,7 @@
 #include "f1ope/core/error.hpp"
 #include "f1ope/data/dataset.hpp"
 #include "f1ope/data/hdf5_io.hpp"
+#include "f1ope/eval/benchmark.hpp"
 #include "f1ope/eval/metrics.hpp"
 #include "f1ope/map/track_map.hpp"
 #include "f1ope/ope/is/estimators.hpp"
@@ -81,23 +82,7 @@ AgentOutput run_is(ope::is::Method m, EstimateContext& ctx) {
   const is::AgentEstimate a = is::estimate_agent(m, batch, ctx.groups, opt, boot);
 
   AgentOutput out;
-  eval::AgentEstimateEntry& e = out.entry;
-  e.agent = ctx.target;
-  e.mean = a.value;
-  e.n_starts = a.n_starts;
-  e.n_excluded = a.n_excluded;
-  e.status = is::to_string(a.status);
-  if (a.status == is::Status::kOverflow) {
-    e.mean = std::numeric_limits<double>::infinity();
-    double best = -std::numeric_limits<double>::infinity();
-    for (const auto& r : a.per_start) best = std::max(best, r.log_abs_value);
-    e.log_abs_value = best;
-  }
-  if (a.bootstrap) {
-    e.std = a.bootstrap->std;
-    e.ci_low = a.bootstrap->ci_low;
-    e.ci_high = a.bootstrap->ci_high;
-  }
+  out.entry = eval::to_estimate_entry(ctx.target, a);
   if (!ctx.args.diagnostics.empty()) {
     std::ostringstream os;
     std::map<ope::RowSet, is::StepDiagnostics> cache;

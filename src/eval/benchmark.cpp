@@ -27,6 +27,28 @@
 
 namespace f1ope::eval {
 
+AgentEstimateEntry to_estimate_entry(const std::string& agent, const ope::is::AgentEstimate& a) {
+  AgentEstimateEntry e;
+  e.agent = agent;
+  e.mean = a.value;
+  e.n_starts = a.n_starts;
+  e.n_excluded = a.n_excluded;
+  e.status = ope::is::to_string(a.status);
+  if (a.status == ope::is::Status::kOverflow) {
+    e.mean = std::numeric_limits<double>::infinity();
+    double best = -std::numeric_limits<double>::infinity();
+    for (const auto& r : a.per_start) best = std::max(best, r.log_abs_value);
+    e.log_abs_value = best;
+  }
+  if (a.bootstrap) {
+    e.std = a.bootstrap->std;
+    e.ci_low = a.bootstrap->ci_low;
+    e.ci_high = a.bootstrap->ci_high;
+  }
+  return e;
+}
+
+
 namespace fs = std::filesystem;
 
 namespace {
@@ -237,23 +259,7 @@ EstimatesFile run_is_job(ope::is::Method m, const BenchmarkInputs& in, const Ben
     const ope::TrajectoryBatch batch = ope::build_trajectory_batch(target_lp, in.train.log_probs,
                                                                    in.train.rewards[reward], lengths, cfg.gamma);
     const ope::is::AgentEstimate a = ope::is::estimate_agent(m, batch, groups, opt, boot);
-    AgentEstimateEntry e;
-    e.agent = name;
-    e.mean = a.value;
-    e.n_starts = a.n_starts;
-    e.n_excluded = a.n_excluded;
-    e.status = ope::is::to_string(a.status);
-    if (a.status == ope::is::Status::kOverflow) {
-      e.mean = std::numeric_limits<double>::infinity();
-      double best = -std::numeric_limits<double>::infinity();
-      for (const auto& r : a.per_start) best = std::max(best, r.log_abs_value);
-      e.log_abs_value = best;
-    }
-    if (a.bootstrap) {
-      e.std = a.bootstrap->std;
-      e.ci_low = a.bootstrap->ci_low;
-      e.ci_high = a.bootstrap->ci_high;
-    }
+    const AgentEstimateEntry e = to_estimate_entry(name, a);
     file.agents.push_back(e);
   }
   return file;

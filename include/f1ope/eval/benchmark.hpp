@@ -21,9 +21,15 @@
 #include "f1ope/data/dataset.hpp"
 #include "f1ope/eval/job_cache.hpp"
 #include "f1ope/eval/metrics.hpp"
+#include "f1ope/ope/is/evaluation.hpp"
 #include "f1ope/ope/start_groups.hpp"
 
 namespace f1ope::eval {
+
+/// One agent's IS result as an estimates-file entry: mean, starts, status; an overflowed estimate
+/// becomes +inf with the largest per-start log|value|; bootstrap std and CI when present.
+AgentEstimateEntry to_estimate_entry(const std::string& agent, const ope::is::AgentEstimate& a);
+
 
 /// Benchmark configuration (a profile YAML, profiles/*.yaml, plus --set overrides).
 struct BenchmarkConfig {
