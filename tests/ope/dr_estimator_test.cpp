@@ -9,6 +9,7 @@
 
 #include "f1ope/core/error.hpp"
 #include "f1ope/core/rng.hpp"
+#include "support/chain_mdp.hpp"
 #include "support/test_util.hpp"
 
 namespace {
@@ -19,28 +20,13 @@ using Eigen::MatrixXf;
 using Eigen::VectorXd;
 using Eigen::VectorXf;
 
-// Chain of fqe_trainer_test: states 0..3, terminal 4; a = 1 advances (reward 1), a = 0 stays
-// (reward 0.25 (s + 1)); target pi(1|s) = 0.3 + 0.1 s, behaviour b(1|s) = 0.5; gamma = 0.8.
-constexpr int kStates = 4;
-constexpr double kGamma = 0.8;
-double p_target(int s) { return 0.3 + 0.1 * s; }
-double reward(int s, int a) { return a == 1 ? 1.0 : 0.25 * (s + 1); }
-
-struct TrueQ {
-  std::array<std::array<double, 2>, kStates + 1> q{};
-  std::array<double, kStates + 1> v{};
-};
-TrueQ value_iteration() {
-  TrueQ t;
-  for (int it = 0; it < 5000; ++it) {
-    for (int s = 0; s < kStates; ++s) {
-      t.q[s][1] = 1.0 + kGamma * (s + 1 == kStates ? 0.0 : t.v[s + 1]);
-      t.q[s][0] = reward(s, 0) + kGamma * t.v[s];
-    }
-    for (int s = 0; s < kStates; ++s) t.v[s] = p_target(s) * t.q[s][1] + (1 - p_target(s)) * t.q[s][0];
-  }
-  return t;
-}
+// Chain MDP of support/chain_mdp.hpp; behaviour b(1|s) = 0.5.
+using f1ope::test::chain::kGamma;
+using f1ope::test::chain::kStates;
+using f1ope::test::chain::p_target;
+using f1ope::test::chain::reward;
+using f1ope::test::chain::TrueQ;
+using f1ope::test::chain::value_iteration;
 
 struct Episodes {
   TrajectoryBatch batch;

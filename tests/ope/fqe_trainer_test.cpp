@@ -10,6 +10,7 @@
 
 #include "f1ope/core/error.hpp"
 #include "f1ope/core/rng.hpp"
+#include "support/chain_mdp.hpp"
 #include "support/test_util.hpp"
 
 namespace {
@@ -21,27 +22,12 @@ using Eigen::VectorXf;
 // Chain: states 0..3 (+ absorbing terminal 4), features one-hot(5); action a in {0, 1}, feature a.
 // a = 1 advances with reward 1 (reaching 4 terminates), a = 0 stays with reward 0.25 (s + 1).
 // Target policy pi(1 | s) = 0.3 + 0.1 s. gamma = 0.8.
-constexpr int kStates = 4;
-constexpr double kGamma = 0.8;
-double p_advance(int s) { return 0.3 + 0.1 * s; }
-double reward(int s, int a) { return a == 1 ? 1.0 : 0.25 * (s + 1); }
-
-struct TrueQ {
-  std::array<std::array<double, 2>, kStates> q{};
-  std::array<double, kStates + 1> v{};
-};
-
-TrueQ value_iteration() {
-  TrueQ t;
-  for (int it = 0; it < 5000; ++it) {
-    for (int s = 0; s < kStates; ++s) {
-      t.q[s][1] = 1.0 + kGamma * (s + 1 == kStates ? 0.0 : t.v[s + 1]);
-      t.q[s][0] = reward(s, 0) + kGamma * t.v[s];
-    }
-    for (int s = 0; s < kStates; ++s) t.v[s] = p_advance(s) * t.q[s][1] + (1 - p_advance(s)) * t.q[s][0];
-  }
-  return t;
-}
+using f1ope::test::chain::kGamma;
+using f1ope::test::chain::kStates;
+using f1ope::test::chain::p_target;
+using f1ope::test::chain::reward;
+using f1ope::test::chain::TrueQ;
+using f1ope::test::chain::value_iteration;
 
 int decode_state(const MatrixXf& feats, Eigen::Index i) {
   Eigen::Index s;
@@ -76,7 +62,7 @@ ActionSampler policy_sampler(const MatrixXf& states) {
     for (Eigen::Index i = 0; i < states.cols(); ++i) {
       f1ope::Rng rng(f1ope::derive_seed(seed, static_cast<std::uint64_t>(i)));
       const int s = decode_state(states, i);
-      out(0, i) = s < kStates && rng.uniform() < p_advance(s) ? 1.0f : 0.0f;
+      out(0, i) = s < kStates && rng.uniform() < p_target(s) ? 1.0f : 0.0f;
     }
   };
 }
