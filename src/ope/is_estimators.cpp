@@ -365,20 +365,26 @@ std::string to_string(Status s) {
   return "?";
 }
 
+// Sets r to the mean exp(log_scale) * scaled_sum / n of IS and PDIS, in log space; a scale of
+// -inf (every weight zero) is reported as kZeroWeight with value 0.
+static void set_log_mean(EstimateResult& r, double log_scale, double scaled_sum) {
+  if (log_scale == -kInf) {
+    r.status = Status::kZeroWeight;
+    set_value(r, 0.0);
+    return;
+  }
+  const double s = scaled_sum;
+  set_from_log(r, s == 0.0 ? -kInf : log_scale + std::log(std::abs(s)) - std::log(static_cast<double>(r.n)),
+               s > 0 ? 1.0 : (s < 0 ? -1.0 : 0.0));
+}
+
 EstimateResult ordinary_is(const TrajectoryBatch& b) {
   const Summary p = summarize_batch(b);
   EstimateResult r = base_result(b, p);
   if (r.n == 0) return r;
   // Eq. 2.11: (1/n) sum R p_{1:T}, evaluated as exp(M) * sum R exp(c_T - M) / n.
   const double m = max_of(p.c_end);
-  if (m == -kInf) {
-    r.status = Status::kZeroWeight;
-    set_value(r, 0.0);
-    return r;
-  }
-  const double s = (p.ret * shifted_exp(p.c_end, m)).sum();
-  set_from_log(r, s == 0.0 ? -kInf : m + std::log(std::abs(s)) - std::log(static_cast<double>(r.n)),
-               s > 0 ? 1.0 : (s < 0 ? -1.0 : 0.0));
+  set_log_mean(r, m, m == -kInf ? 0.0 : (p.ret * shifted_exp(p.c_end, m)).sum());
   return r;
 }
 
@@ -400,13 +406,7 @@ EstimateResult pdis(const TrajectoryBatch& b) {
   });
   EstimateResult r = base_result(b, p);
   if (r.n == 0) return r;
-  if (big_m == -kInf) {
-    r.status = Status::kZeroWeight;
-    set_value(r, 0.0);
-    return r;
-  }
-  set_from_log(r, acc == 0.0 ? -kInf : big_m + std::log(std::abs(acc)) - std::log(static_cast<double>(r.n)),
-               acc > 0 ? 1.0 : (acc < 0 ? -1.0 : 0.0));
+  set_log_mean(r, big_m, acc);
   return r;
 }
 
