@@ -14,6 +14,7 @@
 #include <omp.h>
 
 #include <chrono>
+#include <ctime>
 #include <map>
 #include <vector>
 
@@ -27,6 +28,12 @@ using f1ope::nn::MatrixXf;
 using f1ope::nn::MlpShape;
 using f1ope::ope::fqe::Variant;
 using Clock = std::chrono::steady_clock;
+
+double process_cpu_seconds() {
+  timespec t{};
+  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &t);
+  return static_cast<double>(t.tv_sec) + 1e-9 * static_cast<double>(t.tv_nsec);
+}
 
 constexpr int kStateDim = 10, kActionDim = 2, kBatch = 256, kChunkCols = 128, kN = 20000;
 
@@ -122,12 +129,16 @@ void BM_FqeTrainStep(benchmark::State& state) {
   f1ope::ope::fqe::FqeTrainer tr(d, sampler, o, 1);
   for (int i = 0; i < 20; ++i) tr.train_step();  // warm-up (allocations)
   double loss = 0.0;
+  const double cpu0 = process_cpu_seconds();
   const auto t0 = Clock::now();
   for (auto _ : state) loss = tr.train_step();
   const double secs = std::chrono::duration<double>(Clock::now() - t0).count();
+  // CPU time per step and thread (includes OpenMP spin-waiting at the barriers).
+  state.counters["cpu_ms/thread"] = 1e3 * (process_cpu_seconds() - cpu0) / static_cast<double>(state.iterations()) / nt;
   const double f = flops_per_step(shape_of(v), kBatch);
   const double gflops = f * 1e-9 * static_cast<double>(state.iterations()) / secs;
   const auto key = std::make_pair(static_cast<int>(v), nt);
+  // Achieved FLOP rate / plain Eigen GEMMs of the same shapes (above 1 when the own kernels win).
   if (g_gemm_gflops.count(key)) state.counters["frac_of_gemm"] = gflops / g_gemm_gflops[key];
   state.counters["steps/s"] = benchmark::Counter(1.0, benchmark::Counter::kIsIterationInvariantRate);
   state.counters["GFLOP/s"] = benchmark::Counter(f * 1e-9, benchmark::Counter::kIsIterationInvariantRate);

@@ -1,11 +1,23 @@
-# Quick profile of `f1ope_cli benchmark` (issue 8): the method x reward grid on the full
-# Table 3.4 dataset with reduced seeds (and, once MB/FQE/DR are registered, reduced training
-# steps) so the whole run fits in minutes on 2 cores. Any key can be overridden with
+# Quick profile of `f1ope_cli benchmark` (issue 8): all 26 thesis methods x 4 rewards on the full
+# Table 3.4 dataset, one seed, with reduced model trainings so that the README's main command
+# (`bash .ci/main`: dataset build + this profile with --jobs 2) finishes in a few minutes on 2
+# cores (measured figures: docs/benchmark.md). Models are trained inside the grid and cached under
+# <out>/models (shared by rewards / targets / methods). Any key can be overridden with
 # `--set key=value` (lists comma-separated, e.g. --set seeds=0,1,2).
-methods: [is, pdis, wis, phwis, hphwis, pdwis-c, pdwis-mean, pdwis-zero, tpdwis]
+#
+# Reductions against the paper profile (profiles/paper.yaml documents every params key):
+#   dynamics models: 1 000 steps (paper 10 000) of 2 x 128 MLPs (paper 4 x 256), batch 256,
+#     Adam lr 1e-3, wd 1e-4, one seed (paper 5);
+#   FQE: 2 000 steps (paper 200 000) of 2 x 64 MLPs (paper 4 x 256), batch 256, AdamW lr 1e-4,
+#     wd 1e-5, one seed (paper 3);
+#   rollouts, DR and IS settings as in the paper (IS without bootstrap CIs).
+methods: [simulation, nm-mse, nm-ll, dm-mse, dm-ll, am, adm, nm-mse5, am5, dm-ll5, adm5, fqe-l2, fqe-dd,
+          is, pdis, wis, phwis, hphwis, pdwis-c, pdwis-mean, pdwis-zero, tpdwis,
+          dr-is, dr-pdis, dr-wis, dr-tpdwis]
 rewards: [progress, checkpoint, lifetime, min_action]
 seeds: [0]
 target: all
+split_targets: false
 gamma: 0.99
 variant: equations
 radius: 1.0
@@ -17,3 +29,19 @@ world: worlds/real.yaml
 map: maps/lab_circuit/lab_circuit.yaml
 dataset_seed: 0
 dataset_scale: 1.0
+params:
+  mb_steps: 1000
+  mb_batch: 256
+  mb_lr: 1.0e-3
+  mb_weight_decay: 1.0e-4
+  mb_hidden: [128, 128]
+  rollout_horizon: 250
+  rollout_batch: 256
+  fqe_steps: 2000
+  fqe_batch: 256
+  fqe_lr: 1.0e-4
+  fqe_weight_decay: 1.0e-5
+  fqe_hidden: [64, 64]
+  fqe_n_actions: 20
+  dr_n_next_actions: 5
+  dr_n_initial_actions: 20

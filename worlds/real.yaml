@@ -37,6 +37,10 @@ sensors:            # (b, d) best-effort sensors; observations hold the latest s
   odom_speed_scale_std: 0.02  # wheel-radius error per episode (relative)
   odom_slip_gain: 0.02      # [s] wheel over-read per m/s^2 (slip)
   omega_source: odom        # odom (v tan(servo)/wheelbase, odometry-like, DECISIONS.md) | imu
+  filter_yaw_source: odom   # heading of the particle filter's odometry: odom (servo) | imu (gyro);
+                            # in slides the servo rate follows the direction of travel (docs/worlds.md)
+  filter_odom_extrapolation: true  # predict the filter to the scan stamp (latest odometry
+                            # extrapolated, a tf lookup), not to the up to 20 ms older odom sample
 actuators:          # (e) first-order lags in front of the gym controller
   steer_tau_s: 0.05
   speed_tau_s: 0.12
@@ -62,6 +66,10 @@ localization:       # (c) pose estimate
     # alpha2: 0.05
     # alpha3: 0.05
     # alpha4: 0.01
+    # alpha_lateral: 0.1  # sideways noise sqrt(0.1) |trans|: wheel odometry misses slides
+    # dispersion_x_m: 0.01
+    # dispersion_y_m: 0.005
+    # dispersion_theta_rad: 0.01
     # init_std_xy_m: 0.15
     # init_std_theta_rad: 0.1
 car_instance: 0     # 0 = nominal car; k >= 1: parameters drawn around it from seed k

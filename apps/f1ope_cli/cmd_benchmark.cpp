@@ -4,8 +4,10 @@
 // <out>/jobs/<key>.json -> metrics over seeds -> report dir (results.json, results.csv,
 // report.md). Rerunning skips finished jobs; `--only` runs a subset; the report is written
 // whenever every job of the grid has a result in the cache (so a grid split over machines is
-// reported after their jobs/ directories are merged). Methods: the library registry (IS family)
-// plus every `estimate` registry method (bridged, see run_estimate_method).
+// reported after their jobs/ directories are merged). Methods: the library registry (all thesis
+// methods; MB / FQE / DR train their models inside the grid under <out>/models, see
+// eval/methods.hpp) plus any `estimate` registry method the library lacks (bridged, see
+// run_estimate_method: `mb` / `fqe` with a pre-trained params.model=FILE).
 #include <unistd.h>
 
 #include <algorithm>
@@ -22,6 +24,8 @@
 #include "command_registry.hpp"
 #include "estimate_registry.hpp"
 #include "f1ope/core/error.hpp"
+#include "f1ope/data/hdf5_io.hpp"
+#include "f1ope/data/protocol.hpp"
 #include "f1ope/eval/benchmark.hpp"
 #include "f1ope/eval/job_cache.hpp"
 #include "f1ope/eval/report.hpp"
@@ -80,9 +84,10 @@ void build_dataset(const eval::BenchmarkConfig& cfg, const fs::path& dir, int jo
 }
 
 // Bridge: a method of the `estimate` registry (estimate_registry.hpp) that the library registry
-// lacks (mb, simulation, fqe, dr-*) runs as a benchmark method with the job's settings: seed =
-// job seed, method settings from params.* (params.model -> --model, params.world -> --world,
-// the rest -> --param). So any F1OPE_REGISTER_ESTIMATE_METHOD is a benchmark method too.
+// lacks (today only the generic `mb` and `fqe` with a pre-trained model file; every thesis method
+// is a library method) runs as a benchmark method with the job's settings: seed = job seed,
+// method settings from params.* (params.model -> --model, params.world -> --world, the rest ->
+// --param). So any F1OPE_REGISTER_ESTIMATE_METHOD is a benchmark method too.
 eval::EstimatesFile run_estimate_method(const cli::EstimateMethodFn& fn, const std::string& name,
                                         const eval::BenchmarkInputs& in, const eval::BenchmarkConfig& cfg,
                                         const eval::Job& job) {
@@ -101,6 +106,9 @@ eval::EstimatesFile run_estimate_method(const cli::EstimateMethodFn& fn, const s
   a.t_start = cfg.t_start;
   a.map = in.map_path;
   for (const auto& [k, v] : cfg.params) {
+    bool family_key = false;  // settings of the library methods (mb_*, fqe_*, ...) are not for the bridge
+    for (const char* p : {"mb_", "rollout_", "sim_", "fqe_", "dr_", "is_"}) family_key = family_key || k.rfind(p, 0) == 0;
+    if (family_key) continue;
     if (k == "model")
       a.model = v;
     else if (k == "world")
@@ -132,12 +140,28 @@ void register_estimate_bridges() {
   }
 }
 
+// Evaluation agents for split_targets: the dataset's when it exists, else the protocol's plan
+// (so --list-jobs works before the dataset is built).
+std::vector<std::string> eval_targets(const eval::BenchmarkConfig& cfg, const fs::path& data_dir) {
+  if (!cfg.split_targets || cfg.target != "all") return {};
+  if (fs::is_regular_file(data_dir / "eval.h5"))
+    return data::read_dataset(data_dir / "eval.h5").agent_names(data::AgentRole::kEval);
+  data::ProtocolOptions po;
+  po.seed = cfg.dataset_seed;
+  po.scale = cfg.dataset_scale;
+  std::vector<std::string> names;
+  for (const auto& ag : data::make_collection_plan(po).eval.agents) names.push_back(ag.name);
+  return names;
+}
+
 void run_benchmark(const BenchmarkArgs& a) {
   register_estimate_bridges();
   const fs::path profile = resolve_profile(a.profile);
   eval::BenchmarkConfig cfg = eval::load_profile(profile);
   for (const auto& kv : a.sets) eval::apply_override(cfg, kv);
-  const std::vector<eval::Job> grid = eval::make_grid(cfg);
+  const fs::path out = a.out;
+  const fs::path data_dir = a.data_dir.empty() ? out / "data" : fs::path(a.data_dir);
+  const std::vector<eval::Job> grid = eval::make_grid(cfg, eval_targets(cfg, data_dir));
   const std::vector<eval::Job> jobs = a.only.empty() ? grid : eval::filter_jobs(grid, a.only);
   if (a.list_jobs) {
     for (const auto& j : jobs) std::cout << j.id() << "\n";
@@ -146,15 +170,14 @@ void run_benchmark(const BenchmarkArgs& a) {
   }
   if (jobs.empty()) F1OPE_THROW(ConfigError, "cli.E703", "--only '", a.only, "': matches none of the ", grid.size(), " jobs");
 
-  const fs::path out = a.out;
-  const fs::path data_dir = a.data_dir.empty() ? out / "data" : fs::path(a.data_dir);
   if (!has_data(data_dir)) {
     if (!a.data_dir.empty())
       F1OPE_THROW(IoError, "cli.E704", "--data-dir ", data_dir.string(),
                   ": needs train.h5, eval.h5 and ground_truth.json");
     build_dataset(cfg, data_dir, a.jobs, a.quiet);
   }
-  const eval::BenchmarkInputs inputs = eval::load_inputs(data_dir, cfg.map);
+  eval::BenchmarkInputs inputs = eval::load_inputs(data_dir, cfg.map);
+  inputs.artifacts = std::make_shared<eval::ArtifactStore>(out / "models");
   const eval::JobCache cache(out);
   auto keys_of = [&](const std::vector<eval::Job>& js) {
     std::vector<std::string> k;
@@ -171,6 +194,12 @@ void run_benchmark(const BenchmarkArgs& a) {
   const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   std::cout << "benchmark: " << st.executed << " executed, " << st.cached << " cached (of " << st.total << ") in "
             << std::setprecision(3) << secs << " s\n";
+  const auto counts = inputs.artifacts->counts();
+  if (!counts.empty()) {
+    std::cout << "benchmark: artifacts (" << inputs.artifacts->dir().string() << "):";
+    for (const auto& [k, v] : counts) std::cout << " " << k << "=" << v;
+    std::cout << "\n";
+  }
 
   // Report once the whole grid is in the cache.
   const std::vector<std::string> grid_keys = keys_of(grid);
@@ -189,13 +218,14 @@ void run_benchmark(const BenchmarkArgs& a) {
     return;
   }
   const std::vector<eval::CellResult> cells = eval::aggregate(grid, results, inputs.ground_truth_path);
-  eval::write_report(out, cells, cfg, inputs);
+  const eval::ReportFiles report = eval::write_report(out, cells, cfg, inputs);
   std::vector<std::string> rewards;
   for (const auto& c : cells)
     if (std::find(rewards.begin(), rewards.end(), c.reward) == rewards.end()) rewards.push_back(c.reward);
   for (const auto& r : rewards) std::cout << "\nreward " << r << "\n" << eval::reward_table_markdown(cells, r);
   std::cout << "\nwrote " << (out / "results.json").string() << ", " << (out / "results.csv").string() << ", "
-            << (out / "report.md").string() << "\n";
+            << (out / "report.md").string() << " and " << report.pngs.size() << " plots\n";
+  for (const auto& n : report.notes) std::cout << "benchmark: note: " << n << "\n";
 }
 
 F1OPE_REGISTER_COMMANDS(70, [](CLI::App& root) {

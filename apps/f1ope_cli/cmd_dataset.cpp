@@ -24,6 +24,7 @@
 #include "f1ope/data/ground_truth.hpp"
 #include "f1ope/data/hdf5_io.hpp"
 #include "f1ope/data/protocol.hpp"
+#include "f1ope/data/render.hpp"
 #include "f1ope/data/rewards.hpp"
 #include "f1ope/map/render.hpp"
 #include "f1ope/map/track_map.hpp"
@@ -199,68 +200,20 @@ void export_csv(const std::string& file, const std::string& out) {
   std::cout << "wrote " << out << ": " << ds.num_rows() << " rows\n";
 }
 
-/// A well-spread colour for agent i (golden-ratio hue steps, HSV -> BGR).
-map::Bgr agent_color(size_t i) {
-  const double h = std::fmod(0.11 + 0.61803398875 * static_cast<double>(i), 1.0) * 6.0;
-  const double s = 0.85, v = 0.85;
-  const int sector = static_cast<int>(h);
-  const double f = h - sector, p = v * (1 - s), q = v * (1 - s * f), t = v * (1 - s * (1 - f));
-  double r = v, g = t, b = p;
-  switch (sector) {
-    case 0: r = v, g = t, b = p; break;
-    case 1: r = q, g = v, b = p; break;
-    case 2: r = p, g = v, b = t; break;
-    case 3: r = p, g = q, b = v; break;
-    case 4: r = t, g = p, b = v; break;
-    default: r = v, g = p, b = q; break;
-  }
-  auto c = [](double x) { return static_cast<std::uint8_t>(std::lround(255.0 * x)); };
-  return {c(b), c(g), c(r)};
-}
-
+/// Fig. 3.8: every trajectory of the files on the map (drawing in data/render.hpp).
 void render(const std::vector<std::string>& files, const std::string& map_yaml, const std::string& out, int scale,
             const std::string& only_agent, bool true_pose) {
   const map::TrackMap tm = map::load_track_map(map_yaml);
-  std::vector<map::Polyline> lines;
-  std::vector<map::Marker> marks;
-  size_t color_index = 0;
-  long long drawn = 0, terms = 0;
-  for (const auto& f : files) {
-    const data::Dataset ds = data::read_dataset(f);
-    if (!only_agent.empty() && ds.agent_index(only_agent) < 0) continue;
-    std::vector<map::Bgr> colors;
-    for (size_t a = 0; a < ds.agents.size(); ++a) colors.push_back(agent_color(color_index++));
-    for (Eigen::Index i = 0; i < ds.num_trajectories(); ++i) {
-      const auto v = ds.trajectory(i);
-      const auto& ag = ds.agents[static_cast<size_t>(v.info.agent_id)];
-      if (!only_agent.empty() && ag.name != only_agent) continue;
-      map::Polyline pl;
-      pl.x = true_pose ? Eigen::VectorXd(v.true_pose().col(0)) : Eigen::VectorXd(v.x());
-      pl.y = true_pose ? Eigen::VectorXd(v.true_pose().col(1)) : Eigen::VectorXd(v.y());
-      pl.color = colors[static_cast<size_t>(v.info.agent_id)];
-      ++drawn;
-      if (v.terminal()) {  // Fig. 3.8: terminations marked
-        map::Marker m;
-        m.x = pl.x(v.length() - 1);
-        m.y = pl.y(v.length() - 1);
-        m.color = {0, 0, 0};
-        m.radius = 2;
-        marks.push_back(m);
-        ++terms;
-      }
-      lines.push_back(std::move(pl));
-    }
-  }
-  if (!only_agent.empty() && drawn == 0)
-    F1OPE_THROW(ConfigError, "data.E512", "--agent: '", only_agent, "' has no trajectories in the given files");
-  map::RenderOptions opt;
+  std::vector<data::Dataset> sets;
+  for (const auto& f : files) sets.push_back(data::read_dataset(f));
+  std::vector<const data::Dataset*> ptrs;
+  for (const auto& d : sets) ptrs.push_back(&d);
+  data::TrajectoryRenderOptions opt;
   opt.scale = scale;
-  opt.draw_racelines = false;
-  opt.draw_legend = false;
-  opt.title = std::to_string(drawn) + " trajectories, " + std::to_string(terms) + " terminations (dots), " +
-              (true_pose ? "true poses" : "observed poses");
-  map::render_track_png(out, tm, opt, lines, marks);
-  std::cout << "wrote " << out << ": " << drawn << " trajectories, " << terms << " terminations\n";
+  opt.only_agent = only_agent;
+  opt.true_pose = true_pose;
+  const data::TrajectoryRender r = data::render_trajectories_png(out, ptrs, tm, opt);
+  std::cout << "wrote " << out << ": " << r.trajectories << " trajectories, " << r.terminations << " terminations\n";
 }
 
 /// Content hash of a map: its YAML, the image it names and the centerline CSV (if any).

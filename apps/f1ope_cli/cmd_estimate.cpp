@@ -4,7 +4,8 @@
 // estimate_registry.hpp (name -> function of an EstimateContext returning an AgentOutput). This
 // file registers the IS family (is, pdis, wis, phwis, hphwis, pdwis-c, pdwis-mean, pdwis-zero,
 // tpdwis); model-based, FQE and DR methods register theirs with F1OPE_REGISTER_ESTIMATE_METHOD in
-// their own cmd_estimate_<family>.cpp and reuse the start groups built once per target.
+// their own cmd_estimate_<family>.cpp and reuse the start groups built once per target (methods
+// marked F1OPE_ESTIMATE_METHOD_WITHOUT_IS_INPUTS — mb, simulation, fqe — get none).
 //
 // Per target agent (§4.3.6): target log-probs = the target's exact truncated-normal log density of
 // every logged training (observation, delta action); start groups = training trajectories starting
@@ -161,6 +162,7 @@ void run_estimate(const EstimateArgs& a) {
     if (targets.empty())
       F1OPE_THROW(ConfigError, "cli.E504", "--all-eval: ", a.eval, " has no agent with role 'eval'");
   }
+  const bool uses_is_inputs = cli::estimate_methods_without_is_inputs().count(a.method) == 0;
   // Training starts, once.
   std::vector<Eigen::Index> all_train(static_cast<std::size_t>(train.num_trajectories()));
   for (std::size_t i = 0; i < all_train.size(); ++i) all_train[i] = static_cast<Eigen::Index>(i);
@@ -209,17 +211,19 @@ void run_estimate(const EstimateArgs& a) {
     const agents::AgentSpec spec = agents::resolve_agent_spec(name);
     const std::unique_ptr<agents::StochasticAgent> agent = agents::make_agent(spec, resolver);
     EstimateContext ctx{a, train, eval, name, *agent, reward, {}, trajectory_starts(eval, eval_traj), {}};
-    try {
-      ctx.groups = ope::group_by_start(train_starts, ctx.eval_starts, gopt);
-    } catch (const EstimationError& e) {
-      F1OPE_THROW(EstimationError, "cli.E508", "target '", name, "': ", e.what());
+    if (uses_is_inputs) {  // start groups and target log-probs: IS and DR only (estimate_registry.hpp)
+      try {
+        ctx.groups = ope::group_by_start(train_starts, ctx.eval_starts, gopt);
+      } catch (const EstimationError& e) {
+        F1OPE_THROW(EstimationError, "cli.E508", "target '", name, "': ", e.what());
+      }
+      agents::LogProbsX lp;
+      agent->log_prob(train.obs, train.actions, &lp);
+      ctx.target_log_prob = lp;
+      if (ctx.target_log_prob.hasNaN())
+        F1OPE_THROW(EstimationError, "cli.E509", "target '", name, "': NaN target log-prob on the training data of ",
+                    a.data);
     }
-    agents::LogProbsX lp;
-    agent->log_prob(train.obs, train.actions, &lp);
-    ctx.target_log_prob = lp;
-    if (ctx.target_log_prob.hasNaN())
-      F1OPE_THROW(EstimationError, "cli.E509", "target '", name, "': NaN target log-prob on the training data of ",
-                  a.data);
     AgentOutput o = mit->second(ctx);
     diag_csv += o.diagnostics_csv;
     weights_csv += o.weights_csv;
@@ -282,7 +286,7 @@ F1OPE_REGISTER_COMMANDS(50, [](CLI::App& root) {
   c->add_option("--group-fallback", args->group_fallback, "error|nearest (nearest: the --min-group nearest starts)")
       ->capture_default_str();
   c->add_option("--bootstrap", args->bootstrap, "bootstrap resamples for the CI (0 = none)")->capture_default_str();
-  c->add_option("--seed", args->seed, "bootstrap seed (mb/simulation: also the rollout seed)")->capture_default_str();
+  c->add_option("--seed", args->seed, "bootstrap seed (mb/simulation: also the rollout seed; fqe/dr-*: also the action-sampling seed)")->capture_default_str();
   c->add_option("--level", args->level, "CI level")->capture_default_str();
   c->add_option("--map", args->map, "map YAML (racelines of Pure Pursuit targets; default: the dataset's map path)");
   c->add_option("--model", args->model, "trained model file (model-based, FQE and DR methods)");

@@ -1,6 +1,8 @@
 // `f1ope_cli estimate --method fqe | dr-is | dr-pdis | dr-wis | dr-tpdwis --model FILE`: FQE
 // (Eq. 2.6, §4.2) and doubly robust (Eq. 4.25-4.26, §4.4) estimates with a model trained by
-// `f1ope_cli train-fqe`. The model's stored target agent and reward must equal --target / --reward.
+// `f1ope_cli train-fqe`. The model file's target agent, reward and gamma must equal --target /
+// --reward / --gamma (ope::fqe::check_f1tenth_fqe_matches; files of an older train-fqe without
+// these fields are rejected: retrain).
 //
 //  - fqe: V = (1/M) sum_e (1/K) sum_k Q(s0_e, a_k), a_k ~ pi(s0_e), over the target's M evaluation
 //    starts (first rows of its eval trajectories), features normalised with the model's stored
@@ -11,7 +13,10 @@
 //    next actions use the recorded next scans (THESIS_CODE_NOTES §10), initial actions the first
 //    row of each training trajectory. --param n_next_actions=N (5), n_initial_actions=K (20),
 //    mask_next_value=true|false (false: thesis code, DECISIONS.md / dr.hpp).
-// Sampling seeds come from --seed. Bootstrap CIs are not provided for these methods.
+// Sampling seeds come from --seed. --bootstrap B gives percentile CIs (and std = the std of the
+// resampled estimates): fqe resamples the evaluation starts (ope::fqe::bootstrap_fqe), dr-*
+// the training trajectories within each start group (ope::dr::bootstrap_dr), both seeded from
+// --seed (ope/fqe/bootstrap.hpp). These methods do not use the start groups of IS except dr-*.
 #include <Eigen/Core>
 
 #include <cmath>
@@ -30,6 +35,7 @@
 #include "f1ope/map/map_io.hpp"
 #include "f1ope/nn/serialize.hpp"
 #include "f1ope/ope/dr/dr.hpp"
+#include "f1ope/ope/fqe/bootstrap.hpp"
 #include "f1ope/ope/fqe/f1tenth.hpp"
 #include "f1ope/ope/fqe/fqe.hpp"
 #include "f1ope/ope/is/estimators.hpp"
@@ -104,45 +110,33 @@ FqeParams parse_params(const EstimateContext& ctx, bool dr) {
   return p;
 }
 
-struct LoadedModel {
-  ope::fqe::FqeModel model;
-  nn::ModelBundle bundle;
-  nn::Normalizer norm;
-};
+using LoadedModel = ope::fqe::F1tenthFqeFile;
 
-/// Loads --model and checks that it was trained for this target agent and reward.
+/// Loads --model and checks that it was trained for this target agent, reward and gamma
+/// (ope.E122 on an old / foreign file, ope.E123 naming the mismatched field).
 LoadedModel load_model(const EstimateContext& ctx) {
   const std::string& path = ctx.args.model;
   if (path.empty())
     F1OPE_THROW(ConfigError, "cli.E540", "--method ", ctx.args.method,
                 " needs --model FILE (a model written by `f1ope_cli train-fqe`)");
-  LoadedModel m;
-  m.model = ope::fqe::FqeModel::load(path, &m.bundle);
-  const std::string& target = m.bundle.attribute("target", path);
-  if (target != ctx.agent.name())
-    F1OPE_THROW(ConfigError, "cli.E541", "--model ", path, ": trained for target '", target, "', not for --target '",
-                ctx.agent.name(), "'");
-  const std::string& reward = m.bundle.attribute("reward", path);
-  if (reward != data::reward_name(ctx.reward))
-    F1OPE_THROW(ConfigError, "cli.E542", "--model ", path, ": trained for reward '", reward, "', not for --reward '",
-                data::reward_name(ctx.reward), "'");
-  m.norm = m.bundle.normalizer("state", path);
-  if (m.model.state_dim() != ope::fqe::kF1tenthStateDim || m.norm.dim() != ope::fqe::kF1tenthStateDim ||
-      m.model.action_dim() != 2)
-    F1OPE_THROW(ConfigError, "cli.E543", "--model ", path, ": state/action dimension ", m.model.state_dim(), "/",
-                m.model.action_dim(), " (normaliser ", m.norm.dim(), "), expected ", ope::fqe::kF1tenthStateDim,
-                "/2 (F1TENTH FQE model)");
+  LoadedModel m = ope::fqe::load_f1tenth_fqe(path);
+  ope::fqe::check_f1tenth_fqe_matches(m.info, "--model " + path, ctx.agent.name(), ctx.reward, ctx.args.gamma);
   return m;
 }
 
-void reject_bootstrap(const EstimateContext& ctx) {
-  if (ctx.args.bootstrap > 0)
-    F1OPE_THROW(ConfigError, "cli.E547", "--bootstrap: not supported by --method ", ctx.args.method,
-                " (FQE / DR give point estimates only)");
+/// --bootstrap B -> options (seed = --seed; the resamples use their own stream, bootstrap.hpp).
+std::optional<ope::BootstrapOptions> bootstrap_options(const EstimateContext& ctx) {
+  if (ctx.args.bootstrap <= 0) return std::nullopt;
+  return ope::BootstrapOptions{ctx.args.bootstrap, ctx.args.seed, ctx.args.level};
+}
+
+void set_ci(const ope::BootstrapResult& b, eval::AgentEstimateEntry* e) {
+  e->std = b.std;
+  e->ci_low = b.ci_low;
+  e->ci_high = b.ci_high;
 }
 
 AgentOutput run_fqe(EstimateContext& ctx) {
-  reject_bootstrap(ctx);
   const FqeParams p = parse_params(ctx, false);
   const LoadedModel m = load_model(ctx);
   // Map for the lidar ray cast at s0: --map, else the model's training map, else the eval dataset's.
@@ -168,11 +162,12 @@ AgentOutput run_fqe(EstimateContext& ctx) {
   out.entry.mean = est.value;
   out.entry.n_starts = static_cast<int>(rows.size());
   out.entry.status = std::isfinite(est.value) ? "ok" : "non-finite";
+  if (const auto boot = bootstrap_options(ctx); boot && std::isfinite(est.value))
+    set_ci(ope::fqe::bootstrap_fqe(est, *boot), &out.entry);  // resamples the evaluation starts
   return out;
 }
 
 AgentOutput run_dr(const std::string& method, EstimateContext& ctx) {
-  reject_bootstrap(ctx);
   const FqeParams p = parse_params(ctx, true);
   const LoadedModel m = load_model(ctx);
   const data::Dataset& train = ctx.train;
@@ -225,10 +220,13 @@ AgentOutput run_dr(const std::string& method, EstimateContext& ctx) {
     out.entry.status = "undefined";  // every start group's IS part was undefined (empty / zero weight)
   else
     out.entry.status = std::isfinite(est.value) ? "ok" : "non-finite";
+  if (const auto boot = bootstrap_options(ctx); boot && est.average.n_used > 0)
+    set_ci(ope::dr::bootstrap_dr(est, ctx.groups, opt, *boot), &out.entry);  // trajectories within groups
   return out;
 }
 
 F1OPE_REGISTER_ESTIMATE_METHOD("fqe", run_fqe);
+F1OPE_ESTIMATE_METHOD_WITHOUT_IS_INPUTS("fqe");  // Eq. 2.6 needs only the eval starts
 F1OPE_REGISTER_ESTIMATE_METHOD("dr-is", [](EstimateContext& ctx) { return run_dr("dr-is", ctx); });
 F1OPE_REGISTER_ESTIMATE_METHOD("dr-pdis", [](EstimateContext& ctx) { return run_dr("dr-pdis", ctx); });
 F1OPE_REGISTER_ESTIMATE_METHOD("dr-wis", [](EstimateContext& ctx) { return run_dr("dr-wis", ctx); });

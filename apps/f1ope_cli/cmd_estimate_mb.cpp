@@ -18,16 +18,19 @@
 #include <cstdint>
 #include <map>
 #include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
 #include "estimate_registry.hpp"
 #include "f1ope/core/error.hpp"
 #include "f1ope/core/rng.hpp"
+#include "f1ope/eval/methods.hpp"
 #include "f1ope/map/track_map.hpp"
 #include "f1ope/ope/mb/dynamics_model.hpp"
 #include "f1ope/ope/mb/rollout.hpp"
 #include "f1ope/ope/mb/simulation_baseline.hpp"
+#include "f1ope/ope/start_groups.hpp"
 #include "f1ope/sim/world_config.hpp"
 
 namespace {
@@ -123,43 +126,13 @@ ope::mb::RolloutOptions rollout_options(const EstimateContext& ctx) {
   return o;
 }
 
-/// Entry from the rollout returns of one target; percentile bootstrap CI of the mean over
-/// rollouts when --bootstrap > 0 (resample b from Rng(derive_seed(derive_seed(seed, j, 1), b)); the
-/// rollouts use derive_seed(seed, j, 0), so the streams never coincide).
+/// Entry from the rollout returns of one target (eval::rollout_entry, shared with the benchmark):
+/// mean, std over rollouts, and with --bootstrap B the percentile CI of the mean.
 AgentOutput to_output(const EstimateContext& ctx, const ope::mb::AgentRolloutEstimate& est) {
   AgentOutput out;
-  eval::AgentEstimateEntry& e = out.entry;
-  e.agent = ctx.target;
-  e.mean = est.result.mean(ctx.reward);
-  e.std = est.result.stddev(ctx.reward);
-  e.n_starts = static_cast<int>(est.starts.size());
-  e.status = std::isfinite(e.mean) ? "ok" : "non-finite";
-  const int B = ctx.args.bootstrap;
-  const Eigen::Index n = est.result.returns.rows();
-  if (B > 0 && n > 0) {
-    Eigen::Index col = 0;
-    for (Eigen::Index c = 0; c < static_cast<Eigen::Index>(data::kAllRewards.size()); ++c)
-      if (data::kAllRewards[static_cast<std::size_t>(c)] == ctx.reward) col = c;
-    const Eigen::VectorXd g = est.result.returns.col(col);
-    const int j = std::max(0, ctx.eval.agent_index(ctx.target));
-    std::vector<double> means(static_cast<std::size_t>(B));
-    for (int b = 0; b < B; ++b) {
-      Rng rng(derive_seed(derive_seed(ctx.args.seed, static_cast<std::uint64_t>(j), 1), static_cast<std::uint64_t>(b)));
-      double s = 0.0;
-      for (Eigen::Index i = 0; i < n; ++i) s += g(static_cast<Eigen::Index>(rng.uniform() * static_cast<double>(n)) % n);
-      means[static_cast<std::size_t>(b)] = s / static_cast<double>(n);
-    }
-    std::sort(means.begin(), means.end());
-    // Percentile CI (linear interpolation between order statistics).
-    const auto q = [&](double p) {
-      const double h = p * static_cast<double>(B - 1);
-      const auto lo = static_cast<std::size_t>(std::floor(h));
-      const std::size_t hi = std::min(lo + 1, means.size() - 1);
-      return means[lo] + (h - static_cast<double>(lo)) * (means[hi] - means[lo]);
-    };
-    e.ci_low = q((1.0 - ctx.args.level) / 2.0);
-    e.ci_high = q(1.0 - (1.0 - ctx.args.level) / 2.0);
-  }
+  out.entry = eval::rollout_entry(ctx.target, est.result.returns, ctx.reward, ctx.args.bootstrap, ctx.args.level,
+                                  ctx.args.seed, ctx.eval.agent_index(ctx.target));
+  out.entry.n_starts = static_cast<int>(est.starts.size());
   return out;
 }
 
@@ -184,5 +157,7 @@ AgentOutput run_simulation(EstimateContext& ctx) {
 
 F1OPE_REGISTER_ESTIMATE_METHOD("mb", run_mb);
 F1OPE_REGISTER_ESTIMATE_METHOD("simulation", run_simulation);
+F1OPE_ESTIMATE_METHOD_WITHOUT_IS_INPUTS("mb");  // rollouts from the eval starts only
+F1OPE_ESTIMATE_METHOD_WITHOUT_IS_INPUTS("simulation");
 
 }  // namespace

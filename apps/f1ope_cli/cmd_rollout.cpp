@@ -30,7 +30,38 @@ struct RolloutArgs {
   int start = 0;
   unsigned long long seed = 0;
   int car_instance = -1;
+  int episodes = 0;     // --episodes N: N episodes (start i % 10, seed derive_seed(seed, i))
+  bool summary = false;
+  int jobs = 0;
+  std::string reference;
 };
+
+// `rollout --episodes N --summary`: driving and localisation figures of N episodes.
+void run_summary(const RolloutArgs& a, const f1ope::sim::WorldConfig& cfg,
+                 const std::shared_ptr<const f1ope::map::TrackMap>& tm, const f1ope::agents::AgentSpec& spec,
+                 const f1ope::agents::StochasticAgent& agent) {
+  using namespace f1ope;
+  const int n = a.episodes > 0 ? a.episodes : 1;
+  std::string ref = a.reference;
+  if (ref.empty()) ref = spec.family == agents::AgentFamily::kPurePursuit ? spec.pp.raceline : "centerline";
+  const map::Raceline& line = tm->raceline(ref);
+  const map::Track reference = map::Track::from_points(line.x, line.y);
+  const auto logs = data::run_episodes(cfg, tm, agent, data::round_robin_requests(n, a.seed), {}, a.jobs);
+  const data::RolloutSummary s = data::summarize_episodes(logs, reference, cfg.agent_period_s());
+  std::printf("summary: world %s (%s), map %s, agent %s, %d episodes (start i %% 10, seed derive_seed(%llu, i))\n",
+              a.world.c_str(), sim::to_string(cfg.type), a.map.c_str(), agent.name().c_str(), s.episodes, a.seed);
+  std::printf("  terminated              %d (cone %d, collision %d, intervention %d)\n", s.terminated, s.cone,
+              s.collision, s.intervention);
+  std::printf("  mean length             %.1f steps\n", s.mean_length);
+  std::printf("  steer sign changes      %.2f /s\n", s.steer_sign_changes_per_s);
+  std::printf("  steer reversals         %.2f /s (>= 0.05 rad)\n", s.steer_reversals_per_s);
+  std::printf("  steer rate RMS          %.2f rad/s\n", s.steer_rate_rms);
+  std::printf("  lateral error RMS       %.3f m (true pose vs %s)\n", s.lateral_error_rms_m, ref.c_str());
+  std::printf("  speed command / true    %.2f / %.2f m/s\n", s.mean_speed, s.mean_true_speed);
+  std::printf("  progress                %.1f m\n", s.progress_m);
+  std::printf("  pose error RMS / max    %.3f / %.3f m, steps > 0.3 m: %.1f %%\n", s.pose_error_rms_m,
+              s.pose_error_max_m, 100.0 * s.pose_error_frac_over);
+}
 
 void run_rollout(const RolloutArgs& a) {
   using namespace f1ope;
@@ -41,8 +72,8 @@ void run_rollout(const RolloutArgs& a) {
     cli::run_model_rollout({a.model, a.eval, a.map, a.agent, a.out, a.png, a.seed, 250});
     return;
   }
-  if (a.world.empty() || a.map.empty() || a.out.empty())
-    F1OPE_THROW(ConfigError, "cli.E202", "rollout: --world, --map and --out are required (unless --model)");
+  if (a.world.empty() || a.map.empty() || (a.out.empty() && !a.summary))
+    F1OPE_THROW(ConfigError, "cli.E202", "rollout: --world, --map and --out (or --summary) are required (unless --model)");
   sim::WorldConfig cfg = sim::load_world_config(a.world);
   if (a.car_instance >= 0) {
     if (cfg.type != sim::WorldType::kReal)
@@ -53,6 +84,11 @@ void run_rollout(const RolloutArgs& a) {
   auto tm = std::make_shared<const map::TrackMap>(map::load_track_map(a.map));
   const agents::AgentSpec spec = agents::resolve_agent_spec(a.agent);
   auto agent = agents::make_agent(spec, [&](const std::string& n) -> const map::Raceline& { return tm->raceline(n); });
+  if (a.summary) {
+    run_summary(a, cfg, tm, spec, *agent);
+    return;
+  }
+  if (a.episodes > 0) F1OPE_THROW(ConfigError, "cli.E203", "rollout --episodes: needs --summary");
   auto world = sim::make_world(cfg, tm);
   const data::EpisodeLog log = data::run_episode(*world, *agent, a.start, a.seed);
   data::write_episode_csv(log, a.out);
@@ -104,5 +140,10 @@ F1OPE_REGISTER_COMMANDS(20, [](CLI::App& root) {
   c->add_option("--eval", args->eval, "with --model: dataset whose --agent trajectories give the starts");
   c->add_option("--png", args->png, "also draw the path on the map to this PNG");
   c->add_option("--car-instance", args->car_instance, "real world only: car instance k (overrides the YAML)");
+  c->add_option("--episodes", args->episodes, "with --summary: number of episodes (start i % 10, seed derive_seed(seed, i))");
+  c->add_flag("--summary", args->summary, "print driving/localisation figures of --episodes episodes (no CSV)");
+  c->add_option("--jobs", args->jobs, "with --summary: OpenMP threads (0 = default); never changes the figures");
+  c->add_option("--reference", args->reference, "with --summary: line for the lateral error (default: the PP "
+                                                 "agent's raceline, else centerline)");
   c->callback([args] { run_rollout(*args); });
 });

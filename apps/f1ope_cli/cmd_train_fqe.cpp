@@ -26,6 +26,7 @@ namespace {
 struct TrainFqeArgs {
   std::string variant = "dd", target, reward, data, map, out;
   std::uint64_t seed = 1;
+  double gamma = data::kDefaultGamma;
   long long steps = 200000;
   long long checkpoint_every = 10000;
   int threads = 0;
@@ -36,6 +37,7 @@ void run_train_fqe(const TrainFqeArgs& a) {
   ope::fqe::FqeOptions opt;
   opt.variant = ope::fqe::parse_variant(a.variant);
   opt.num_steps = a.steps;
+  opt.gamma = a.gamma;
   opt.checkpoint_every = a.checkpoint_every;
   opt.num_threads = a.threads;
   std::string err;
@@ -57,8 +59,8 @@ void run_train_fqe(const TrainFqeArgs& a) {
   const ope::fqe::ActionSampler sampler =
       ope::fqe::make_agent_sampler(*agent, ope::fqe::next_observations(ds), &lidar);  // §8: ray cast at s'
   const std::string ckpt = a.out + ".ckpt";
-  std::printf("train-fqe: %s, target %s, reward %s, seed %llu, %lld steps, %lld transitions\n",
-              ope::fqe::to_string(opt.variant).c_str(), agent->name().c_str(), data::reward_name(reward),
+  std::printf("train-fqe: %s, target %s, reward %s, gamma %g, seed %llu, %lld steps, %lld transitions\n",
+              ope::fqe::to_string(opt.variant).c_str(), agent->name().c_str(), data::reward_name(reward), opt.gamma,
               static_cast<unsigned long long>(a.seed), a.steps, static_cast<long long>(tr.size()));
   std::fflush(stdout);
   ProgressBar bar("train-fqe", a.steps, a.quiet);
@@ -70,14 +72,12 @@ void run_train_fqe(const TrainFqeArgs& a) {
     shown = step;
   });
   bar.finish();
-  model.save(a.out,
-             {{"target", agent->name()},
-              {"reward", data::reward_name(reward)},
-              {"seed", std::to_string(a.seed)},
-              {"steps", std::to_string(a.steps)},
-              {"data", a.data},
-              {"map", a.map}},
-             &norm);
+  // The file records what the model is for (target, reward, gamma, variant); estimate checks them.
+  ope::fqe::save_f1tenth_fqe(a.out, model, {agent->name(), reward, opt.gamma, opt.variant}, norm,
+                             {{"seed", std::to_string(a.seed)},
+                              {"steps", std::to_string(a.steps)},
+                              {"data", a.data},
+                              {"map", a.map}});
   std::printf("wrote:   %s (checkpoint %s)\n", a.out.c_str(), ckpt.c_str());
 }
 
@@ -91,6 +91,8 @@ F1OPE_REGISTER_COMMANDS(45, [](CLI::App& root) {
   c->add_option("--target", args->target, "target agent (thesis name string or YAML spec)")->required();
   c->add_option("--reward", args->reward, "progress | checkpoint | lifetime | min_action")->required();
   c->add_option("--seed", args->seed, "training seed")->default_val(1);
+  c->add_option("--gamma", args->gamma, "discount of the Bellman targets (stored in the model file)")
+      ->capture_default_str();
   c->add_option("--steps", args->steps, "gradient steps")->default_val(200000);
   c->add_option("--checkpoint-every", args->checkpoint_every, "checkpoint period in steps (0 = only at the end)")
       ->default_val(10000);

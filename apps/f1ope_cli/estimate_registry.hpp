@@ -11,6 +11,7 @@
 #include <cstdint>
 #include <functional>
 #include <map>
+#include <set>
 #include <string>
 #include <utility>
 #include <vector>
@@ -73,6 +74,19 @@ struct EstimateMethodRegistrar {
   }
 };
 
+/// Methods that use neither the start groups nor the target log-probs on the training data
+/// (EstimateContext::groups / target_log_prob; e.g. mb, simulation, fqe). `estimate` skips
+/// building them for these methods, so a failing start grouping (cli.E508) or NaN training
+/// log-probs (cli.E509) cannot block them; both fields are empty in their context.
+inline std::set<std::string>& estimate_methods_without_is_inputs() {
+  static std::set<std::string> names;
+  return names;
+}
+
+struct EstimateMethodWithoutIsInputs {
+  explicit EstimateMethodWithoutIsInputs(const std::string& name) { estimate_methods_without_is_inputs().insert(name); }
+};
+
 }  // namespace f1ope::cli
 
 #define F1OPE_ESTIMATE_CONCAT2(a, b) a##b
@@ -81,3 +95,7 @@ struct EstimateMethodRegistrar {
 #define F1OPE_REGISTER_ESTIMATE_METHOD(name, fn)                                                            \
   static ::f1ope::cli::EstimateMethodRegistrar F1OPE_ESTIMATE_CONCAT(f1ope_estimate_method_, __LINE__)(name, \
                                                                                                       fn)
+/// Marks a registered method as not using the IS inputs (see estimate_methods_without_is_inputs).
+#define F1OPE_ESTIMATE_METHOD_WITHOUT_IS_INPUTS(name)                                            \
+  static ::f1ope::cli::EstimateMethodWithoutIsInputs F1OPE_ESTIMATE_CONCAT(f1ope_estimate_no_is_, \
+                                                                           __LINE__)(name)

@@ -7,3 +7,4 @@
 #include "f1ope/data/ground_truth.hpp"
 #include "f1ope/data/protocol.hpp"
 #include "f1ope/data/collection.hpp"
+#include "f1ope/data/render.hpp"

@@ -13,3 +13,4 @@
 #include "f1ope/ope/mb/rollout.hpp"
 #include "f1ope/ope/mb/simulation_baseline.hpp"
 #include "f1ope/ope/fqe/f1tenth.hpp"
+#include "f1ope/ope/fqe/bootstrap.hpp"

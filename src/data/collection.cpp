@@ -14,6 +14,7 @@
 #include "f1ope/core/atomic_file.hpp"
 #include "f1ope/core/error.hpp"
 #include "f1ope/core/math.hpp"
+#include "f1ope/core/rng.hpp"
 #include "f1ope/sim/termination.hpp"
 
 namespace f1ope::data {
@@ -216,7 +217,7 @@ std::vector<EpisodeLog> run_episodes(const sim::WorldConfig& cfg, std::shared_pt
 }
 
 EpisodeStats episode_stats(const EpisodeLog& log, const map::Track& reference, double agent_period_s,
-                           double reversal_gap_rad) {
+                           double reversal_gap_rad, double pose_error_threshold_m) {
   EpisodeStats st;
   const Eigen::Index n = log.length();
   if (n == 0) return st;
@@ -277,7 +278,65 @@ EpisodeStats episode_stats(const EpisodeLog& log, const map::Track& reference, d
   st.lateral_error_rms_m = std::sqrt(sq / static_cast<double>(n));
   st.mean_speed = speed / static_cast<double>(n);
   st.progress_m = travelled;
+  double path = 0.0, err_sq = 0.0;
+  for (Eigen::Index t = 0; t < n; ++t) {
+    if (t > 0)
+      path += std::hypot(log.true_pose(t, 0) - log.true_pose(t - 1, 0), log.true_pose(t, 1) - log.true_pose(t - 1, 1));
+    const double e = std::hypot(log.obs.x[t] - log.true_pose(t, 0), log.obs.y[t] - log.true_pose(t, 1));
+    err_sq += e * e;
+    st.pose_error_max_m = std::max(st.pose_error_max_m, e);
+    st.pose_error_steps_over += e > pose_error_threshold_m ? 1 : 0;
+  }
+  st.mean_true_speed = n > 1 ? path / (static_cast<double>(n - 1) * agent_period_s) : 0.0;
+  st.pose_error_rms_m = std::sqrt(err_sq / static_cast<double>(n));
   return st;
+}
+
+RolloutSummary summarize_episodes(const std::vector<EpisodeLog>& logs, const map::Track& reference,
+                                  double agent_period_s, double reversal_gap_rad, double pose_error_threshold_m) {
+  RolloutSummary s;
+  double steps = 0.0, err_sq = 0.0, over = 0.0;
+  for (const auto& l : logs) {
+    if (l.length() == 0) continue;
+    const EpisodeStats st = episode_stats(l, reference, agent_period_s, reversal_gap_rad, pose_error_threshold_m);
+    ++s.episodes;
+    s.terminated += l.terminal() ? 1 : 0;
+    s.cone += l.end == EpisodeEnd::kConeSafety ? 1 : 0;
+    s.collision += l.end == EpisodeEnd::kCollision ? 1 : 0;
+    s.intervention += l.end == EpisodeEnd::kIntervention ? 1 : 0;
+    const double n = static_cast<double>(l.length());
+    s.mean_length += n;
+    s.steer_sign_changes_per_s += st.steer_sign_changes_per_s;
+    s.steer_reversals_per_s += st.steer_reversals_per_s;
+    s.steer_rate_rms += st.steer_rate_rms;
+    s.lateral_error_rms_m += st.lateral_error_rms_m;
+    s.mean_speed += st.mean_speed;
+    s.mean_true_speed += st.mean_true_speed;
+    s.progress_m += st.progress_m;
+    steps += n;
+    err_sq += st.pose_error_rms_m * st.pose_error_rms_m * n;
+    over += st.pose_error_steps_over;
+    s.pose_error_max_m = std::max(s.pose_error_max_m, st.pose_error_max_m);
+  }
+  if (s.episodes == 0) return s;
+  const double k = 1.0 / s.episodes;
+  s.mean_length *= k;
+  s.steer_sign_changes_per_s *= k;
+  s.steer_reversals_per_s *= k;
+  s.steer_rate_rms *= k;
+  s.lateral_error_rms_m *= k;
+  s.mean_speed *= k;
+  s.mean_true_speed *= k;
+  s.progress_m *= k;
+  s.pose_error_rms_m = std::sqrt(err_sq / steps);
+  s.pose_error_frac_over = over / steps;
+  return s;
+}
+
+std::vector<EpisodeRequest> round_robin_requests(int n, std::uint64_t seed, int num_start_points) {
+  std::vector<EpisodeRequest> r;
+  for (int i = 0; i < n; ++i) r.push_back({i % num_start_points, derive_seed(seed, static_cast<std::uint64_t>(i))});
+  return r;
 }
 
 const char* episode_end_name(EpisodeEnd end) {

@@ -1,9 +1,11 @@
 #include "f1ope/eval/benchmark.hpp"
 
+#include <omp.h>
 #include <yaml-cpp/yaml.h>
 
 #include <algorithm>
 #include <atomic>
+#include <deque>
 #include <exception>
 #include <iomanip>
 #include <limits>
@@ -19,11 +21,13 @@
 #include "f1ope/core/progress.hpp"
 #include "f1ope/core/version.hpp"
 #include "f1ope/data/hdf5_io.hpp"
+#include "f1ope/eval/method_names.hpp"
 #include "f1ope/map/track_map.hpp"
 #include "f1ope/ope/is/estimators.hpp"
 #include "f1ope/ope/is/evaluation.hpp"
 #include "f1ope/ope/start_groups.hpp"
 #include "f1ope/ope/trajectory_batch.hpp"
+#include "methods_internal.hpp"
 
 namespace f1ope::eval {
 
@@ -134,12 +138,17 @@ void set_key(BenchmarkConfig& c, const std::string& key, const std::string& v) {
     c.dataset_scale = parse_scalar<double>(key, v);
     if (!(c.dataset_scale > 0.0))
       F1OPE_THROW(ConfigError, "eval.E111", "benchmark config 'dataset_scale': ", v, " must be > 0");
+  } else if (key == "split_targets") {
+    if (v != "true" && v != "false")
+      F1OPE_THROW(ConfigError, "eval.E111", "benchmark config 'split_targets': '", v, "' must be true|false");
+    c.split_targets = v == "true";
   } else if (key.rfind("params.", 0) == 0 && key.size() > 7) {
     c.params[key.substr(7)] = v;
   } else {
     F1OPE_THROW(ConfigError, "eval.E111", "benchmark config: unknown key '", key,
                 "' (valid: profile, methods, rewards, seeds, target, gamma, variant, radius, min_group, "
-                "group_fallback, t_start, bootstrap, world, map, dataset_seed, dataset_scale, params.<key>)");
+                "group_fallback, t_start, bootstrap, world, map, dataset_seed, dataset_scale, split_targets, "
+                "params.<key>)");
   }
 }
 
@@ -198,7 +207,8 @@ std::vector<TargetInputs> prepare_targets(const BenchmarkInputs& in, const Bench
       const std::string path = !in.map_path.empty() ? in.map_path : in.eval.meta.map_path;
       if (path.empty())
         F1OPE_THROW(ConfigError, "eval.E122", "a Pure Pursuit target needs its raceline: pass the map");
-      track = std::make_shared<const map::TrackMap>(map::load_track_map(path));
+      track = in.artifacts ? detail::benchmark_track(in)  // loaded once per process
+                           : std::make_shared<const map::TrackMap>(map::load_track_map(path));
     }
     return track->raceline(name);
   };
@@ -212,13 +222,29 @@ std::vector<TargetInputs> prepare_targets(const BenchmarkInputs& in, const Bench
                   in.eval_path.string());
     t.agent = agents::make_agent(agents::resolve_agent_spec(name), resolver);
     t.eval_starts = trajectory_starts(in.eval, eval_traj);
-    t.groups = ope::group_by_start(train_starts, t.eval_starts, gopt);
-    agents::LogProbsX lp;
-    t.agent->log_prob(in.train.obs, in.train.actions, &lp);
-    t.target_log_prob = lp;
-    if (t.target_log_prob.hasNaN())
-      F1OPE_THROW(EstimationError, "eval.E124", "target '", name, "': NaN target log-prob on ",
-                  in.train_path.string());
+    struct Derived {
+      std::vector<ope::RowSet> groups;
+      Eigen::MatrixXd log_prob;
+    };
+    const auto compute = [&] {
+      auto d = std::make_shared<Derived>();
+      d->groups = ope::group_by_start(train_starts, t.eval_starts, gopt);
+      agents::LogProbsX lp;
+      t.agent->log_prob(in.train.obs, in.train.actions, &lp);
+      d->log_prob = lp;
+      if (d->log_prob.hasNaN())
+        F1OPE_THROW(EstimationError, "eval.E124", "target '", name, "': NaN target log-prob on ",
+                    in.train_path.string());
+      return std::shared_ptr<const Derived>(d);
+    };
+    // Shared by every method, reward and seed of the target when the inputs carry a store.
+    const std::shared_ptr<const Derived> d =
+        in.artifacts ? in.artifacts->get<Derived>("target-inputs:" + in.data_hash + ":" + name + ":" + fmt17(cfg.radius) +
+                                                      ":" + std::to_string(cfg.min_group) + ":" + cfg.group_fallback,
+                                                  compute)
+                     : compute();
+    t.groups = d->groups;
+    t.target_log_prob = d->log_prob;
     out.push_back(std::move(t));
   }
   for (auto& t : out) t.keep_alive = track;  // set after the loop: the map loads lazily
@@ -272,6 +298,8 @@ Registry& registry() {
       reg->fns[ope::is::to_string(m)] = [m](const BenchmarkInputs& in, const BenchmarkConfig& c, const Job& j) {
         return run_is_job(m, in, c, j);
       };
+    detail::register_mb_methods(reg->fns);
+    detail::register_fqe_methods(reg->fns);
     return reg;
   }();
   return *r;
@@ -313,21 +341,68 @@ void apply_override(BenchmarkConfig& cfg, const std::string& kv) {
   set_key(cfg, kv.substr(0, eq), kv.substr(eq + 1));
 }
 
+std::string method_family(const std::string& m) {
+  const Family f = family_of(m);  // method_names.hpp: one source of the family rules
+  return f == Family::kOther ? std::string() : family_name(f);
+}
+
+namespace {
+// params.* prefixes relevant to a family (unprefixed keys are relevant to every method).
+bool param_relevant(const std::string& family, const std::string& key) {
+  static const std::vector<std::string> prefixes = {"mb_", "rollout_", "sim_", "fqe_", "dr_"};
+  if (key == "fqe_checkpoint_every") return false;  // runtime only: resuming is bit-exact
+  if (key.size() > 6 && key.compare(key.size() - 6, 6, "_seeds") == 0) return false;  // the job seed is keyed
+  std::string prefix;
+  for (const auto& p : prefixes)
+    if (key.rfind(p, 0) == 0) prefix = p;
+  if (prefix.empty()) return true;
+  if (family == "Model-based") return prefix == "mb_" || prefix == "rollout_";
+  if (family == "Simulation") return prefix == "sim_" || prefix == "rollout_";
+  if (family == "FQE") return prefix == "fqe_";
+  if (family == "DR") return prefix == "fqe_" || prefix == "dr_";
+  return false;
+}
+}  // namespace
+
+std::vector<std::uint64_t> method_seeds(const BenchmarkConfig& c, const std::string& method) {
+  const std::string fam = method_family(method);
+  const char* key = fam == "Model-based"            ? "mb_seeds"
+                    : (fam == "FQE" || fam == "DR") ? "fqe_seeds"
+                    : fam == "IS"                   ? "is_seeds"
+                                                    : nullptr;
+  if (key == nullptr) return c.seeds;
+  const auto it = c.params.find(key);
+  if (it == c.params.end()) return c.seeds;
+  std::vector<std::uint64_t> out;
+  for (const auto& s : split_list(it->second)) {
+    if (s.empty() || s[0] == '-')
+      F1OPE_THROW(ConfigError, "eval.E111", "benchmark config 'params.", key, "': '", s,
+                  "' is not a non-negative integer");
+    out.push_back(parse_scalar<std::uint64_t>(std::string("params.") + key, s));
+  }
+  if (out.empty()) F1OPE_THROW(ConfigError, "eval.E111", "benchmark config 'params.", key, "': empty list");
+  return out;
+}
+
 std::string method_config_text(const BenchmarkConfig& c, const std::string& method) {
+  const std::string fam = method_family(method);
   std::ostringstream os;
   os << "method=" << method << ";gamma=" << fmt17(c.gamma) << ";variant=" << c.variant
      << ";radius=" << fmt17(c.radius) << ";min_group=" << c.min_group << ";group_fallback=" << c.group_fallback
      << ";t_start=" << c.t_start << ";bootstrap=" << c.bootstrap;
-  for (const auto& [k, v] : c.params) os << ";params." << k << "=" << v;  // std::map: sorted
+  if (fam == "Model-based" || fam == "Simulation") os << ";world=" << c.world;
+  for (const auto& [k, v] : c.params)  // std::map: sorted
+    if (param_relevant(fam, k)) os << ";params." << k << "=" << v;
   return os.str();
 }
 
 std::string Job::id() const { return method + "/" + reward + "/" + target + "/seed" + std::to_string(seed); }
 
-std::vector<Job> make_grid(const BenchmarkConfig& cfg) {
+std::vector<Job> make_grid(const BenchmarkConfig& cfg, const std::vector<std::string>& target_names) {
   if (cfg.methods.empty()) F1OPE_THROW(ConfigError, "eval.E113", "benchmark: 'methods' is empty");
   if (cfg.rewards.empty()) F1OPE_THROW(ConfigError, "eval.E113", "benchmark: 'rewards' is empty");
   if (cfg.seeds.empty()) F1OPE_THROW(ConfigError, "eval.E113", "benchmark: 'seeds' is empty");
+  detail::validate_params(cfg);
   const std::vector<std::string> known = benchmark_methods();
   for (const auto& m : cfg.methods)
     if (std::find(known.begin(), known.end(), m) == known.end()) {
@@ -342,10 +417,19 @@ std::vector<Job> make_grid(const BenchmarkConfig& cfg) {
       F1OPE_THROW(ConfigError, "eval.E113", "benchmark 'rewards': ", e.what());
     }
   }
+  std::vector<std::string> targets = {cfg.target};
+  if (cfg.split_targets && cfg.target == "all") {
+    if (target_names.empty())
+      F1OPE_THROW(ConfigError, "eval.E113", "benchmark: split_targets needs the evaluation agents' names");
+    targets = target_names;
+  }
   std::vector<Job> jobs;
-  for (const auto& m : cfg.methods)
+  for (const auto& m : cfg.methods) {
+    const std::vector<std::uint64_t> seeds = method_seeds(cfg, m);
     for (const auto& r : cfg.rewards)
-      for (const auto s : cfg.seeds) jobs.push_back(Job{m, r, cfg.target, s});
+      for (const auto& t : targets)
+        for (const auto s : seeds) jobs.push_back(Job{m, r, t, s});
+  }
   return jobs;
 }
 
@@ -392,7 +476,8 @@ BenchmarkInputs load_inputs(const fs::path& dir, const std::string& map_path) {
   in.train = data::read_dataset(in.train_path);
   in.eval = data::read_dataset(in.eval_path);
   in.map_path = map_path;
-  in.data_hash = cache_key({hash_file_content(in.train_path), hash_file_content(in.eval_path),
+  in.train_hash = hash_file_content(in.train_path);
+  in.data_hash = cache_key({in.train_hash, hash_file_content(in.eval_path),
                             hash_file_content(in.ground_truth_path), map_path});
   return in;
 }
@@ -444,29 +529,51 @@ RunStats run_jobs(const std::vector<Job>& jobs, const std::vector<std::string>& 
       todo.push_back(i);
   }
   ProgressBar bar("benchmark", static_cast<long long>(todo.size()), !progress);
-  std::atomic<std::size_t> next{0};
+  // Queue of fresh jobs, then of jobs deferred because a shared artifact was busy (these wait).
+  std::deque<std::size_t> fresh(todo.begin(), todo.end()), deferred;
+  std::mutex q_mu;
   std::atomic<bool> failed{false};
   std::atomic<int> executed{0};
   std::exception_ptr first_error;
   std::mutex err_mu;
+  const int n = std::max(1, std::min<int>(n_threads, static_cast<int>(todo.size())));
   auto worker = [&] {
+    if (n > 1) omp_set_num_threads(1);  // per-thread ICV: model code runs single-threaded per job
     while (!failed.load()) {
-      const std::size_t k = next.fetch_add(1);
-      if (k >= todo.size()) return;
-      const std::size_t i = todo[k];
+      std::size_t i = 0;
+      bool retry = false;
+      {
+        std::lock_guard<std::mutex> lock(q_mu);
+        if (!fresh.empty()) {
+          i = fresh.front();
+          fresh.pop_front();
+        } else if (!deferred.empty()) {
+          i = deferred.front();
+          deferred.pop_front();
+          retry = true;
+        } else {
+          return;
+        }
+      }
+      const bool prev = defer_busy_artifacts(n > 1 && !retry);
       try {
         const EstimatesFile r = run(jobs[i]);
+        defer_busy_artifacts(prev);
         cache.store(keys[i], r);
         ++executed;
         bar.tick(1, jobs[i].id());
+      } catch (const ArtifactBusy&) {
+        defer_busy_artifacts(prev);
+        std::lock_guard<std::mutex> lock(q_mu);
+        deferred.push_back(i);
       } catch (...) {
+        defer_busy_artifacts(prev);
         std::lock_guard<std::mutex> lock(err_mu);
         if (!first_error) first_error = std::current_exception();
         failed = true;
       }
     }
   };
-  const int n = std::max(1, std::min<int>(n_threads, static_cast<int>(todo.size())));
   if (n == 1) {
     worker();
   } else {

@@ -87,8 +87,11 @@ enum Reject { kLength, kNoTurns, kNoStraight, kNoNarrow, kTurnMix, kTooTight, kO
 const char* const kRejectNames[] = {"length", "no turns", "no straight", "no room for the narrow section",
                                     "turn mix", "too tight", "outside the hall", "corridors overlap"};
 
-constexpr double kStraightKappa = 0.3;
-constexpr double kMinRadius = 0.95;    // [m] centerline radius after curvature limiting  // [1/m] |kappa| below this counts as straight
+constexpr double kStraightKappa = 0.3;  // [1/m] |kappa| below this counts as straight
+constexpr double kInnerEdgeRadius = 0.25;  // [m] min radius of the inner corridor edge (Infsaal3: ~0.15-0.3)
+
+/// [m] centerline radius after curvature limiting: the narrowest corridor keeps kInnerEdgeRadius.
+double min_radius(const TrackGeneratorOptions& o) { return std::max(0.95, 0.5 * o.narrow_width_m + kInnerEdgeRadius + 0.05); }
 
 bool make_candidate(Rng& rng, const TrackGeneratorOptions& o, Candidate* out, int* reason) {
   const double W = o.width_m, H = o.height_m;
@@ -96,6 +99,7 @@ bool make_candidate(Rng& rng, const TrackGeneratorOptions& o, Candidate* out, in
   const double reach = o.border_m + o.wall_thickness_m + o.width_max_m / 2 + 0.1;
   const double A = W / 2 - reach, B = H / 2 - reach;
   const int K = o.num_control_points;
+  const double r_min = min_radius(o);
   // Control polygon: jittered angles, radii a random fraction of the rectangle's radius; some
   // points doubled (a doubled B-spline control point makes a sharp corner).
   std::vector<double> px, py;
@@ -115,13 +119,16 @@ bool make_candidate(Rng& rng, const TrackGeneratorOptions& o, Candidate* out, in
   std::vector<double> x, y;
   bspline_closed(px, py, 400, &x, &y);
   const double h = 0.05;  // working spacing
+  double l0 = 0;  // reject short (or degenerate, in small halls) curves before resampling
+  for (size_t i = 0; i < x.size(); ++i) l0 += std::hypot(x[(i + 1) % x.size()] - x[i], y[(i + 1) % x.size()] - y[i]);
+  if (l0 < 18.0) return *reason = kLength, false;
   resample_closed(x, y, h);
   if (signed_area(x, y) < 0) {  // same sense as the lab track: CCW in the world frame (see track.hpp)
     std::reverse(x.begin() + 1, x.end());
     std::reverse(y.begin() + 1, y.end());
   }
   // Curvature limiting: local Laplacian smoothing where the radius (over +-0.25 m) is below
-  // kMinRadius, so corners become sharp-but-drivable turns instead of rejections.
+  // r_min, so corners become sharp-but-drivable turns instead of rejections.
   for (int pass = 0; pass < 60; ++pass) {
     const int m = static_cast<int>(x.size());
     const auto k0 = curvature_closed(x, y);
@@ -130,7 +137,7 @@ bool make_candidate(Rng& rng, const TrackGeneratorOptions& o, Candidate* out, in
     for (int i = 0; i < m; ++i) {
       double a = 0;
       for (int o2 = -5; o2 <= 5; ++o2) a += k0[static_cast<size_t>(((i + o2) % m + m) % m)];
-      if (std::abs(a / 11) > 1.0 / kMinRadius) {
+      if (std::abs(a / 11) > 1.0 / r_min) {
         any = true;
         for (int o2 = -12; o2 <= 12; ++o2) mark[static_cast<size_t>(((i + o2) % m + m) % m)] = 1;
       }
@@ -230,7 +237,7 @@ bool make_candidate(Rng& rng, const TrackGeneratorOptions& o, Candidate* out, in
     if (k >= nl) a = 0.5 * (1 + std::cos(kPi * (k - nl + 1) / ramp));
     w[static_cast<size_t>(i)] = (1 - a) * w[static_cast<size_t>(i)] + a * o.narrow_width_m;
   }
-  // Turn classification: runs of |kappa| > 1/3 m; sharp if the peak radius < 1.3 m.
+  // Turn classification: runs of |kappa| > 1/3 m; sharp if the peak radius < min radius + 0.35 m.
   int sharp = 0, sweeping = 0;
   {
     bool in = false;
@@ -243,19 +250,19 @@ bool make_candidate(Rng& rng, const TrackGeneratorOptions& o, Candidate* out, in
         in = true;
         peak = std::max(peak, kv);
       } else if (in) {
-        (peak > 1.0 / 1.3 ? sharp : sweeping) += 1;
+        (peak > 1.0 / (r_min + 0.35) ? sharp : sweeping) += 1;
         in = false;
         peak = 0;
       }
     }
   }
   if (sharp < 2 || sweeping < 2) return *reason = kTurnMix, false;
-  // Drivable and non-degenerate corridor: the inner edge keeps a radius >= 0.35 m, by narrowing
-  // the corridor in tight turns (never below the narrow width).
+  // Drivable and non-degenerate corridor: the inner edge keeps a radius >= kInnerEdgeRadius, by
+  // narrowing the corridor in tight turns (never below the narrow width).
   for (int i = 0; i < n; ++i) {
     const double r = 1.0 / std::max(ks[static_cast<size_t>(i)], 1e-9);
-    if (r < 0.5 * o.narrow_width_m + 0.35) return *reason = kTooTight, false;
-    w[static_cast<size_t>(i)] = std::min(w[static_cast<size_t>(i)], 2.0 * (r - 0.35));
+    if (r < 0.5 * o.narrow_width_m + kInnerEdgeRadius) return *reason = kTooTight, false;
+    w[static_cast<size_t>(i)] = std::min(w[static_cast<size_t>(i)], 2.0 * (r - kInnerEdgeRadius));
   }
   // Slope limit |dw/ds| <= 0.25 by periodic min-passes (only ever narrows): steep width changes
   // would make the rasterised edge (nearest centerline point's width) differ from the nominal one.

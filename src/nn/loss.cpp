@@ -1,6 +1,7 @@
 #include "f1ope/nn/loss.hpp"
 
 #include <cmath>
+#include <vector>
 
 #include "f1ope/core/error.hpp"
 
@@ -106,18 +107,22 @@ double cross_entropy_loss(const Eigen::Ref<const Eigen::MatrixXf>& logits,
   const double n = resolve_batch("cross_entropy_loss", batch_total, logits.cols());
   const float inv_n = static_cast<float>(1.0 / n);
   double sum = 0.0;
+  std::vector<double> e(static_cast<size_t>(logits.rows()));  // exp(z_k - max), reused for softmax
   for (Eigen::Index j = 0; j < logits.cols(); ++j) {
     const float m = logits.col(j).maxCoeff();
     double s = 0.0, tsum = 0.0;
     for (Eigen::Index k = 0; k < logits.rows(); ++k) {
-      s += std::exp(static_cast<double>(logits(k, j) - m));
+      e[static_cast<size_t>(k)] = std::exp(static_cast<double>(logits(k, j) - m));
+      s += e[static_cast<size_t>(k)];
       tsum += target(k, j);
     }
     const double lse = static_cast<double>(m) + std::log(s);
+    const double inv_s = 1.0 / s;
     for (Eigen::Index k = 0; k < logits.rows(); ++k) {
       const double logp = static_cast<double>(logits(k, j)) - lse;
       sum -= static_cast<double>(target(k, j)) * logp;
-      d_logits(k, j) = static_cast<float>(std::exp(logp) * tsum - target(k, j)) * inv_n;
+      // softmax_k = exp(z_k - max) / s (one exp per entry)
+      d_logits(k, j) = static_cast<float>(e[static_cast<size_t>(k)] * inv_s * tsum - target(k, j)) * inv_n;
     }
   }
   return sum / n;

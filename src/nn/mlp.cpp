@@ -2,10 +2,16 @@
 
 #include <Eigen/QR>
 
+#ifdef __AVX512F__
+#include <immintrin.h>
+#endif
+
+#include <algorithm>
 #include <cmath>
 #include <sstream>
 
 #include "f1ope/core/error.hpp"
+#include "f1ope/nn/detail/gemm.hpp"
 
 namespace f1ope::nn {
 
@@ -109,12 +115,21 @@ const MatrixXf& forward(const Mlp& net, const Eigen::Ref<const MatrixXf>& X, Mlp
   for (int l = 0; l < L; ++l) {
     MatrixXf& z = ws.act[static_cast<size_t>(l + 1)];
     z.resize(net.shape().layer_out(l), X.cols());
+#ifdef F1OPE_NN_FAST_GEMM
+    // Z = W x + b, fused with the ReLU of hidden layers.
+    const MatrixXf& x = ws.act[static_cast<size_t>(l)];
+    const auto w = net.weight(l);
+    detail::gemm(static_cast<int>(w.rows()), static_cast<int>(x.cols()), static_cast<int>(w.cols()), w.data(),
+                 w.rows(), x.data(), 1, x.rows(), z.data(), z.rows(),
+                 l + 1 < L ? detail::GemmEpilogue::kBiasRelu : detail::GemmEpilogue::kBias, net.bias(l).data());
+#else
     z.noalias() = net.weight(l) * ws.act[static_cast<size_t>(l)];
     const auto b = net.bias(l);
     if (l + 1 < L)
       z = (z.colwise() + b).cwiseMax(0.0f);  // hidden layer: ReLU(W x + b)
     else
       z.colwise() += b;  // output layer: identity
+#endif
   }
   return ws.act.back();
 }
@@ -132,6 +147,35 @@ void backward(const Mlp& net, const Eigen::Ref<const MatrixXf>& d_output, MlpWor
   if (grad.size() != net.num_params())
     F1OPE_THROW(ShapeError, "nn.E007", "backward: grad has ", grad.size(), " entries, network ",
                 net.shape().to_string(), " has ", net.num_params(), " parameters");
+#ifdef F1OPE_NN_FAST_GEMM
+  // dZ of the current layer: d_output itself for the top layer (no copy), then ws.delta.
+  const float* dz = d_output.data();
+  Eigen::Index ldz = d_output.outerStride();
+  for (int l = L - 1; l >= 0; --l) {
+    const ParamSlot& sw = net.slots()[static_cast<size_t>(2 * l)];
+    const ParamSlot& sb = net.slots()[static_cast<size_t>(2 * l + 1)];
+    const MatrixXf& x = ws.act[static_cast<size_t>(l)];
+    const int out = sw.rows, in = sw.cols, nn = static_cast<int>(n);
+    // dL/dW = dZ x^T (B(k, j) = x(j, k)), dL/db = sum over the batch of dZ (in column order).
+    detail::gemm(out, in, nn, dz, ldz, x.data(), in, 1, grad.data() + sw.offset, out,
+                 accumulate ? detail::GemmEpilogue::kAccumulate : detail::GemmEpilogue::kStore);
+    Eigen::Map<VectorXf> gb(grad.data() + sb.offset, sb.rows);
+    if (!accumulate) gb.setZero();
+    for (int j = 0; j < nn; ++j) gb += Eigen::Map<const VectorXf>(dz + j * ldz, out);
+    if (l == 0 && !want_input_grad) break;
+    // dL/dx = W^T dZ; below a hidden layer also through its ReLU (x > 0 <=> pre-activation > 0).
+    transpose_weight(net, l, ws.weight_t);
+    MatrixXf& dst = l > 0 ? ws.delta_prev : ws.input_grad;
+    dst.resize(in, n);
+    detail::gemm(in, nn, out, ws.weight_t.data(), ws.weight_t.rows(), dz, 1, ldz, dst.data(), in,
+                 l > 0 ? detail::GemmEpilogue::kReluMask : detail::GemmEpilogue::kStore, x.data());
+    if (l > 0) {
+      ws.delta.swap(ws.delta_prev);
+      dz = ws.delta.data();
+      ldz = ws.delta.rows();
+    }
+  }
+#else
   ws.delta = d_output;
   for (int l = L - 1; l >= 0; --l) {
     const ParamSlot& sw = net.slots()[static_cast<size_t>(2 * l)];
@@ -158,6 +202,48 @@ void backward(const Mlp& net, const Eigen::Ref<const MatrixXf>& d_output, MlpWor
       ws.input_grad.noalias() = net.weight(0).transpose() * ws.delta;
     }
   }
+#endif
+}
+
+void transpose_weight(const Mlp& net, int l, MatrixXf& out) {
+  // Padded leading dimension: a power-of-two stride would alias in L1 (4K aliasing in the
+  // transpose, set conflicts in the GEMM's A panel); measured 2.4x faster transpose.
+  const auto w = net.weight(l);
+  const auto in = static_cast<int>(w.cols()), o = static_cast<int>(w.rows());
+  out.resize(in + 16, o);
+  detail::transpose(o, in, w.data(), out.data(), out.rows());
+}
+
+void backward_deltas(const Mlp& net, const Eigen::Ref<const MatrixXf>& d_output, MlpWorkspace& ws,
+                     const std::vector<MatrixXf>& weights_t) {
+  const int L = net.num_layers();
+  if (ws.act.size() != static_cast<size_t>(L + 1) || ws.act[0].rows() != net.input_dim())
+    F1OPE_THROW(ShapeError, "nn.E005", "backward: workspace does not hold a forward pass of network ",
+                net.shape().to_string());
+  const Eigen::Index n = ws.act[0].cols();
+  if (d_output.rows() != net.output_dim() || d_output.cols() != n)
+    F1OPE_THROW(ShapeError, "nn.E006", "backward: d_output is ", d_output.rows(), "x", d_output.cols(),
+                ", expected ", net.output_dim(), "x", n);
+  if (weights_t.size() != static_cast<size_t>(L))
+    F1OPE_THROW(ShapeError, "nn.E009", "backward_deltas: ", weights_t.size(), " transposed weights for ", L,
+                " layers");
+  ws.deltas.resize(static_cast<size_t>(L));
+  const float* dz = d_output.data();
+  Eigen::Index ldz = d_output.outerStride();
+  for (int l = L - 1; l >= 1; --l) {
+    const MatrixXf& wt = weights_t[static_cast<size_t>(l)];
+    const int out = net.shape().layer_out(l), in = net.shape().layer_in(l);
+    if (wt.rows() < in || wt.cols() != out)
+      F1OPE_THROW(ShapeError, "nn.E009", "backward_deltas: transposed weight ", l, " is ", wt.rows(), "x", wt.cols(),
+                  ", expected >= ", in, "x", out);
+    // dL/dZ_{l-1} = (W_l^T dZ_l) through the ReLU of layer l-1 (x > 0 <=> pre-activation > 0).
+    MatrixXf& dst = ws.deltas[static_cast<size_t>(l - 1)];
+    dst.resize(in, n);
+    detail::gemm(in, static_cast<int>(n), out, wt.data(), wt.rows(), dz, 1, ldz, dst.data(), in,
+                 detail::GemmEpilogue::kReluMask, ws.act[static_cast<size_t>(l)].data());
+    dz = dst.data();
+    ldz = in;
+  }
 }
 
 void predict(const Mlp& net, const Eigen::Ref<const MatrixXf>& X, MlpWorkspace& ws, Eigen::Ref<MatrixXf> out) {
@@ -174,8 +260,29 @@ void soft_update(Mlp& target, const Mlp& source, float tau) {
                 source.shape().to_string());
   if (!(tau >= 0.0f && tau <= 1.0f))
     F1OPE_THROW(ConfigError, "nn.E003", "soft_update: tau must be in [0, 1], got ", tau);
+  // Same 4096-entry ranges as the fused step (train_step_parallel), so both give identical bits.
+  constexpr Eigen::Index kBlock = 4096;
+  const Eigen::Index n = target.num_params();
+  for (Eigen::Index off = 0; off < n; off += kBlock) soft_update_range(target, source, tau, off, std::min(kBlock, n - off));
+}
+
+void soft_update_range(Mlp& target, const Mlp& source, float tau, Eigen::Index offset, Eigen::Index len) {
   // theta' <- tau theta + (1 - tau) theta'
-  target.mutable_params() = tau * source.params() + (1.0f - tau) * target.params();
+#ifdef __AVX512F__
+  // One masked instruction sequence for every entry: results independent of the range split.
+  float* t = target.mutable_params().data() + offset;
+  const float* src = source.params().data() + offset;
+  const __m512 a = _mm512_set1_ps(tau), b = _mm512_set1_ps(1.0f - tau);
+  for (Eigen::Index i = 0; i < len; i += 16) {
+    const __mmask16 k = len - i >= 16 ? static_cast<__mmask16>(0xFFFF) : static_cast<__mmask16>((1u << (len - i)) - 1u);
+    const __m512 y = _mm512_add_ps(_mm512_mul_ps(a, _mm512_maskz_loadu_ps(k, src + i)),
+                                   _mm512_mul_ps(b, _mm512_maskz_loadu_ps(k, t + i)));
+    _mm512_mask_storeu_ps(t + i, k, y);
+  }
+#else
+  auto t = target.mutable_params().segment(offset, len);
+  t = tau * source.params().segment(offset, len) + (1.0f - tau) * t;
+#endif
 }
 
 }  // namespace f1ope::nn

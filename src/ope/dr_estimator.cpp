@@ -4,6 +4,7 @@
 #include "f1ope/core/error.hpp"
 #include "f1ope/core/rng.hpp"
 #include "f1ope/ope/dr/dr.hpp"
+#include "f1ope/ope/fqe/bootstrap.hpp"
 
 namespace f1ope::ope::dr {
 
@@ -97,6 +98,21 @@ DrEstimate estimate_dr_from_values(const TrajectoryBatch& batch, const Eigen::Re
   est.average = average_over_starts(g, [&](const RowSet& rs) { return dr_group_value(est.transformed, v0, rs, options); });
   est.value = est.average.value;
   return est;
+}
+
+BootstrapResult bootstrap_dr(const DrEstimate& est, const std::vector<RowSet>& groups, const DrOptions& options,
+                             const BootstrapOptions& boot) {
+  const Index n = est.transformed.size();
+  if (est.v0.size() != n)
+    F1OPE_THROW(ShapeError, "ope.E201", "DR bootstrap: v0 has ", est.v0.size(), " entries, batch ", n);
+  const std::vector<RowSet> g = all_rows_if_empty(groups, n);
+  for (const RowSet& rs : g)
+    for (Index i : rs)
+      if (i < 0 || i >= n) F1OPE_THROW(ShapeError, "ope.E201", "DR bootstrap: group row ", i, " outside [0, ", n, ")");
+  BootstrapOptions o = boot;
+  o.seed = fqe::bootstrap_seed(boot.seed);
+  return bootstrap_over_starts(
+      g, [&](const RowSet& rows) { return dr_group_value(est.transformed, est.v0, rows, options); }, o);
 }
 
 DrEstimate estimate_dr(const fqe::FqeModel& model, const TrajectoryBatch& batch, const fqe::TransitionSet& transitions,

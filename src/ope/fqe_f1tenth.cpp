@@ -1,7 +1,12 @@
 #include "f1ope/ope/fqe/f1tenth.hpp"
 
+#include <algorithm>
+#include <cerrno>
 #include <cmath>
+#include <cstdlib>
+#include <iomanip>
 #include <memory>
+#include <sstream>
 #include <string>
 
 #include "f1ope/core/error.hpp"
@@ -112,6 +117,100 @@ ActionSampler make_agent_sampler(const agents::StochasticAgent& agent, sim::Obse
     agent.sample(*shared, rngs.data(), &delta, nullptr);
     out = delta.transpose().cast<float>();
   };
+}
+
+namespace {
+
+const char* const kReservedKeys[] = {"format", "target", "reward", "gamma", "variant"};
+
+std::string fmt17(double v) {
+  std::ostringstream os;
+  os << std::setprecision(17) << v;
+  return os.str();
+}
+
+const std::string& required_attribute(const nn::ModelBundle& b, const std::string& key, const std::string& src) {
+  if (!b.has_attribute(key))
+    F1OPE_THROW(IoError, "ope.E122", src, ": field '", key, "' missing from the FQE model file (format ",
+                kF1tenthFqeFormat, ")");
+  return b.attribute(key, src);
+}
+
+}  // namespace
+
+void save_f1tenth_fqe(const std::filesystem::path& path, const FqeModel& model, const F1tenthFqeInfo& info,
+                      const nn::Normalizer& state_norm,
+                      const std::vector<std::pair<std::string, std::string>>& extra) {
+  const std::string src = path.string();
+  if (info.variant != model.variant())
+    F1OPE_THROW(ConfigError, "ope.E122", src, ": info.variant = ", to_string(info.variant), " but the model is ",
+                to_string(model.variant()));
+  if (!(info.gamma > 0.0 && info.gamma <= 1.0))
+    F1OPE_THROW(ConfigError, "ope.E122", src, ": gamma = ", info.gamma, ": must be in (0, 1]");
+  if (state_norm.dim() != kF1tenthStateDim || state_norm.std.size() != kF1tenthStateDim)
+    F1OPE_THROW(ConfigError, "ope.E122", src, ": state normaliser has ", state_norm.dim(), " dims, expected ",
+                kF1tenthStateDim);
+  std::vector<std::pair<std::string, std::string>> attrs;
+  for (const auto& kv : extra) {
+    for (const char* k : kReservedKeys)
+      if (kv.first == k) F1OPE_THROW(ConfigError, "ope.E122", src, ": extra attribute '", k, "' is reserved");
+    attrs.push_back(kv);
+  }
+  attrs.emplace_back("format", kF1tenthFqeFormat);
+  attrs.emplace_back("target", info.target);
+  attrs.emplace_back("reward", data::reward_name(info.reward));
+  attrs.emplace_back("gamma", fmt17(info.gamma));
+  attrs.emplace_back("variant", to_string(info.variant));
+  model.save(path, attrs, &state_norm);
+}
+
+F1tenthFqeFile load_f1tenth_fqe(const std::filesystem::path& path) {
+  const std::string src = path.string();
+  F1tenthFqeFile f;
+  f.model = FqeModel::load(path, &f.bundle);
+  const nn::ModelBundle& b = f.bundle;
+  if (!b.has_attribute("format"))
+    F1OPE_THROW(IoError, "ope.E122", src, ": no field 'format': an FQE model file of an older train-fqe (before ",
+                kF1tenthFqeFormat, ", which records target, reward, gamma and variant); retrain it with "
+                "`f1ope_cli train-fqe`");
+  if (b.attribute("format", src) != kF1tenthFqeFormat)
+    F1OPE_THROW(IoError, "ope.E122", src, ": field 'format' = '", b.attribute("format", src), "', expected '",
+                kF1tenthFqeFormat, "'; retrain it with this version's `f1ope_cli train-fqe`");
+  f.info.target = required_attribute(b, "target", src);
+  try {
+    f.info.reward = data::parse_reward(required_attribute(b, "reward", src));
+    f.info.variant = parse_variant(required_attribute(b, "variant", src));
+  } catch (const ConfigError& e) {
+    F1OPE_THROW(IoError, "ope.E122", src, ": ", e.what());
+  }
+  const std::string& g = required_attribute(b, "gamma", src);
+  char* end = nullptr;
+  errno = 0;
+  f.info.gamma = std::strtod(g.c_str(), &end);
+  if (g.empty() || end != g.c_str() + g.size() || errno == ERANGE || !(f.info.gamma > 0.0 && f.info.gamma <= 1.0))
+    F1OPE_THROW(IoError, "ope.E122", src, ": field 'gamma' = '", g, "' is not a discount in (0, 1]");
+  if (f.info.variant != f.model.variant())
+    F1OPE_THROW(IoError, "ope.E122", src, ": field 'variant' = ", to_string(f.info.variant), " but the network is ",
+                to_string(f.model.variant()));
+  f.norm = b.normalizer("state", src);
+  if (f.model.state_dim() != kF1tenthStateDim || f.norm.dim() != kF1tenthStateDim || f.model.action_dim() != 2)
+    F1OPE_THROW(IoError, "ope.E122", src, ": state/action dimension ", f.model.state_dim(), "/",
+                f.model.action_dim(), " (normaliser ", f.norm.dim(), "), expected ", kF1tenthStateDim,
+                "/2 (F1TENTH FQE model)");
+  return f;
+}
+
+void check_f1tenth_fqe_matches(const F1tenthFqeInfo& stored, const std::string& path, const std::string& target,
+                               data::Reward reward, double gamma) {
+  if (stored.target != target)
+    F1OPE_THROW(ConfigError, "ope.E123", path, ": field 'target' = '", stored.target,
+                "' differs from the requested target agent '", target, "'");
+  if (stored.reward != reward)
+    F1OPE_THROW(ConfigError, "ope.E123", path, ": field 'reward' = '", data::reward_name(stored.reward),
+                "' differs from the requested reward '", data::reward_name(reward), "'");
+  if (!(std::abs(stored.gamma - gamma) <= 1e-12 * std::max(1.0, std::abs(gamma))))
+    F1OPE_THROW(ConfigError, "ope.E123", path, ": field 'gamma' = ", fmt17(stored.gamma),
+                " differs from the requested gamma = ", fmt17(gamma));
 }
 
 }  // namespace f1ope::ope::fqe

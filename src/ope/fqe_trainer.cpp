@@ -330,53 +330,53 @@ double FqeTrainer::train_step() {
   const bool l2 = opt_.variant == Variant::kL2;
   const int out_dim = net_.output_dim();
   y_.resize(out_dim, nb);
-  // Bellman targets from the target network, chunked like the training pass.
-  const nn::ChunkPlan plan{nb, opt_.chunk_cols};
-  const int nc = plan.num_chunks();
-  target_ws_.resize(static_cast<std::size_t>(nc));
+  // One fused parallel step (nn::train_step_parallel): per chunk, the Bellman targets from the
+  // target network theta' (evaluated before any parameter changes), then forward + loss +
+  // backward of the online network; then the gradient reduction, AdamW and the Polyak update
+  // theta' <- tau theta + (1 - tau) theta' range by range.
+  const Eigen::Index cc = opt_.chunk_cols;
+  const nn::ChunkPlan plan{nb, cc};
+  const auto nc = static_cast<std::size_t>(plan.num_chunks());
+  target_ws_.resize(nc);
+  target_probs_.resize(nc);
   const int nt = num_threads_of(opt_.num_threads);
-  Eigen::setNbThreads(1);
-#pragma omp parallel num_threads(nt)
-  {
-    nn::ScopedFlushDenormals ftz;
-    MatrixXf probs;
-#pragma omp for schedule(static)
-    for (int c = 0; c < nc; ++c) {
-      const Eigen::Index cb = plan.begin(c), len = plan.size(c);
-      const MatrixXf& o = nn::forward(target_, xn_.middleCols(cb, len), target_ws_[static_cast<std::size_t>(c)]);
-      if (l2) {
-        l2_targets(o, r_.segment(cb, len), disc_.segment(cb, len), opt_.value_scale, opt_.support,
-                   y_.middleCols(cb, len));
-      } else {
-        probs.resize(o.rows(), o.cols());
-        softmax_columns(o, probs);  // Eq. 4.6 under theta'
-        c51_project(probs, r_.segment(cb, len), disc_.segment(cb, len), opt_.support, y_.middleCols(cb, len));
-      }
+  auto bellman_targets = [&](Eigen::Index cb, Eigen::Index len) {
+    const auto c = static_cast<std::size_t>(cb / cc);
+    const MatrixXf& o = nn::forward(target_, xn_.middleCols(cb, len), target_ws_[c]);
+    if (l2) {
+      l2_targets(o, r_.segment(cb, len), disc_.segment(cb, len), opt_.value_scale, opt_.support,
+                 y_.middleCols(cb, len));
+    } else {
+      MatrixXf& probs = target_probs_[c];
+      probs.resize(o.rows(), o.cols());
+      softmax_columns(o, probs);  // Eq. 4.6 under theta'
+      c51_project(probs, r_.segment(cb, len), disc_.segment(cb, len), opt_.support, y_.middleCols(cb, len));
     }
-  }
+  };
+  const nn::PolyakTarget polyak{&target_, static_cast<float>(opt_.tau)};
   double loss;
   if (l2) {
     const float scale = opt_.value_scale;
-    loss = nn::forward_backward_parallel(
+    loss = nn::train_step_parallel(
         net_, x_,
         [&](const MatrixXf& out, Eigen::Index cb, Eigen::Index, MatrixXf& d_out) {
+          bellman_targets(cb, out.cols());
           // Eq. 4.5: sum_n (y_n - scale net_n)^2, d/dnet = 2 scale (scale net - y).
           const auto diff = (scale * out.array() - y_.middleCols(cb, out.cols()).array()).eval();
           d_out = (2.0f * scale * diff).matrix();
           return diff.cast<double>().square().sum();
         },
-        dp_, nt);
+        dp_, adam_, adam_state_, nt, polyak);
   } else {
-    loss = nn::forward_backward_parallel(
+    loss = nn::train_step_parallel(
         net_, x_,
         [&](const MatrixXf& out, Eigen::Index cb, Eigen::Index total, MatrixXf& d_out) {
+          bellman_targets(cb, out.cols());
           // Eq. 4.8: cross-entropy to the projected target, mean over the batch (§8).
           return nn::cross_entropy_loss(out, y_.middleCols(cb, out.cols()), d_out, total);
         },
-        dp_, nt);
+        dp_, adam_, adam_state_, nt, polyak);
   }
-  adam_.step(net_, dp_.grad, adam_state_);
-  nn::soft_update(target_, net_, static_cast<float>(opt_.tau));  // theta' <- tau theta + (1 - tau) theta'
   ++step_;
   return loss;
 }

@@ -302,14 +302,13 @@ DynamicsModel DynamicsModel::train(ModelType type, const Transitions& d, const D
       double loss = 0.0;
       if (!ar && !delta) {
         const MatrixXf x = naive_input(s, a);
-        loss = nn::forward_backward_parallel(
+        loss = nn::train_step_parallel(
             mem.a, x,
             [&](const MatrixXf& out, Index c0, Index n, MatrixXf& dout) {
               if (ll) return nn::gaussian_nll_loss(out, y.middleCols(c0, out.cols()), dout, n);
               return nn::mse_loss(out, y.middleCols(c0, out.cols()), dout, n);
             },
-            dp, o.threads);
-        adam.step(mem.a, dp.grad, state_a[static_cast<size_t>(m)]);
+            dp, adam, state_a[static_cast<size_t>(m)], o.threads);
       } else if (type == ModelType::kAm) {
         // Alg. 4.2: all 7 passes stacked along the batch; loss = sum over dims of the batch-mean NLL.
         MatrixXf x(kArInput, np * bs), yt(1, np * bs);
@@ -318,13 +317,12 @@ DynamicsModel DynamicsModel::train(ModelType type, const Transitions& d, const D
           x.middleCols(p * bs, bs) = autoregressive_input(s, y, a, i, false);
           yt.middleCols(p * bs, bs) = y.row(i);
         }
-        loss = nn::forward_backward_parallel(
+        loss = nn::train_step_parallel(
             mem.a, x,
             [&](const MatrixXf& out, Index c0, Index, MatrixXf& dout) {
               return nn::gaussian_nll_loss(out, yt.middleCols(c0, out.cols()), dout, bs);
             },
-            dp, o.threads);
-        adam.step(mem.a, dp.grad, state_a[static_cast<size_t>(m)]);
+            dp, adam, state_a[static_cast<size_t>(m)], o.threads);
       } else {
         MatrixXf x, srep, arep, yrep, mask;
         if (type == ModelType::kAdm) {

@@ -53,6 +53,7 @@ bool MclConfig::validate(std::string* err) const {
   check_field(os, ok, "alpha2", alpha2, finite(alpha2) && alpha2 >= 0, ">= 0");
   check_field(os, ok, "alpha3", alpha3, finite(alpha3) && alpha3 >= 0, ">= 0");
   check_field(os, ok, "alpha4", alpha4, finite(alpha4) && alpha4 >= 0, ">= 0");
+  check_field(os, ok, "alpha_lateral", alpha_lateral, finite(alpha_lateral) && alpha_lateral >= 0, ">= 0");
   check_field(os, ok, "dispersion_x_m", dispersion_x_m, finite(dispersion_x_m) && dispersion_x_m >= 0,
               ">= 0");
   check_field(os, ok, "dispersion_y_m", dispersion_y_m, finite(dispersion_y_m) && dispersion_y_m >= 0,
@@ -212,14 +213,15 @@ void MonteCarloLocalizer::predict(const Pose2& a, const Pose2& b, Rng& rng) {
   const double sd_rot1 = std::sqrt(cfg_.alpha1 * r1 + cfg_.alpha2 * t2);
   const double sd_trans = std::sqrt(cfg_.alpha3 * t2 + cfg_.alpha4 * (r1 + r2));
   const double sd_rot2 = std::sqrt(cfg_.alpha1 * r2 + cfg_.alpha2 * t2);
+  const double sd_lat = std::sqrt(cfg_.alpha_lateral) * std::abs(trans);
   const Eigen::Index n = particles_.rows();
   for (Eigen::Index i = 0; i < n; ++i) {
-    // Fixed draw order per particle: rot1, trans, rot2, dispersion x, y, theta.
+    // Fixed draw order per particle: rot1, trans, rot2, dispersion x, y (+ sideways), theta.
     const double h_rot1 = rot1 - sd_rot1 * rng.normal();
     const double h_trans = trans - sd_trans * rng.normal();
     const double h_rot2 = rot2 - sd_rot2 * rng.normal();
     const double ex = cfg_.dispersion_x_m * rng.normal();
-    const double ey = cfg_.dispersion_y_m * rng.normal();
+    const double ey = std::hypot(cfg_.dispersion_y_m, sd_lat) * rng.normal();
     const double et = cfg_.dispersion_theta_rad * rng.normal();
     const double th = particles_(i, 2);
     const double c = std::cos(th), s = std::sin(th);

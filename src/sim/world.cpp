@@ -184,8 +184,8 @@ class RealWorld final : public WorldBase {
     odom_pose_ = pose;
     odom_at_update_ = pose;
     t_odom_ = 0.0;
-    sample_odom(0.0, 0.0);
     sample_imu(0.0);
+    sample_odom(0.0, 0.0);
     if (mcl_) mcl_->reset(pose, rng_loc_);
     sample_lidar(0.0, 1.0);
     next_lidar_ = rng_sensor_.uniform(0.0, 1.0 / cfg_.sensors.lidar_hz);
@@ -299,12 +299,16 @@ class RealWorld final : public WorldBase {
     const double v_w = odom_scale_ * (s[kV] + cfg_.sensors.odom_slip_gain * accel) +
                        rng_sensor_.normal(0.0, cfg_.sensors.odom_speed_std);
     const double omega = v_w * std::tan(lag_steer_ - car_.steer_offset_rad) / car_.vehicle.wheelbase();
+    // The filter's odometry frame: wheel speed with heading increments from the servo angle
+    // (default) or from the gyro (sensors.filter_yaw_source: imu).
+    const double w_pose = cfg_.sensors.filter_yaw_from_imu ? gyro_ : omega;
     const double h = t - t_odom_;
-    odom_pose_.theta += omega * h;
+    odom_pose_.theta += w_pose * h;
     odom_pose_.x += v_w * std::cos(odom_pose_.theta) * h;
     odom_pose_.y += v_w * std::sin(odom_pose_.theta) * h;
     odom_v_ = v_w;
     odom_omega_ = omega;
+    odom_pose_omega_ = w_pose;
     t_odom_ = t;
   }
 
@@ -336,9 +340,16 @@ class RealWorld final : public WorldBase {
     }
     t_scan_ = t;
     if (mcl_) {
-      mcl_->predict(odom_at_update_, odom_pose_, rng_loc_);
+      Pose2 odom_now = odom_pose_;
+      if (cfg_.sensors.filter_odom_extrapolation) {  // odometry at the scan stamp
+        const double h = std::max(t - t_odom_, 0.0);
+        odom_now.theta += odom_pose_omega_ * h;
+        odom_now.x += odom_v_ * std::cos(odom_now.theta) * h;
+        odom_now.y += odom_v_ * std::sin(odom_now.theta) * h;
+      }
+      mcl_->predict(odom_at_update_, odom_now, rng_loc_);
       mcl_->update(scan_, rng_loc_);
-      odom_at_update_ = odom_pose_;
+      odom_at_update_ = odom_now;
       est_ = mcl_->estimate();
     } else {
       // Fallback: Ornstein-Uhlenbeck error (car frame x/y, yaw), std growing with speed.
@@ -368,7 +379,7 @@ class RealWorld final : public WorldBase {
   double next_lidar_ = 0.0, next_imu_ = 0.0, next_odom_ = 0.0;
   Eigen::VectorXf scan_;
   Pose2 est_, odom_pose_, odom_at_update_;
-  double odom_v_ = 0.0, odom_omega_ = 0.0, gyro_ = 0.0;
+  double odom_v_ = 0.0, odom_omega_ = 0.0, odom_pose_omega_ = 0.0, gyro_ = 0.0;
   double t_pose_ = 0.0, t_scan_ = 0.0, t_odom_ = 0.0, t_imu_ = 0.0;
 };
 

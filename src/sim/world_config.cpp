@@ -252,6 +252,12 @@ WorldConfig parse_world_config(const std::string& yaml_text, const std::string& 
         F1OPE_THROW(ConfigError, "sim.E108", source, ": sensors.omega_source: unknown value '", om,
                     "' (expected odom or imu)");
       z.omega_from_imu = om == "imu";
+      const std::string fy = s.read_string("filter_yaw_source", z.filter_yaw_from_imu ? "imu" : "odom");
+      if (fy != "imu" && fy != "odom")
+        F1OPE_THROW(ConfigError, "sim.E108", source, ": sensors.filter_yaw_source: unknown value '", fy,
+                    "' (expected imu or odom)");
+      z.filter_yaw_from_imu = fy == "imu";
+      s.read("filter_odom_extrapolation", &z.filter_odom_extrapolation);
       s.finish();
     }
     {
@@ -288,7 +294,10 @@ WorldConfig parse_world_config(const std::string& yaml_text, const std::string& 
       q.read("sigma_hit_m", &l.mcl.sigma_hit_m); q.read("squash_factor", &l.mcl.squash_factor);
       q.read("alpha1", &l.mcl.alpha1); q.read("alpha2", &l.mcl.alpha2);
       q.read("alpha3", &l.mcl.alpha3); q.read("alpha4", &l.mcl.alpha4);
+      q.read("alpha_lateral", &l.mcl.alpha_lateral);
       q.read("init_std_xy_m", &l.mcl.init_std_xy_m); q.read("init_std_theta_rad", &l.mcl.init_std_theta_rad);
+      q.read("dispersion_x_m", &l.mcl.dispersion_x_m); q.read("dispersion_y_m", &l.mcl.dispersion_y_m);
+      q.read("dispersion_theta_rad", &l.mcl.dispersion_theta_rad);
       q.finish();
       s.finish();
     }

@@ -5,6 +5,7 @@
 #include <gtest/gtest.h>
 
 #include <nlohmann/json.hpp>
+#include <map>
 #include <sstream>
 #include <string>
 
@@ -60,19 +61,24 @@ int count_lines(const std::string& s) { return static_cast<int>(std::count(s.beg
 TEST(CliBenchmark, ListJobsAndOnly) {
   auto r = test::run_cli("benchmark --profile " + quick() + " --list-jobs");
   ASSERT_EQ(r.exit_code, 0) << r.err;
-  EXPECT_EQ(count_lines(r.out), 9 * 4);  // 9 IS methods x 4 rewards x 1 seed
+  EXPECT_EQ(count_lines(r.out), 26 * 4);  // 26 thesis methods x 4 rewards x 1 seed
   EXPECT_NE(r.out.find("tpdwis/min_action/all/seed0\n"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("adm5/progress/all/seed0\n"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("dr-tpdwis/lifetime/all/seed0\n"), std::string::npos) << r.out;
   r = test::run_cli("benchmark --profile " + quick() + " --list-jobs --set seeds=0,1,2 --only 'wis/*'");
   ASSERT_EQ(r.exit_code, 0) << r.err;
   EXPECT_EQ(r.out, "wis/progress/all/seed0\nwis/progress/all/seed1\nwis/progress/all/seed2\n"
                    "wis/checkpoint/all/seed0\nwis/checkpoint/all/seed1\nwis/checkpoint/all/seed2\n"
                    "wis/lifetime/all/seed0\nwis/lifetime/all/seed1\nwis/lifetime/all/seed2\n"
                    "wis/min_action/all/seed0\nwis/min_action/all/seed1\nwis/min_action/all/seed2\n");
-  EXPECT_NE(r.err.find("12 of 108 jobs"), std::string::npos) << r.err;
-  // The paper profile resolves by name (profiles/ next to the source tree).
-  r = test::run_cli("benchmark --profile paper --list-jobs");
+  EXPECT_NE(r.err.find("12 of 312 jobs"), std::string::npos) << r.err;
+  // The paper profile resolves by name (profiles/ next to the source tree); one job per target
+  // (the protocol's 15 eval agents before any dataset exists): IS x 1 seed, simulation x 5,
+  // MB x 5 seeds, FQE + DR x 3 seeds.
+  r = test::run_cli("benchmark --profile paper --list-jobs --out " + (test::temp_dir("cli_bm_paper") / "o").string());
   ASSERT_EQ(r.exit_code, 0) << r.err;
-  EXPECT_EQ(count_lines(r.out), 9 * 4 * 5);
+  EXPECT_EQ(count_lines(r.out), (9 * 1 + 1 * 5 + 10 * 5 + 6 * 3) * 4 * 15);
+  EXPECT_NE(r.out.find("fqe-dd/progress/pure_pursuit2_"), std::string::npos);
 }
 
 TEST(CliBenchmark, BuildsDatasetRunsSubsetThenResumes) {
@@ -173,9 +179,9 @@ TEST(CliBenchmark, Errors) {
   }
 }
 
-// Methods of the `estimate` registry without a library implementation (here the Simulation
-// baseline of cmd_estimate_mb.cpp) run through the bridge with the job seed.
-TEST(CliBenchmark, BridgedEstimateMethodMatchesEstimateCommand) {
+// The library's Simulation baseline gives the estimates of `estimate --method simulation` with the
+// job seed (same seed rule, built-in sim world).
+TEST(CliBenchmark, SimulationMatchesEstimateCommand) {
   const Fixture& f = fixture();
   ASSERT_TRUE(f.ok) << f.error;
   const fs::path out = f.root / "bridge";
@@ -196,4 +202,98 @@ TEST(CliBenchmark, BridgedEstimateMethodMatchesEstimateCommand) {
   ASSERT_EQ(got.size(), ref.agents.size());
   for (const auto& a : ref.agents) EXPECT_EQ(got[a.agent]["mean"].get<double>(), a.mean) << a.agent;
   EXPECT_NE(read_file(out / "report.md").find("| Simulation | "), std::string::npos);
+}
+
+namespace {
+
+// Model methods with tiny trainings: one job per target, two rewards.
+std::string model_args() {
+  return grid_args() + " --set methods=nm-mse,fqe-dd,dr-tpdwis,dr-wis --set split_targets=true" +
+         " --set params.mb_steps=20 --set params.mb_hidden=16,16 --set params.mb_batch=64" +
+         " --set params.rollout_horizon=40 --set params.fqe_steps=30 --set params.fqe_hidden=16,16" +
+         " --set params.fqe_batch=64 --set params.fqe_checkpoint_every=10 --set params.fqe_n_actions=2" +
+         " --set params.dr_n_next_actions=2 --set params.dr_n_initial_actions=2 --data-dir " + data_dir().string();
+}
+
+// "name=N" from the "benchmark: artifacts (...): k=v ..." line (0 if absent).
+int artifact_count(const std::string& out, const std::string& name) {
+  const auto line = out.find("benchmark: artifacts");
+  if (line == std::string::npos) return 0;
+  const auto end = out.find('\n', line);
+  const std::string l = out.substr(line, end - line);
+  const auto p = l.find(" " + name + "=");
+  return p == std::string::npos ? 0 : std::stoi(l.substr(p + name.size() + 2));
+}
+
+std::map<std::string, std::string> job_files(const fs::path& out) {
+  std::map<std::string, std::string> m;
+  for (const auto& e : fs::directory_iterator(out / "jobs")) m[e.path().filename().string()] = read_file(e.path());
+  return m;
+}
+
+}  // namespace
+
+// In-grid training: the dynamics model is trained once for every reward and target, one FQE-DD
+// model per (reward, target) serves fqe-dd and both DR methods; a rerun loads nothing new; a
+// partial (killed) run resumes without redoing finished jobs or models; --jobs 1 == --jobs 2.
+TEST(CliBenchmark, ModelMethodsTrainOnceResumeAndIgnoreJobs) {
+  const Fixture& f = fixture();
+  ASSERT_TRUE(f.ok) << f.error;
+  const fs::path o2 = f.root / "models_j2", o1 = f.root / "models_j1";
+  auto r = test::run_cli("benchmark" + model_args() + " --list-jobs");
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const int n_targets = count_lines(r.out) / (4 * 2);  // 4 methods x 2 rewards x 1 seed
+  ASSERT_GT(n_targets, 1);
+  r = test::run_cli("benchmark" + model_args() + " --out " + o2.string() + " --jobs 2");
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_NE(r.out.find(std::to_string(8 * n_targets) + " executed"), std::string::npos) << r.out;
+  EXPECT_EQ(artifact_count(r.out, "trained:mb"), 1) << r.out;
+  EXPECT_EQ(artifact_count(r.out, "rollouts:mb"), n_targets) << r.out;  // shared by both rewards
+  EXPECT_EQ(artifact_count(r.out, "trained:fqe"), 2 * n_targets) << r.out;
+  EXPECT_EQ(artifact_count(r.out, "values:dr"), 2 * n_targets) << r.out;  // shared by both DR methods
+  int n_models = 0, n_ckpt = 0;
+  for (const auto& e : fs::directory_iterator(o2 / "models")) {
+    n_models += e.path().extension() == ".bin";
+    n_ckpt += e.path().extension() == ".ckpt";
+  }
+  EXPECT_EQ(n_models, 1 + 2 * n_targets);
+  EXPECT_EQ(n_ckpt, 0);  // removed once the model is saved
+  ASSERT_TRUE(fs::exists(o2 / "report.md"));
+
+  // Same grid with one worker: byte-identical job results.
+  r = test::run_cli("benchmark" + model_args() + " --out " + o1.string() + " --jobs 1");
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_EQ(job_files(o1), job_files(o2));
+
+  // Rerun: everything cached, nothing trained or loaded.
+  r = test::run_cli("benchmark" + model_args() + " --out " + o2.string() + " --jobs 2");
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_NE(r.out.find("0 executed, " + std::to_string(8 * n_targets) + " cached"), std::string::npos) << r.out;
+  EXPECT_EQ(artifact_count(r.out, "trained:mb") + artifact_count(r.out, "trained:fqe"), 0) << r.out;
+
+  // A killed run: some job results and one FQE model missing. The rerun redoes exactly those jobs,
+  // retrains only the missing model, and ends with the same results.
+  const auto before = job_files(o2);
+  int removed = 0;
+  for (const auto& e : fs::directory_iterator(o2 / "jobs"))
+    if (removed < 3 && e.path().extension() == ".json") {
+      fs::remove(e.path());
+      ++removed;
+    }
+  for (const auto& e : fs::directory_iterator(o2 / "models"))
+    if (e.path().filename().string().rfind("fqe-dd-progress-", 0) == 0) {
+      fs::remove(e.path());
+      break;
+    }
+  r = test::run_cli("benchmark" + model_args() + " --out " + o2.string() + " --jobs 2");
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_NE(r.out.find("3 executed, " + std::to_string(8 * n_targets - 3) + " cached"), std::string::npos) << r.out;
+  EXPECT_EQ(artifact_count(r.out, "trained:mb"), 0) << r.out;
+  EXPECT_LE(artifact_count(r.out, "trained:fqe"), 1) << r.out;
+  EXPECT_EQ(job_files(o2), before);
+
+  // A changed training setting gives new model and job keys.
+  r = test::run_cli("benchmark" + model_args() + " --out " + o2.string() + " --set params.mb_steps=21 --only 'nm-mse/*'");
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_EQ(artifact_count(r.out, "trained:mb"), 1) << r.out;
 }

@@ -5,6 +5,7 @@
 // closed-form bound of the discounted lifetime return, and the eval file's trajectory counts.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <memory>
 #include <sstream>
@@ -162,6 +163,68 @@ TEST(CliEstimateMb, SimulationBaselineGivesFiniteValuesAndBootstrapCi) {
                     test::source_path("worlds/sim.yaml").string() + " --out " + b.string());
   ASSERT_EQ(r.exit_code, 0) << r.err;
   EXPECT_EQ(read_file(a), read_file(b));
+}
+
+TEST(CliEstimateMb, NoStartGroupsNeededAndBootstrapMatchesANaiveLoop) {
+  const Fixture& f = fixture();
+  ASSERT_TRUE(f.ok) << f.error;
+  const data::Dataset eval = data::read_dataset(f.dir / "ds" / "eval.h5");
+  // Fewer than 1000 training trajectories start within 1 mm of an eval start, no fallback: the
+  // IS start grouping fails (cli.E508), model-based and simulation estimates do not need it.
+  const std::string no_groups = " --radius 0.001 --min-group 1000 --group-fallback error";
+  auto r = test::run_cli(base("tpdwis") + no_groups);
+  EXPECT_NE(r.exit_code, 0);
+  EXPECT_NE(r.err.find("cli.E508"), std::string::npos) << r.err;
+  for (const std::string method : {"mb", "simulation"}) {
+    const std::string model = method == "mb" ? " --model " + f.model.string() : "";
+    const fs::path a = f.dir / (method + "_nogroups.json"), b = f.dir / (method + "_groups.json");
+    r = test::run_cli(base(method) + model + no_groups + " --seed 3 --out " + a.string());
+    ASSERT_EQ(r.exit_code, 0) << method << ": " << r.err;
+    r = test::run_cli(base(method) + model + " --seed 3 --out " + b.string());
+    ASSERT_EQ(r.exit_code, 0) << method << ": " << r.err;
+    EXPECT_EQ(read_file(a), read_file(b)) << method;
+    expect_all_eval_finite(eval::read_estimates(a), eval);
+  }
+  // Bootstrap of the mean over rollouts: resample b draws n rollouts with replacement from
+  // Rng(derive_seed(derive_seed(derive_seed(seed, j, 1), b), 0)), percentile CI (type 7).
+  const std::string name = eval.agent_names(data::AgentRole::kEval).front();
+  const int j = eval.agent_index(name);
+  const fs::path one = f.dir / "mb_boot.json";
+  r = test::run_cli("estimate --method mb --data " + (f.dir / "ds" / "train.h5").string() + " --eval " +
+                    (f.dir / "ds" / "eval.h5").string() + " --target " + name + " --reward lifetime --map " +
+                    f.map_yaml.string() + " --model " + f.model.string() + " --seed 3 --bootstrap 30 --level 0.8" +
+                    no_groups + " --out " + one.string());
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const eval::EstimatesFile fb = eval::read_estimates(one);
+  ASSERT_EQ(fb.agents.size(), 1u);
+  const auto track = std::make_shared<const map::TrackMap>(map::load_track_map(f.map_yaml));
+  const auto agent = agents::make_agent(agents::resolve_agent_spec(name),
+                                        [&](const std::string& n) -> const map::Raceline& { return track->raceline(n); });
+  ope::mb::RolloutOptions opt;
+  opt.seed = derive_seed(3, static_cast<std::uint64_t>(j), 0);
+  const auto est =
+      ope::mb::estimate_model_based(ope::mb::DynamicsModel::load(f.model), *agent, eval, *track, opt);
+  Eigen::Index col = -1;
+  for (std::size_t c = 0; c < data::kAllRewards.size(); ++c)
+    if (data::kAllRewards[c] == data::Reward::kLifetime) col = static_cast<Eigen::Index>(c);
+  const Eigen::VectorXd g = est.result.returns.col(col);
+  std::vector<double> means;
+  for (std::uint64_t b = 0; b < 30; ++b) {
+    Rng rng(derive_seed(derive_seed(derive_seed(3, static_cast<std::uint64_t>(j), 1), b), 0));
+    double s = 0.0;
+    for (Eigen::Index i = 0; i < g.size(); ++i) s += g(static_cast<Eigen::Index>(rng.uniform_index(g.size())));
+    means.push_back(s / static_cast<double>(g.size()));
+  }
+  std::sort(means.begin(), means.end());
+  const auto pct = [&](double q) {
+    const double h = q * 29.0;
+    const std::size_t lo = static_cast<std::size_t>(h), hi = std::min<std::size_t>(lo + 1, 29);
+    return means[lo] + (h - static_cast<double>(lo)) * (means[hi] - means[lo]);
+  };
+  ASSERT_TRUE(fb.agents[0].ci_low && fb.agents[0].ci_high);
+  EXPECT_NEAR(*fb.agents[0].ci_low, pct(0.1), 1e-9);
+  EXPECT_NEAR(*fb.agents[0].ci_high, pct(0.9), 1e-9);
+  EXPECT_DOUBLE_EQ(fb.agents[0].std, est.result.stddev(data::Reward::kLifetime));  // std over rollouts
 }
 
 TEST(CliEstimateMb, BadInput) {

@@ -51,6 +51,24 @@ TEST(CliRollout, WritesCsvAndPngDeterministically) {
   EXPECT_EQ(read_file(dir / "a.csv"), read_file(dir / "b.csv"));
 }
 
+TEST(CliRollout, SummaryOfEpisodesIsThreadCountIndependent) {
+  const std::string map = test::source_path("maps/lab_circuit/lab_circuit.yaml").string();
+  const std::string base = "rollout --world " + world("real") + " --map " + map +
+                           " --agent pure_pursuit2_0.5_0.5_raceline3_0.3_0.5 --episodes 4 --summary --seed 3";
+  const auto a = test::run_cli(base + " --jobs 1");
+  const auto b = test::run_cli(base + " --jobs 2");
+  ASSERT_EQ(a.exit_code, 0) << a.err;
+  ASSERT_EQ(b.exit_code, 0) << b.err;
+  EXPECT_EQ(a.out, b.out);
+  for (const char* key : {"4 episodes", "terminated", "steer sign changes", "lateral error RMS",
+                          "(true pose vs raceline3)", "pose error RMS / max"})
+    EXPECT_NE(a.out.find(key), std::string::npos) << key << "\n" << a.out;
+  const auto c = test::run_cli("rollout --world " + world("sim") + " --map " + map +
+                               " --agent pure_pursuit2_0.5_0.5_raceline3_0.3_0.5 --episodes 4 --out x.csv");
+  EXPECT_NE(c.exit_code, 0);
+  EXPECT_NE(c.err.find("cli.E203"), std::string::npos) << c.err;
+}
+
 TEST(CliRollout, BadInputsGiveClearErrors) {
   const fs::path dir = test::temp_dir("cli_rollout_bad");
   const fs::path bad = dir / "bad.yaml";

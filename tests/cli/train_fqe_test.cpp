@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdlib>
 #include <fstream>
 #include <iterator>
 #include <nlohmann/json.hpp>
@@ -10,6 +11,8 @@
 
 #include "f1ope/data/dataset.hpp"
 #include "f1ope/data/hdf5_io.hpp"
+#include "f1ope/eval/metrics.hpp"
+#include "f1ope/ope/fqe/f1tenth.hpp"
 #include "support/test_util.hpp"
 
 using namespace f1ope;
@@ -136,17 +139,29 @@ TEST(CliTrainFqe, EstimateFqeAndDrGiveFiniteValues) {
 TEST(CliTrainFqe, EstimateRejectsMismatchedOrMissingModel) {
   F1OPE_FIXTURE(f);
   const fs::path o = f.dir / "never.json";
+  // Each mismatch names the model file and the field (ope::fqe::check_f1tenth_fqe_matches).
+  const std::string file_field = "--model " + f.model.string() + ": field '";
   auto r = test::run_cli(estimate_args(f, "fqe", f.targets[1], o));  // model trained for targets[0]
   EXPECT_NE(r.exit_code, 0);
-  EXPECT_NE(r.err.find("cli.E541"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("ope.E123"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find(file_field + "target' = '" + f.targets[0] + "'"), std::string::npos) << r.err;
   r = test::run_cli(estimate_args(f, "dr-wis", f.targets[1], o));
   EXPECT_NE(r.exit_code, 0);
-  EXPECT_NE(r.err.find("cli.E541"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find(file_field + "target'"), std::string::npos) << r.err;
   std::string args = estimate_args(f, "fqe", f.targets[0], o);
   args.replace(args.find("--reward progress"), 17, "--reward lifetime");
   r = test::run_cli(args);
   EXPECT_NE(r.exit_code, 0);
-  EXPECT_NE(r.err.find("cli.E542"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find(file_field + "reward' = 'progress' differs from the requested reward 'lifetime'"),
+            std::string::npos)
+      << r.err;
+  for (const std::string method : {"fqe", "dr-tpdwis"}) {
+    r = test::run_cli(estimate_args(f, method, f.targets[0], o) + " --gamma 0.95");  // trained with 0.99
+    EXPECT_NE(r.exit_code, 0);
+    EXPECT_NE(r.err.find(file_field + "gamma' = 0.98999999999999999 differs from the requested gamma = 0.94999999999999996"),
+              std::string::npos)
+        << r.err;
+  }
   r = test::run_cli("estimate --method dr-tpdwis --data " + f.train.string() + " --eval " + f.eval.string() +
                     " --target '" + f.targets[0] + "' --reward progress --group-fallback nearest");
   EXPECT_NE(r.exit_code, 0);
@@ -157,10 +172,108 @@ TEST(CliTrainFqe, EstimateRejectsMismatchedOrMissingModel) {
   r = test::run_cli(estimate_args(f, "fqe", f.targets[0], o) + " --param n_actions=0");
   EXPECT_NE(r.exit_code, 0);
   EXPECT_NE(r.err.find("cli.E546"), std::string::npos) << r.err;
-  r = test::run_cli(estimate_args(f, "dr-is", f.targets[0], o) + " --bootstrap 10");
-  EXPECT_NE(r.exit_code, 0);
-  EXPECT_NE(r.err.find("cli.E547"), std::string::npos) << r.err;
   EXPECT_FALSE(fs::exists(o));
+}
+
+TEST(CliTrainFqe, ModelFileRecordsGammaAndTrainFqeTakesIt) {
+  F1OPE_FIXTURE(f);
+  const auto file = ope::fqe::load_f1tenth_fqe(f.model);
+  EXPECT_EQ(file.info.target, f.targets[0]);
+  EXPECT_EQ(file.info.reward, data::Reward::kProgress);
+  EXPECT_EQ(file.info.gamma, 0.99);
+  EXPECT_EQ(file.info.variant, ope::fqe::Variant::kDistributional);
+  const fs::path g = f.dir / "gamma95.model", o = f.dir / "gamma95.json";
+  auto r = test::run_cli(train_args(f, f.targets[0], 5, g) + " --gamma 0.95");
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_EQ(ope::fqe::load_f1tenth_fqe(g).info.gamma, 0.95);
+  std::string args = estimate_args(f, "fqe", f.targets[0], o) + " --gamma 0.95";
+  args.replace(args.find(f.model.string()), f.model.string().size(), g.string());
+  r = test::run_cli(args);
+  EXPECT_EQ(r.exit_code, 0) << r.err;
+  // A model file of the older train-fqe (no format / gamma fields) gives a version error.
+  const fs::path old = f.dir / "old.model";
+  file.model.save(old, {{"target", f.targets[0]}, {"reward", "progress"}}, &file.norm);
+  args = estimate_args(f, "fqe", f.targets[0], o);
+  args.replace(args.find(f.model.string()), f.model.string().size(), old.string());
+  r = test::run_cli(args);
+  EXPECT_NE(r.exit_code, 0);
+  EXPECT_NE(r.err.find("ope.E122"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("older train-fqe"), std::string::npos) << r.err;
+}
+
+eval::AgentEstimateEntry read_entry(const fs::path& json, const std::string& target) {
+  for (const auto& e : eval::read_estimates(json).agents)
+    if (e.agent == target) return e;
+  ADD_FAILURE() << target << " not in " << json;
+  return {};
+}
+
+TEST(CliTrainFqe, BootstrapCisForFqeAndDrAreSeededAndThreadIndependent) {
+  F1OPE_FIXTURE(f);
+  const std::string& target = f.targets[0];
+  for (const std::string method : {"fqe", "dr-tpdwis"}) {
+    const fs::path plain = f.dir / (method + "_plain.json"), a = f.dir / (method + "_b1.json"),
+                   b = f.dir / (method + "_b2.json"), c = f.dir / (method + "_b3.json");
+    auto r = test::run_cli(estimate_args(f, method, target, plain));
+    ASSERT_EQ(r.exit_code, 0) << r.err;
+    setenv("OMP_NUM_THREADS", "1", 1);
+    r = test::run_cli(estimate_args(f, method, target, a) + " --bootstrap 40");
+    unsetenv("OMP_NUM_THREADS");
+    ASSERT_EQ(r.exit_code, 0) << method << ": " << r.err;
+    if (method != "fqe") {
+      setenv("OMP_NUM_THREADS", "2", 1);
+      const auto r2 = test::run_cli(estimate_args(f, method, target, b) + " --bootstrap 40");
+      unsetenv("OMP_NUM_THREADS");
+      ASSERT_EQ(r2.exit_code, 0) << method << ": " << r2.err;
+      EXPECT_EQ(read_file(a), read_file(b)) << method;  // bit-identical for 1 and 2 threads
+    }
+    const auto e0 = read_entry(plain, target), e = read_entry(a, target);
+    EXPECT_EQ(e.mean, e0.mean) << method;  // the bootstrap does not change the estimate
+    ASSERT_TRUE(e.ci_low && e.ci_high) << method;
+    EXPECT_FALSE(e0.ci_low.has_value());
+    EXPECT_LE(*e.ci_low, *e.ci_high);
+    EXPECT_LT(*e.ci_low, e.mean + 1e-9) << method;
+    EXPECT_GT(*e.ci_high, e.mean - 1e-9) << method;
+    if (method == "fqe") {
+      // The tiny dataset has one evaluation start per agent: every resample of the starts is it
+      // (the resampling itself is checked against a naive loop in tests/ope/fqe_bootstrap_test).
+      ASSERT_EQ(e.n_starts, 1);
+      EXPECT_EQ(*e.ci_low, e.mean);
+      EXPECT_EQ(*e.ci_high, e.mean);
+      EXPECT_EQ(e.std, 0.0);
+      continue;
+    }
+    EXPECT_GT(e.std, 0.0) << method;  // resampled training trajectories of the start group
+    // Another --seed gives other resamples (and other sampled actions, so another mean).
+    std::string args = estimate_args(f, method, target, c) + " --bootstrap 40";
+    args.replace(args.find("--seed 7"), 8, "--seed 8");
+    r = test::run_cli(args);
+    ASSERT_EQ(r.exit_code, 0) << r.err;
+    EXPECT_NE(*read_entry(c, target).ci_high, *e.ci_high) << method;
+  }
+}
+
+TEST(CliTrainFqe, FqeDoesNotNeedStartGroups) {
+  F1OPE_FIXTURE(f);
+  // Fewer than 1000 training trajectories start within 1 mm of an eval start and there is no
+  // fallback: the start grouping of IS fails (cli.E508).
+  const auto no_groups = [&](const std::string& method, const fs::path& out) {
+    std::string args = estimate_args(f, method, f.targets[0], out);
+    args.replace(args.find("--group-fallback nearest"), 24, "--group-fallback error --radius 0.001 --min-group 1000");
+    return args;
+  };
+  const fs::path o = f.dir / "nogroups.json", ref = f.dir / "withgroups.json";
+  auto r = test::run_cli(no_groups("tpdwis", o));
+  EXPECT_NE(r.exit_code, 0);
+  EXPECT_NE(r.err.find("cli.E508"), std::string::npos) << r.err;
+  r = test::run_cli(no_groups("dr-tpdwis", o));  // DR uses the groups
+  EXPECT_NE(r.exit_code, 0);
+  EXPECT_NE(r.err.find("cli.E508"), std::string::npos) << r.err;
+  r = test::run_cli(no_groups("fqe", o));
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  r = test::run_cli(estimate_args(f, "fqe", f.targets[0], ref));
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_EQ(estimate_mean(o, f.targets[0]), estimate_mean(ref, f.targets[0]));
 }
 
 TEST(CliTrainFqe, BadVariantFails) {

@@ -140,7 +140,11 @@ TEST(Collection, EpisodeStatsByHand) {
     const double a = -0.1 * t, r = kR + (t % 2 ? -0.1 : 0.1);
     log.true_pose.row(t) << kCx + r * std::cos(a), kCy + r * std::sin(a), 0.0;
   }
+  log.obs.x = log.true_pose.col(0);  // perfect localisation
+  log.obs.y = log.true_pose.col(1);
   const EpisodeStats s = episode_stats(log, ring_track()->track, 0.05);
+  EXPECT_DOUBLE_EQ(s.pose_error_rms_m, 0.0);
+  EXPECT_EQ(s.pose_error_steps_over, 0);
   EXPECT_DOUBLE_EQ(s.duration_s, 0.2);
   EXPECT_DOUBLE_EQ(s.steer_sign_changes_per_s, 2 / 0.2);
   // 0.1 -> -0.1 (down 0.2: direction set, no reversal yet) -> 0.0 (up 0.1: reversal 1) -> 0.2
@@ -154,6 +158,51 @@ TEST(Collection, EpisodeStatsByHand) {
   // steer changes -0.2, +0.1, +0.2 per 0.05 s: rates -4, 2, 4 rad/s -> RMS sqrt(36 / 3).
   EXPECT_NEAR(s.steer_rate_rms, std::sqrt(12.0), 1e-12);
   EXPECT_NEAR(s.progress_m, 0.3 * kR, 0.02);
+}
+
+TEST(Collection, PoseErrorAndSummaryByHand) {
+  // Log a: 4 steps along y = kCy at x = kCx + 0, 1, 2, 3 (true); observed x off by 0, 0.1, 0.4, 0.
+  EpisodeLog a;
+  a.obs.resize(4);
+  a.abs_actions = sim::ActionsX::Constant(4, 2, 1.0);
+  a.true_pose.resize(4, 3);
+  const double dx[4] = {0.0, 0.1, 0.4, 0.0};
+  for (int t = 0; t < 4; ++t) {
+    a.true_pose.row(t) << kCx + t, kCy, 0.0;
+    a.obs.x[t] = kCx + t + dx[t];
+    a.obs.y[t] = kCy;
+  }
+  const EpisodeStats sa = episode_stats(a, ring_track()->track, 0.05);
+  EXPECT_NEAR(sa.pose_error_rms_m, std::sqrt((0.01 + 0.16) / 4), 1e-12);
+  EXPECT_NEAR(sa.pose_error_max_m, 0.4, 1e-12);
+  EXPECT_EQ(sa.pose_error_steps_over, 1);
+  EXPECT_NEAR(sa.mean_true_speed, 3.0 / (3 * 0.05), 1e-9);
+  // Log b: 2 steps, both 0.5 m off in y, ended by a collision.
+  EpisodeLog b;
+  b.obs.resize(2);
+  b.abs_actions = sim::ActionsX::Constant(2, 2, 2.0);
+  b.true_pose.resize(2, 3);
+  for (int t = 0; t < 2; ++t) {
+    b.true_pose.row(t) << kCx, kCy + t, 0.0;
+    b.obs.x[t] = kCx;
+    b.obs.y[t] = kCy + t + 0.5;
+  }
+  b.end = EpisodeEnd::kCollision;
+  const RolloutSummary s = summarize_episodes({a, b}, ring_track()->track, 0.05);
+  EXPECT_EQ(s.episodes, 2);
+  EXPECT_EQ(s.terminated, 1);
+  EXPECT_EQ(s.collision, 1);
+  EXPECT_EQ(s.cone, 0);
+  EXPECT_DOUBLE_EQ(s.mean_length, 3.0);
+  EXPECT_DOUBLE_EQ(s.mean_speed, 1.5);  // (1 + 2) / 2 episodes
+  EXPECT_NEAR(s.pose_error_rms_m, std::sqrt((0.01 + 0.16 + 0.25 + 0.25) / 6), 1e-12);  // pooled over 6 steps
+  EXPECT_NEAR(s.pose_error_frac_over, 3.0 / 6.0, 1e-12);
+  EXPECT_NEAR(s.pose_error_max_m, 0.5, 1e-12);
+  // Requests: start i % 10, one derived seed per episode.
+  const auto r = round_robin_requests(12, 9);
+  ASSERT_EQ(r.size(), 12u);
+  EXPECT_EQ(r[11].start, 1);
+  EXPECT_EQ(r[11].seed, derive_seed(9, 11));
 }
 
 // ---- lab map: the sim-to-real gap (figures for the README) -----------------------------------
@@ -264,6 +313,66 @@ TEST_F(LabMap, VeryFastFtgBehavesDifferentlyInReal) {
   const bool differs = r.terminated != s.terminated || std::abs(r.progress - s.progress) > 0.15 * s.progress ||
                        std::abs(r.lat_rms - s.lat_rms) > 0.2 * s.lat_rms;
   EXPECT_TRUE(differs);
+}
+
+// ---- bundled track maps/lab_circuit: laps in sim, the sim-to-real gap ---------------------------
+
+const std::shared_ptr<const map::TrackMap>& bundled() {
+  static const auto tm =
+      std::make_shared<const map::TrackMap>(map::load_track_map(test::source_path("maps/lab_circuit/lab_circuit.yaml")));
+  return tm;
+}
+
+void print(const char* what, const char* world, const RolloutSummary& s) {
+  std::printf("[figures] lab_circuit %-44s %-4s episodes %d terminated %d  length %.1f  sign-changes/s %.2f  "
+              "steer-rate-RMS %.2f rad/s  lat-RMS %.3f m  speed %.2f m/s  progress %.1f m  pose-RMS %.3f m\n",
+              what, world, s.episodes, s.terminated, s.mean_length, s.steer_sign_changes_per_s, s.steer_rate_rms,
+              s.lateral_error_rms_m, s.mean_true_speed, s.progress_m, s.pose_error_rms_m);
+}
+
+TEST(BundledTrack, ModerateAgentsLapInSimWithoutTerminating) {
+  // docs/worlds.md: 20 episodes each terminate 0 times; a few here keep the test short.
+  const auto& tm = bundled();
+  for (const char* name : {"pure_pursuit2_0.7_0.9_raceline8_0.3_0.5", "StochasticContinousFTGAgent_0.7_5_0.4_0.03_0.1_5.0_0.3_0.5",
+                           "StochasticContinousFTGAgent_1.0_1_0.2_0.03_0.1_5.0_0.3_0.5"}) {
+    auto agent = make(name, *tm);
+    const RolloutSummary s =
+        summarize_episodes(run_episodes(world_cfg("sim"), tm, *agent, round_robin_requests(5, 5)), tm->track);
+    print(name, "sim", s);
+    EXPECT_EQ(s.terminated, 0) << name;
+    EXPECT_GT(s.progress_m, tm->track.length()) << name;  // a lap or more in 12.5 s
+  }
+}
+
+TEST(BundledTrack, HalfMetreLookaheadPurePursuitOscillatesMoreInReal) {
+  const auto& tm = bundled();
+  const char* name = "pure_pursuit2_0.5_0.5_raceline3_0.3_0.5";
+  auto agent = make(name, *tm);
+  const map::Raceline& line = tm->raceline("raceline3");
+  const map::Track ref = map::Track::from_points(line.x, line.y);
+  const auto req = round_robin_requests(20, 6);
+  const RolloutSummary s = summarize_episodes(run_episodes(world_cfg("sim"), tm, *agent, req), ref);
+  const RolloutSummary r = summarize_episodes(run_episodes(world_cfg("real"), tm, *agent, req), ref);
+  print(name, "sim", s);
+  print(name, "real", r);
+  EXPECT_GT(r.steer_sign_changes_per_s, 1.3 * s.steer_sign_changes_per_s);
+  EXPECT_GT(r.steer_rate_rms, 1.2 * s.steer_rate_rms);
+  EXPECT_GT(r.lateral_error_rms_m, 1.5 * s.lateral_error_rms_m);
+  EXPECT_GT(r.terminated, s.terminated);
+}
+
+TEST(BundledTrack, VeryFastFtgBehavesDifferentlyInReal) {
+  const auto& tm = bundled();
+  const char* name = "StochasticContinousFTGAgent_0.4_0_0.8_0.03_0.1_5.0_0.3_0.5";
+  auto agent = make(name, *tm);
+  const auto req = round_robin_requests(20, 7);
+  const RolloutSummary s = summarize_episodes(run_episodes(world_cfg("sim"), tm, *agent, req), tm->track);
+  const RolloutSummary r = summarize_episodes(run_episodes(world_cfg("real"), tm, *agent, req), tm->track);
+  print(name, "sim", s);
+  print(name, "real", r);
+  // Latency and actuator lags: the real car reacts later (longer episodes, more steering effort).
+  EXPECT_GT(r.mean_length, 1.1 * s.mean_length);
+  EXPECT_GT(r.steer_rate_rms, 1.2 * s.steer_rate_rms);
 }
 
 }  // namespace

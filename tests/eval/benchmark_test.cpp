@@ -6,11 +6,15 @@
 
 #include <atomic>
 #include <cmath>
+#include <chrono>
+#include <mutex>
 #include <set>
+#include <thread>
 
 #include "f1ope/core/atomic_file.hpp"
 #include "f1ope/core/error.hpp"
 #include "f1ope/core/rng.hpp"
+#include "f1ope/eval/methods.hpp"
 #include "support/test_util.hpp"
 
 using namespace f1ope;
@@ -124,9 +128,158 @@ TEST(Benchmark, BundledProfilesParse) {
   const BenchmarkConfig p = load_profile(test::source_path("profiles/paper.yaml"));
   EXPECT_EQ(q.profile, "quick");
   EXPECT_EQ(p.profile, "paper");
-  // 9 IS methods x 4 rewards x seeds.
-  EXPECT_EQ(make_grid(q).size(), 9u * 4u * q.seeds.size());
-  EXPECT_EQ(make_grid(p).size(), 9u * 4u * 5u);
+  // Every thesis method (names.md): 1 + 10 MB + 2 FQE + 9 IS + 4 DR = 26, x 4 rewards.
+  EXPECT_EQ(q.methods.size(), 26u);
+  EXPECT_EQ(p.methods.size(), 26u);
+  EXPECT_EQ(make_grid(q).size(), 26u * 4u * q.seeds.size());
+  // Paper: one job per target (15 eval agents); IS 1 seed, simulation 5, MB 5, FQE/DR 3.
+  EXPECT_TRUE(p.split_targets);
+  std::vector<std::string> targets;
+  for (int i = 0; i < 15; ++i) targets.push_back("agent" + std::to_string(i));
+  EXPECT_EQ(make_grid(p, targets).size(), (9u * 1u + 1u * 5u + 10u * 5u + 6u * 3u) * 4u * 15u);
+  EXPECT_THROW_MSG(make_grid(p), ConfigError, "split_targets");
+}
+
+TEST(Benchmark, FamiliesSeedsAndSplitTargets) {
+  EXPECT_EQ(method_family("simulation"), "Simulation");
+  EXPECT_EQ(method_family("adm5"), "Model-based");
+  EXPECT_EQ(method_family("fqe-dd"), "FQE");
+  EXPECT_EQ(method_family("pdwis-zero"), "IS");
+  EXPECT_EQ(method_family("dr-tpdwis"), "DR");
+  EXPECT_EQ(method_family("bogus"), "");
+  BenchmarkConfig c = small_config();
+  c.params["mb_seeds"] = "0,1,2,3,4";
+  c.params["fqe_seeds"] = "7,8";
+  EXPECT_EQ(method_seeds(c, "wis"), c.seeds);
+  EXPECT_EQ(method_seeds(c, "simulation"), c.seeds);
+  EXPECT_EQ(method_seeds(c, "am5"), (std::vector<std::uint64_t>{0, 1, 2, 3, 4}));
+  EXPECT_EQ(method_seeds(c, "fqe-l2"), (std::vector<std::uint64_t>{7, 8}));
+  EXPECT_EQ(method_seeds(c, "dr-wis"), (std::vector<std::uint64_t>{7, 8}));
+  c.params["is_seeds"] = "3";
+  EXPECT_EQ(method_seeds(c, "tpdwis"), (std::vector<std::uint64_t>{3}));
+  EXPECT_EQ(method_seeds(c, "simulation"), c.seeds);
+  c.params.erase("is_seeds");
+  c.methods = {"nm-mse", "dr-is"};
+  c.rewards = {"progress"};
+  c.split_targets = true;
+  const auto g = make_grid(c, {"A", "B"});
+  ASSERT_EQ(g.size(), 2u * 5u + 2u * 2u);
+  EXPECT_EQ(g[0].id(), "nm-mse/progress/A/seed0");
+  EXPECT_EQ(g[5].id(), "nm-mse/progress/B/seed0");
+  EXPECT_EQ(g.back().id(), "dr-is/progress/B/seed8");
+  c.params["mb_seeds"] = "1,-1";
+  EXPECT_THROW_MSG(make_grid(c, {"A"}), ConfigError, "mb_seeds");
+  c.params.erase("mb_seeds");
+  c.params["mb_stepz"] = "3";
+  EXPECT_THROW_MSG(make_grid(c, {"A"}), ConfigError, "eval.E130");
+  BenchmarkConfig d;
+  apply_override(d, "split_targets=true");
+  EXPECT_TRUE(d.split_targets);
+  EXPECT_THROW_MSG(apply_override(d, "split_targets=yes"), ConfigError, "'split_targets'");
+}
+
+TEST(Benchmark, CacheKeysFollowTheMethodFamily) {
+  BenchmarkConfig c = small_config();
+  const Job mb{"nm-mse", "progress", "all", 0}, fqe{"fqe-dd", "progress", "all", 0}, dr{"dr-is", "progress", "all", 0},
+      is{"wis", "progress", "all", 0}, sim{"simulation", "progress", "all", 0};
+  auto keys = [&] {
+    return std::vector<std::string>{job_key(mb, c, "d"), job_key(fqe, c, "d"), job_key(dr, c, "d"),
+                                    job_key(is, c, "d"), job_key(sim, c, "d")};
+  };
+  const auto k0 = keys();
+  c.params["mb_steps"] = "100";
+  auto k = keys();
+  EXPECT_NE(k[0], k0[0]);
+  EXPECT_EQ(k[1], k0[1]);
+  EXPECT_EQ(k[3], k0[3]);
+  EXPECT_EQ(k[4], k0[4]);
+  c.params["fqe_steps"] = "100";
+  const auto k1 = keys();
+  EXPECT_NE(k1[1], k[1]);
+  EXPECT_NE(k1[2], k[2]);  // DR uses the FQE-DD model
+  EXPECT_EQ(k1[3], k0[3]);
+  c.params["fqe_checkpoint_every"] = "5";  // runtime only
+  EXPECT_EQ(keys(), k1);
+  c.params["mb_seeds"] = "0,1,2";  // seed lists never enter keys (the job seed does)
+  c.params["fqe_seeds"] = "4";
+  c.params["is_seeds"] = "0";
+  EXPECT_EQ(keys(), k1);
+  c.params["rollout_horizon"] = "50";
+  const auto k2 = keys();
+  EXPECT_NE(k2[0], k1[0]);
+  EXPECT_NE(k2[4], k1[4]);
+  EXPECT_EQ(k2[1], k1[1]);
+  c.world = "other.yaml";
+  const auto k3 = keys();
+  EXPECT_NE(k3[0], k2[0]);
+  EXPECT_EQ(k3[3], k2[3]);
+}
+
+TEST(Benchmark, ModelArtifactKeysChangeWithStepsAndSeed) {
+  BenchmarkInputs in;
+  in.train_hash = "train";
+  in.map_path = "map.yaml";
+  BenchmarkConfig c = small_config();
+  const std::string m0 = dynamics_model_key(in, c, "nm-mse", 0);
+  EXPECT_EQ(dynamics_model_key(in, c, "nm-mse", 0), m0);
+  EXPECT_NE(dynamics_model_key(in, c, "nm-mse", 1), m0);
+  EXPECT_NE(dynamics_model_key(in, c, "nm-mse5", 0), m0);
+  EXPECT_NE(dynamics_model_key(in, c, "nm-ll", 0), m0);
+  c.params["rollout_horizon"] = "10";  // rollouts only: the model is shared
+  EXPECT_EQ(dynamics_model_key(in, c, "nm-mse", 0), m0);
+  c.params["mb_steps"] = "10";
+  EXPECT_NE(dynamics_model_key(in, c, "nm-mse", 0), m0);
+  EXPECT_NE(dynamics_model_file(in, c, "adm5", 2).find("mb-adm5-seed2-"), std::string::npos);
+  in.train_hash = "other";
+  EXPECT_NE(dynamics_model_key(in, c, "nm-mse", 0), dynamics_model_key(BenchmarkInputs{}, c, "nm-mse", 0));
+  EXPECT_THROW_MSG(dynamics_model_key(in, c, "wis", 0), ConfigError, "eval.E132");
+
+  using ope::fqe::Variant;
+  const std::string f0 = fqe_model_key(in, c, Variant::kDistributional, "progress", "A", 0);
+  EXPECT_NE(fqe_model_key(in, c, Variant::kDistributional, "progress", "A", 1), f0);
+  EXPECT_NE(fqe_model_key(in, c, Variant::kDistributional, "lifetime", "A", 0), f0);
+  EXPECT_NE(fqe_model_key(in, c, Variant::kDistributional, "progress", "B", 0), f0);
+  EXPECT_NE(fqe_model_key(in, c, Variant::kL2, "progress", "A", 0), f0);
+  c.params["fqe_steps"] = "10";
+  EXPECT_NE(fqe_model_key(in, c, Variant::kDistributional, "progress", "A", 0), f0);
+  c.params.erase("fqe_steps");
+  c.gamma = 0.9;
+  EXPECT_NE(fqe_model_key(in, c, Variant::kDistributional, "progress", "A", 0), f0);
+  EXPECT_NE(fqe_model_file(in, c, Variant::kL2, "progress", "A", 1).find("fqe-l2-progress-seed1-"), std::string::npos);
+}
+
+TEST(Benchmark, BusyArtifactDefersTheJob) {
+  // Job 0 computes a slow artifact; job 1 needs it too: with 2 workers it is deferred (ArtifactBusy)
+  // and re-run after job 2, which needs nothing; the artifact is computed once.
+  ArtifactStore store;
+  std::atomic<int> made{0};
+  std::mutex order_mu;
+  std::vector<std::string> order;
+  const BenchmarkConfig c = small_config();
+  std::vector<Job> g = {Job{"a", "r", "all", 0}, Job{"b", "r", "all", 0}, Job{"c", "r", "all", 0}};
+  std::atomic<bool> c_done{false};
+  auto fn = [&](const Job& j) {
+    if (j.method != "c") {
+      store.get<int>("shared", [&] {
+        ++made;
+        for (int i = 0; i < 2000 && !c_done.load(); ++i) std::this_thread::sleep_for(std::chrono::milliseconds(1));
+        return std::make_shared<const int>(1);
+      });
+    } else {
+      c_done = true;
+    }
+    std::lock_guard<std::mutex> lock(order_mu);
+    order.push_back(j.method);
+    EstimatesFile f;
+    f.method = j.method;
+    return f;
+  };
+  const JobCache cache(test::temp_dir("bm_defer"));
+  const RunStats s = run_jobs(g, {"k0", "k1", "k2"}, cache, fn, 2, false);
+  EXPECT_EQ(s.executed, 3);
+  EXPECT_EQ(made.load(), 1);
+  ASSERT_EQ(order.size(), 3u);
+  EXPECT_EQ(order[0], "c");  // b was deferred behind c while a computed the artifact
 }
 
 TEST(Benchmark, GridOrderAndErrors) {

@@ -8,6 +8,8 @@
 #include "f1ope/core/atomic_file.hpp"
 #include "f1ope/core/error.hpp"
 #include "f1ope/core/math.hpp"
+#include "f1ope/map/distance_field.hpp"
+#include "f1ope/map/track_generator.hpp"
 #include "support/test_util.hpp"
 
 using namespace f1ope::map;
@@ -218,6 +220,7 @@ TEST(Racelines, InvalidOptions) {
 TEST(Racelines, GeneratedLinesOnStadium) {
   const auto& m = stadium_map();
   RacelineOptions o;
+  o.safety_margin_m = 0.25;  // the stadium corridor is 1.6 m wide
   const auto lines = generate_racelines(m.track, m.dist, o);
   ASSERT_EQ(lines.size(), 8u);
   const auto names = raceline_names();
@@ -270,6 +273,68 @@ TEST(Racelines, GeneratedLinesOnStadium) {
     return t;
   };
   EXPECT_LT(lap_time(lines[0]), 0.95 * lap_time(center));
+}
+
+// Exact distance [m] from (x, y) to the nearest wall surface: the nearest square of a blocked
+// cell that borders free space (brute force, independent of the distance field).
+struct WallCells {
+  std::vector<double> x0, y0;  // lower-left corners
+  double res = 0;
+};
+WallCells wall_cells(const OccupancyGrid& g) {
+  WallCells w;
+  w.res = g.geometry.resolution;
+  for (int r = 0; r < g.geometry.height; ++r)
+    for (int c = 0; c < g.geometry.width; ++c) {
+      if (g.at(c, r) == Occupancy::kFree) continue;
+      bool border = false;
+      for (auto [dc, dr] : {std::pair{1, 0}, {-1, 0}, {0, 1}, {0, -1}}) {
+        const int cc = c + dc, rr = r + dr;
+        if (cc >= 0 && rr >= 0 && cc < g.geometry.width && rr < g.geometry.height && g.at(cc, rr) == Occupancy::kFree)
+          border = true;
+      }
+      if (!border) continue;
+      double cx, cy;
+      g.geometry.cell_to_world(c, r, &cx, &cy);  // cell centre
+      w.x0.push_back(cx - 0.5 * w.res);
+      w.y0.push_back(cy - 0.5 * w.res);
+    }
+  return w;
+}
+double wall_clearance(const WallCells& w, double x, double y) {
+  double best = 1e18;
+  for (size_t i = 0; i < w.x0.size(); ++i) {
+    const double dx = std::max({w.x0[i] - x, 0.0, x - (w.x0[i] + w.res)});
+    const double dy = std::max({w.y0[i] - y, 0.0, y - (w.y0[i] + w.res)});
+    best = std::min(best, dx * dx + dy * dy);
+  }
+  return std::sqrt(best);
+}
+
+TEST(Racelines, EveryGeneratedLineKeepsTheWallClearanceOnLabCircuits) {
+  const RacelineOptions o;
+  // The margin keeps the Eq. 3.5 cone quiet beside a parallel wall: a ray at 50 deg reaches a
+  // wall at lateral distance h after h / sin(50 deg), so cos * d = h / tan(50 deg) < 0.3 m fires
+  // for h < 0.3 tan(50 deg) = 0.358 m; the default leaves more than 5 cm of tracking error.
+  EXPECT_GT(o.safety_margin_m, 0.3 * std::tan(50.0 * M_PI / 180.0) + 0.05);
+  for (std::uint64_t seed : {17u}) {  // the bundled maps/lab_circuit
+    const GeneratedTrack g = generate_track(seed);
+    const DistanceField dist = compute_distance_field(g.grid);
+    const WallCells walls = wall_cells(g.grid);
+    ASSERT_GT(walls.x0.size(), 500u);
+    const auto lines = generate_racelines(g.track, dist, o);
+    ASSERT_EQ(lines.size(), 8u);
+    for (const auto& l : lines) {
+      double worst = 1e18;
+      for (Eigen::Index i = 0; i < l.size(); ++i) {  // points and segment midpoints
+        const Eigen::Index q = (i + 1) % l.size();
+        worst = std::min(worst, wall_clearance(walls, l.x[i], l.y[i]));
+        worst = std::min(worst, wall_clearance(walls, 0.5 * (l.x[i] + l.x[q]), 0.5 * (l.y[i] + l.y[q])));
+      }
+      std::printf("[clearance] seed %llu %s: %.3f m\n", static_cast<unsigned long long>(seed), l.name.c_str(), worst);
+      EXPECT_GE(worst, o.safety_margin_m - 0.02) << "seed " << seed << " " << l.name;
+    }
+  }
 }
 
 TEST(Racelines, Deterministic) {

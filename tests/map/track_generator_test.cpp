@@ -61,7 +61,7 @@ TEST(TrackGenerator, CenterlineInFreeSpaceWithCorridorWidths) {
       wmax = std::max(wmax, w);
       EXPECT_NEAR(t.width_left()[i], t.width_right()[i], 1e-12);
     }
-    // One narrow section of ~1 m, elsewhere 1-2 m.
+    // One narrower section, elsewhere between width_min_m and width_max_m.
     EXPECT_NEAR(wmin, o.narrow_width_m, 0.01) << seed;
     EXPECT_LE(wmax, o.width_max_m + 1e-9) << seed;
     EXPECT_GT(wmax, 1.4) << seed;
@@ -147,7 +147,7 @@ TEST(TrackGenerator, InvalidOptions) {
   o.resolution = 0;
   EXPECT_THROW_MSG(generate_track(1, o), f1ope::ConfigError, "map.E801");
   o = TrackGeneratorOptions{};
-  o.narrow_width_m = 1.5;  // > width_min_m
+  o.narrow_width_m = o.width_min_m + 0.1;  // > width_min_m
   EXPECT_THROW_MSG(generate_track(1, o), f1ope::ConfigError, "narrow_width_m");
   o = TrackGeneratorOptions{};
   o.width_m = 4.5;  // a 4.5 x 9 m hall cannot hold an 18 m circuit with these corridors

@@ -119,8 +119,10 @@ TEST(TrackMap, BundledMap) {
   EXPECT_LT(m.track.length(), 30.0);
   EXPECT_FALSE(m.track.clockwise());  // same sense as the lab track
   const Eigen::VectorXd w = m.track.width_left() + m.track.width_right();
-  EXPECT_NEAR(w.minCoeff(), 1.0, 0.05);  // the narrow section
-  EXPECT_LE(w.maxCoeff(), 2.0 + 1e-9);
+  // Corridor as wide as the lab map Infsaal3's (1.75-2.8 m, maps/lab_circuit/README.md).
+  EXPECT_NEAR(w.minCoeff(), 1.8, 0.05);  // the narrower section
+  EXPECT_GT(w.maxCoeff(), 2.2);
+  EXPECT_LE(w.maxCoeff(), 2.9 + 1e-9);
   EXPECT_FALSE(m.racelines_generated);
   ASSERT_EQ(m.racelines.size(), 9u);
   const double margin = RacelineOptions{}.safety_margin_m;

@@ -116,5 +116,72 @@ TEST(Training, TinyRegressionReachesLowLossDeterministically) {
   EXPECT_EQ(a.params(), b.params());
 }
 
+// The fused step (gradient + Adam + Polyak in one region): the same loss and gradient as
+// forward_backward_parallel (up to summation order), exactly the update that Adam::step and
+// soft_update make from that gradient, and bit-identical results for 1, 2 and 3 threads. The
+// parameter count (6 -> 40 -> 3000 -> 7: 33 287) is no multiple of 16 or of any block size; AdamW
+// and L2-Adam both run.
+TEST(TrainStepParallel, MatchesSeparateStepsAndIsThreadCountInvariant) {
+  const MlpShape shape{6, {40, 3000}, 7};
+  const int n = 300;
+  const MatrixXf X = random_matrix(6, n, 11), Y = random_matrix(7, n, 12);
+  for (bool decoupled : {false, true}) {
+    AdamOptions o;
+    o.lr = 1e-2;
+    o.weight_decay = 1e-3;
+    o.decoupled_weight_decay = decoupled;
+    const Adam adam(o);
+    Mlp first;
+    Mlp first_target;
+    for (int threads : {1, 2, 3}) {
+      Mlp net(shape, 5), target(shape, 6);
+      AdamState state(net);
+      DataParallelWorkspace dp;
+      dp.chunk_cols = 128;
+      for (int step = 0; step < 3; ++step) {
+        // Reference from the separate calls, starting at the same parameters and moments.
+        Mlp ref = net, ref_target = target;
+        AdamState ref_state = state;
+        DataParallelWorkspace dp_ref;
+        dp_ref.chunk_cols = 128;
+        const double ref_loss = forward_backward_parallel(ref, X, mse_fn(Y), dp_ref, 1);
+        const double loss = train_step_parallel(net, X, mse_fn(Y), dp, adam, state, threads, {&target, 0.05f});
+        EXPECT_NEAR(loss, ref_loss, 1e-6 * ref_loss);
+        EXPECT_TRUE(dp.grad.isApprox(dp_ref.grad, 1e-4f));
+        adam.step(ref, dp.grad, ref_state);  // the update of the fused step's own gradient
+        soft_update(ref_target, ref, 0.05f);
+        EXPECT_EQ(net.params(), ref.params()) << threads << " threads, decoupled " << decoupled << ", step " << step;
+        EXPECT_EQ(target.params(), ref_target.params());
+        EXPECT_EQ(state.m(), ref_state.m());
+        EXPECT_EQ(state.v(), ref_state.v());
+      }
+      EXPECT_EQ(state.step_count(), 3);
+      if (threads == 1) {
+        first = net;
+        first_target = target;
+      } else {
+        EXPECT_EQ(net.params(), first.params()) << threads << " threads";  // bit-identical
+        EXPECT_EQ(target.params(), first_target.params());
+      }
+    }
+  }
+}
+
+TEST(TrainStepParallel, Errors) {
+  Mlp net(MlpShape{3, {4}, 1}, 1);
+  Mlp other(MlpShape{3, {5}, 1}, 1);
+  const MatrixXf X = MatrixXf::Zero(3, 4), Y = MatrixXf::Zero(1, 4);
+  const Adam adam;
+  AdamState state(net), wrong(other);
+  DataParallelWorkspace dp;
+  EXPECT_THROW_MSG(train_step_parallel(net, X, mse_fn(Y), dp, adam, wrong), ShapeError, "[f1ope.nn.E012]");
+  EXPECT_THROW_MSG(train_step_parallel(net, X, mse_fn(Y), dp, adam, state, 1, {&other, 0.5f}), ShapeError,
+                   "[f1ope.nn.E002]");
+  Mlp same(MlpShape{3, {4}, 1}, 2);
+  EXPECT_THROW_MSG(train_step_parallel(net, X, mse_fn(Y), dp, adam, state, 1, {&same, 1.5f}), ConfigError,
+                   "[f1ope.nn.E003]");
+  EXPECT_EQ(state.step_count(), 0);  // nothing changed on error
+}
+
 }  // namespace
 }  // namespace f1ope::nn

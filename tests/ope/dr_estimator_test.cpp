@@ -1,11 +1,16 @@
 // Doubly robust estimators (Eq. 4.25-4.26): hand cases, exactness with the true Q, reduction to
-// IS with Q = 0, unbiasedness of DR-PDIS with a wrong Q, start groups, the FQE-model path.
+// IS with Q = 0, unbiasedness of DR-PDIS with a wrong Q, start groups, the FQE-model path, and the
+// bootstrap CI against a naive resampling loop.
 #include "f1ope/ope/dr/dr.hpp"
 
 #include <gtest/gtest.h>
 
+#include <omp.h>
+
+#include <algorithm>
 #include <array>
 #include <cmath>
+#include <vector>
 
 #include "f1ope/core/error.hpp"
 #include "f1ope/core/rng.hpp"
@@ -247,6 +252,150 @@ TEST(DrEstimator, FqeModelPathMatchesANaiveComputation) {
   shortset.next_states.conservativeResize(1, 4);
   shortset.actions.conservativeResize(1, 4);
   EXPECT_THROW_MSG(dr::estimate_dr(model, b, shortset, sampler, sampler, {}, o), f1ope::ShapeError, "4 transitions");
+}
+
+// --- bootstrap ----------------------------------------------------------------------------
+
+// Type-7 percentile, written out independently of ope::percentile.
+double naive_percentile(std::vector<double> x, double q) {
+  std::sort(x.begin(), x.end());
+  const double h = q * static_cast<double>(x.size() - 1);
+  const std::size_t lo = static_cast<std::size_t>(h);
+  const std::size_t hi = std::min(lo + 1, x.size() - 1);
+  return x[lo] + (h - static_cast<double>(lo)) * (x[hi] - x[lo]);
+}
+
+// DR-PDIS of one resampled group, by hand: (1/n) sum_i sum_{t<=T} gamma^t rho_{i,0:t} r^_{i,t}
+// with r^ = r + gamma m v_next - q, plus the mean v0 of the group (Eq. 4.25-4.26).
+double naive_dr_pdis(const Episodes& e, const VectorXd& v0, const std::vector<Eigen::Index>& rows) {
+  double is_part = 0.0, base = 0.0;
+  for (const Eigen::Index i : rows) {
+    double logw = 0.0, disc = 1.0;
+    for (int t = 0; t <= e.batch.termination_index(i); ++t) {
+      logw += e.batch.log_ratio(i, t);
+      const double rhat = e.batch.rewards(i, t) + kGamma * e.mask(i, t) * e.v_next(i, t) - e.q(i, t);
+      is_part += disc * std::exp(logw) * rhat;
+      disc *= kGamma;
+    }
+    base += v0(i);
+  }
+  return (is_part + base) / static_cast<double>(rows.size());
+}
+
+// Episodes with a wrong Q (so that the DR estimate varies between resamples) and overlapping groups.
+struct BootCase {
+  Episodes e;
+  VectorXd v0;
+  std::vector<RowSet> groups;
+};
+
+BootCase boot_case() {
+  const TrueQ t = value_iteration();
+  BootCase c{sample_episodes(30, 25, 11, t), VectorXd(), {}};
+  for (int i = 0; i < 30; ++i)
+    for (int k = 0; k <= c.e.batch.termination_index(i); ++k) c.e.q(i, k) += 0.1 * ((i + k) % 3);
+  c.v0.resize(30);
+  for (int i = 0; i < 30; ++i) c.v0(i) = t.v[0] + 0.05 * (i % 4);
+  RowSet a, b, all;
+  for (Eigen::Index i = 0; i < 30; ++i) {
+    if (i < 18) a.push_back(i);
+    if (i >= 12) b.push_back(i);
+    all.push_back(i);
+  }
+  c.groups = {a, b, all, a};  // a start group may repeat; each eval start is resampled on its own
+  return c;
+}
+
+TEST(DrBootstrap, MatchesANaiveResamplingLoop) {
+  const BootCase c = boot_case();
+  dr::DrOptions o;
+  o.method = is::Method::kPdis;
+  o.seed = 23;
+  const dr::DrEstimate est = dr::estimate_dr_from_values(c.e.batch, c.e.q, c.e.v_next, c.e.mask, c.v0, c.groups, o);
+  const BootstrapOptions bo{60, o.seed, 0.9};
+  const BootstrapResult r = dr::bootstrap_dr(est, c.groups, o, bo);
+  // Naive loop with the documented seed rule: resample b of start e draws from
+  // Rng(derive_seed(derive_seed(seed, 0x626f6f74 "boot"), b, e)).
+  const std::uint64_t base = f1ope::derive_seed(23, 0x626f6f74ULL);
+  std::vector<double> means;
+  for (std::uint64_t b = 0; b < 60; ++b) {
+    double s = 0.0;
+    for (std::size_t e = 0; e < c.groups.size(); ++e) {
+      f1ope::Rng rng(f1ope::derive_seed(base, b, e));
+      std::vector<Eigen::Index> rows;
+      for (std::size_t k = 0; k < c.groups[e].size(); ++k) rows.push_back(c.groups[e][rng.uniform_index(c.groups[e].size())]);
+      s += naive_dr_pdis(c.e, c.v0, rows);
+    }
+    means.push_back(s / static_cast<double>(c.groups.size()));
+  }
+  ASSERT_EQ(r.samples.size(), 60);
+  EXPECT_EQ(r.n_failed, 0);
+  for (int b = 0; b < 60; ++b) EXPECT_NEAR(r.samples(b), means[static_cast<std::size_t>(b)], 1e-10) << b;
+  EXPECT_NEAR(r.ci_low, naive_percentile(means, 0.05), 1e-10);
+  EXPECT_NEAR(r.ci_high, naive_percentile(means, 0.95), 1e-10);
+  double m = 0.0, v = 0.0;
+  for (double x : means) m += x / 60.0;
+  for (double x : means) v += (x - m) * (x - m) / 60.0;
+  EXPECT_NEAR(r.std, std::sqrt(v), 1e-10);
+  EXPECT_GT(r.std, 1e-4);
+  EXPECT_LT(r.ci_low, est.value);
+  EXPECT_GT(r.ci_high, est.value);
+}
+
+TEST(DrBootstrap, WisResamplesAgreeWithThePointEstimatorOnTheResampledTrajectories) {
+  const BootCase c = boot_case();
+  dr::DrOptions o;
+  o.method = is::Method::kWis;
+  o.seed = 5;
+  const dr::DrEstimate est = dr::estimate_dr_from_values(c.e.batch, c.e.q, c.e.v_next, c.e.mask, c.v0, c.groups, o);
+  const BootstrapResult r = dr::bootstrap_dr(est, c.groups, o, BootstrapOptions{25, 5, 0.95});
+  const std::uint64_t base = f1ope::derive_seed(5, 0x626f6f74ULL);
+  for (std::uint64_t b = 0; b < 25; ++b) {
+    double s = 0.0;
+    for (std::size_t e = 0; e < c.groups.size(); ++e) {
+      f1ope::Rng rng(f1ope::derive_seed(base, b, e));
+      std::vector<Eigen::Index> rows;
+      for (std::size_t k = 0; k < c.groups[e].size(); ++k) rows.push_back(c.groups[e][rng.uniform_index(c.groups[e].size())]);
+      // The resampled trajectories as a data set of their own, one group of all of them.
+      const Eigen::Index n = static_cast<Eigen::Index>(rows.size());
+      MatrixXd q(n, 25), vn(n, 25), mk(n, 25);
+      VectorXd v0(n);
+      for (Eigen::Index k = 0; k < n; ++k) {
+        q.row(k) = c.e.q.row(rows[static_cast<std::size_t>(k)]);
+        vn.row(k) = c.e.v_next.row(rows[static_cast<std::size_t>(k)]);
+        mk.row(k) = c.e.mask.row(rows[static_cast<std::size_t>(k)]);
+        v0(k) = c.v0(rows[static_cast<std::size_t>(k)]);
+      }
+      s += dr::estimate_dr_from_values(c.e.batch.subset(rows), q, vn, mk, v0, {}, o).value;
+    }
+    EXPECT_NEAR(r.samples(static_cast<Eigen::Index>(b)), s / static_cast<double>(c.groups.size()), 1e-10) << b;
+  }
+}
+
+TEST(DrBootstrap, BitIdenticalForAnyThreadCountAndSeeded) {
+  const BootCase c = boot_case();
+  dr::DrOptions o;
+  o.method = is::Method::kTpdwis;
+  const dr::DrEstimate est = dr::estimate_dr_from_values(c.e.batch, c.e.q, c.e.v_next, c.e.mask, c.v0, c.groups, o);
+  const int threads = omp_get_max_threads();
+  omp_set_num_threads(1);
+  const BootstrapResult one = dr::bootstrap_dr(est, c.groups, o, BootstrapOptions{40, 3, 0.95});
+  omp_set_num_threads(std::max(2, threads));
+  const BootstrapResult many = dr::bootstrap_dr(est, c.groups, o, BootstrapOptions{40, 3, 0.95});
+  omp_set_num_threads(threads);
+  EXPECT_EQ(one.samples, many.samples);
+  EXPECT_EQ(one.ci_low, many.ci_low);
+  EXPECT_EQ(one.ci_high, many.ci_high);
+  const BootstrapResult other = dr::bootstrap_dr(est, c.groups, o, BootstrapOptions{40, 4, 0.95});
+  EXPECT_NE(one.samples, other.samples);
+  // Empty groups = one group of all trajectories; bad options and rows are rejected.
+  const dr::DrEstimate all = dr::estimate_dr_from_values(c.e.batch, c.e.q, c.e.v_next, c.e.mask, c.v0, {}, o);
+  EXPECT_EQ(dr::bootstrap_dr(all, {}, o, BootstrapOptions{10, 3, 0.95}).samples,
+            dr::bootstrap_dr(all, {c.groups[2]}, o, BootstrapOptions{10, 3, 0.95}).samples);
+  EXPECT_THROW_MSG(dr::bootstrap_dr(est, c.groups, o, BootstrapOptions{0, 3, 0.95}), f1ope::ConfigError,
+                   "[f1ope.ope.E025]");
+  EXPECT_THROW_MSG(dr::bootstrap_dr(est, {{0, 99}}, o, BootstrapOptions{10, 3, 0.95}), f1ope::ShapeError,
+                   "group row 99");
 }
 
 }  // namespace

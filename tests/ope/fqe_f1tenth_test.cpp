@@ -1,10 +1,11 @@
 // F1TENTH adapter: state features (§2.1), normaliser (§2.3), next states and masks (§2.4, §8),
-// target-agent sampler determinism.
+// target-agent sampler determinism, model files that record target / reward / gamma / variant.
 #include "f1ope/ope/fqe/f1tenth.hpp"
 
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <string>
 
 #include "data/synthetic_dataset.hpp"
 #include "f1ope/agents/agent_spec.hpp"
@@ -105,6 +106,73 @@ TEST(FqeF1tenth, AgentSamplerIsDeterministicPerItem) {
   EXPECT_TRUE(h == a.leftCols(3));
   MatrixXf wrong(2, 2);
   EXPECT_THROW_MSG(s(1, wrong), f1ope::ShapeError, "[f1ope.ope.E120]");
+}
+
+// --- model files (train-fqe output) ---------------------------------------------------------
+
+FqeModel tiny_f1tenth_model(Variant v) {
+  f1ope::nn::Mlp net(f1ope::nn::MlpShape{12, {4}, v == Variant::kL2 ? 1 : 11}, 3);
+  return FqeModel(v, net, kF1tenthStateDim, 2, 100.0f, Support{0.0f, 100.0f, 11});
+}
+
+f1ope::nn::Normalizer tiny_norm() {
+  f1ope::nn::Normalizer n;
+  n.mean = Eigen::VectorXf::LinSpaced(10, 0.0f, 0.9f);
+  n.std = Eigen::VectorXf::Constant(10, 2.0f);
+  return n;
+}
+
+TEST(FqeF1tenthModelFile, RoundTripsTheTrainingInfo) {
+  const auto dir = f1ope::test::temp_dir("fqe_f1tenth_file");
+  const FqeModel m = tiny_f1tenth_model(Variant::kL2);
+  const F1tenthFqeInfo info{"FTG gap 1.5", f1ope::data::Reward::kLifetime, 0.95, Variant::kL2};
+  save_f1tenth_fqe(dir / "m.bin", m, info, tiny_norm(), {{"seed", "4"}});
+  const F1tenthFqeFile f = load_f1tenth_fqe(dir / "m.bin");
+  EXPECT_EQ(f.info.target, "FTG gap 1.5");
+  EXPECT_EQ(f.info.reward, f1ope::data::Reward::kLifetime);
+  EXPECT_EQ(f.info.gamma, 0.95);  // %.17g round-trips exactly
+  EXPECT_EQ(f.info.variant, Variant::kL2);
+  EXPECT_EQ(f.bundle.attribute("seed"), "4");
+  EXPECT_EQ(f.bundle.attribute("format"), "f1ope.fqe-f1tenth.v2");
+  EXPECT_EQ(f.norm.mean, tiny_norm().mean);
+  const MatrixXf s = MatrixXf::Random(10, 3), a = MatrixXf::Random(2, 3);
+  EXPECT_EQ(f.model.q_values(s, a), m.q_values(s, a));
+  // The stored info matches the same request, and names the field of each mismatch.
+  check_f1tenth_fqe_matches(f.info, "m.bin", "FTG gap 1.5", f1ope::data::Reward::kLifetime, 0.95);
+  EXPECT_THROW_MSG(check_f1tenth_fqe_matches(f.info, "m.bin", "PP x", f1ope::data::Reward::kLifetime, 0.95),
+                   f1ope::ConfigError, "[f1ope.ope.E123] m.bin: field 'target' = 'FTG gap 1.5' differs");
+  EXPECT_THROW_MSG(check_f1tenth_fqe_matches(f.info, "m.bin", "FTG gap 1.5", f1ope::data::Reward::kProgress, 0.95),
+                   f1ope::ConfigError, "m.bin: field 'reward' = 'lifetime' differs from the requested reward 'progress'");
+  EXPECT_THROW_MSG(check_f1tenth_fqe_matches(f.info, "m.bin", "FTG gap 1.5", f1ope::data::Reward::kLifetime, 0.99),
+                   f1ope::ConfigError, "m.bin: field 'gamma' = 0.94999999999999996 differs from the requested gamma");
+}
+
+TEST(FqeF1tenthModelFile, OldOrInconsistentFilesGiveAVersionError) {
+  const auto dir = f1ope::test::temp_dir("fqe_f1tenth_old");
+  const FqeModel m = tiny_f1tenth_model(Variant::kDistributional);
+  const f1ope::nn::Normalizer norm = tiny_norm();
+  // The pre-v2 train-fqe layout: target and reward attributes, no format / gamma / variant.
+  m.save(dir / "old.bin", {{"target", "FTG gap 1.5"}, {"reward", "progress"}}, &norm);
+  EXPECT_THROW_MSG(load_f1tenth_fqe(dir / "old.bin"), f1ope::IoError, "old.bin: no field 'format'");
+  EXPECT_THROW_MSG(load_f1tenth_fqe(dir / "old.bin"), f1ope::IoError, "retrain it with `f1ope_cli train-fqe`");
+  m.save(dir / "nogamma.bin", {{"format", "f1ope.fqe-f1tenth.v2"}, {"target", "a"}, {"reward", "progress"},
+                               {"variant", "dd"}}, &norm);
+  EXPECT_THROW_MSG(load_f1tenth_fqe(dir / "nogamma.bin"), f1ope::IoError, "field 'gamma' missing");
+  m.save(dir / "badgamma.bin", {{"format", "f1ope.fqe-f1tenth.v2"}, {"target", "a"}, {"reward", "progress"},
+                                {"variant", "dd"}, {"gamma", "0.99x"}}, &norm);
+  EXPECT_THROW_MSG(load_f1tenth_fqe(dir / "badgamma.bin"), f1ope::IoError, "field 'gamma' = '0.99x'");
+  m.save(dir / "variant.bin", {{"format", "f1ope.fqe-f1tenth.v2"}, {"target", "a"}, {"reward", "progress"},
+                               {"variant", "l2"}, {"gamma", "0.99"}}, &norm);
+  EXPECT_THROW_MSG(load_f1tenth_fqe(dir / "variant.bin"), f1ope::IoError, "field 'variant' = l2 but the network is dd");
+  m.save(dir / "v3.bin", {{"format", "f1ope.fqe-f1tenth.v3"}}, &norm);
+  EXPECT_THROW_MSG(load_f1tenth_fqe(dir / "v3.bin"), f1ope::IoError, "field 'format' = 'f1ope.fqe-f1tenth.v3'");
+  // Saving checks the info against the model.
+  EXPECT_THROW_MSG(save_f1tenth_fqe(dir / "x.bin", m, {"a", f1ope::data::Reward::kProgress, 0.99, Variant::kL2}, norm),
+                   f1ope::ConfigError, "[f1ope.ope.E122]");
+  EXPECT_THROW_MSG(save_f1tenth_fqe(dir / "x.bin", m,
+                                    {"a", f1ope::data::Reward::kProgress, 0.99, Variant::kDistributional}, norm,
+                                    {{"gamma", "0.5"}}),
+                   f1ope::ConfigError, "'gamma' is reserved");
 }
 
 }  // namespace

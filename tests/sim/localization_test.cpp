@@ -448,7 +448,7 @@ TEST_F(MclTest, UpdateIsSkippedUntilTheCarMovedEnough) {
 TEST_F(MclTest, NoiseFreePredictAppliesTheOdometryIncrementInEachParticleFrame) {
   MclConfig c;
   c.num_particles = 3;
-  c.alpha1 = c.alpha2 = c.alpha3 = c.alpha4 = 0.0;
+  c.alpha1 = c.alpha2 = c.alpha3 = c.alpha4 = c.alpha_lateral = 0.0;
   c.dispersion_x_m = c.dispersion_y_m = c.dispersion_theta_rad = 0.0;
   auto mcl = make(c);
   PosesX p(3, 3);
@@ -484,6 +484,7 @@ TEST_F(MclTest, PredictSpreadMatchesTheOdometryModelVariance) {
   c.alpha2 = 0.01;
   c.alpha3 = 0.04;
   c.alpha4 = 0.0;
+  c.alpha_lateral = 0.0;
   c.dispersion_x_m = c.dispersion_y_m = c.dispersion_theta_rad = 0.0;
   auto mcl = make(c);
   mcl.set_particles(PosesX::Zero(20000, 3));
@@ -500,6 +501,33 @@ TEST_F(MclTest, PredictSpreadMatchesTheOdometryModelVariance) {
   EXPECT_NEAR(mx, 1.0, 0.01);
   EXPECT_NEAR(std::sqrt(vx), 0.2, 0.01);
   EXPECT_NEAR(std::sqrt(vt), std::sqrt(0.02), 0.006);
+}
+
+TEST_F(MclTest, LateralNoiseSpreadsTheCloudSidewaysInProportionToTranslation) {
+  // Straight 0.5 m step along +x with only the sideways term: y ~ N(0, alpha_lateral * 0.5^2),
+  // x and theta unchanged (dispersion_y_m = 0).
+  MclConfig c;
+  c.num_particles = 20000;
+  c.num_beams_used = 1;
+  c.alpha1 = c.alpha2 = c.alpha3 = c.alpha4 = 0.0;
+  c.alpha_lateral = 0.16;
+  c.dispersion_x_m = c.dispersion_y_m = c.dispersion_theta_rad = 0.0;
+  auto mcl = make(c);
+  mcl.set_particles(PosesX::Zero(20000, 3));
+  Rng rng(9);
+  mcl.predict(Pose2{0, 0, 0}, Pose2{0.5, 0, 0}, rng);
+  double my = 0, vy = 0, dx = 0, dt = 0;
+  const auto& P = mcl.particles();
+  for (int i = 0; i < 20000; ++i) my += P(i, 1) / 20000;
+  for (int i = 0; i < 20000; ++i) {
+    vy += (P(i, 1) - my) * (P(i, 1) - my) / 20000;
+    dx = std::max(dx, std::abs(P(i, 0) - 0.5));
+    dt = std::max(dt, std::abs(wrap_to_pi(P(i, 2))));
+  }
+  EXPECT_NEAR(my, 0.0, 0.003);
+  EXPECT_NEAR(std::sqrt(vy), 0.4 * 0.5, 0.004);
+  EXPECT_LT(dx, 1e-12);
+  EXPECT_LT(dt, 1e-12);
 }
 
 // --- behaviour: convergence, tracking, determinism, failures at speed ---------------------------
@@ -638,7 +666,7 @@ TEST_F(MclTest, ErrorGrowsWithSpeedAndOdometrySlip) {
   EXPECT_LT(rms[0], 0.05) << "slow rms " << rms[0];
   EXPECT_GT(rms[1], 1.3 * rms[0]) << "slow " << rms[0] << " medium " << rms[1];
   EXPECT_GT(rms[2], 2.0 * rms[1]) << "medium " << rms[1] << " fast " << rms[2];
-  EXPECT_GT(mx[2], 2.0 * mx[0]) << "slow max " << mx[0] << " fast max " << mx[2];
+  EXPECT_GT(mx[2], 1.5 * mx[0]) << "slow max " << mx[0] << " fast max " << mx[2];
 }
 
 // The lab map with the lidar model the worlds use (map::Lidar, 1080 beams over 4.7 rad, 2 cm

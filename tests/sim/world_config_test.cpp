@@ -40,6 +40,10 @@ TEST(WorldConfig, BundledRealYamlEqualsRealDefaults) {
   EXPECT_DOUBLE_EQ(c.sensors.lidar_hz, d.sensors.lidar_hz);
   EXPECT_DOUBLE_EQ(c.sensors.odom_slip_gain, d.sensors.odom_slip_gain);
   EXPECT_EQ(c.sensors.omega_from_imu, d.sensors.omega_from_imu);
+  EXPECT_EQ(c.sensors.filter_yaw_from_imu, d.sensors.filter_yaw_from_imu);
+  EXPECT_EQ(c.sensors.filter_odom_extrapolation, d.sensors.filter_odom_extrapolation);
+  EXPECT_TRUE(c.sensors.filter_odom_extrapolation);
+  EXPECT_DOUBLE_EQ(c.localization.mcl.alpha_lateral, d.localization.mcl.alpha_lateral);
   EXPECT_DOUBLE_EQ(c.actuators.speed_tau_s, d.actuators.speed_tau_s);
   EXPECT_EQ(c.tyre.model, TyreModel::kPacejka);
   EXPECT_DOUBLE_EQ(c.tyre.mu_scale, d.tyre.mu_scale);
@@ -52,8 +56,11 @@ TEST(WorldConfig, BundledRealYamlEqualsRealDefaults) {
 TEST(WorldConfig, OverridesAreRead) {
   const WorldConfig c = parse_world_config(
       "type: real\nlatency: {median_s: 0.08, spike_prob: 0}\nlocalization: {model: noise}\n"
-      "sensors: {omega_source: imu}\ntyre: {model: linear}\ncar_instance: 3\ntermination: {cone: thesis-code}\n",
+      "sensors: {omega_source: imu, filter_yaw_source: imu, filter_odom_extrapolation: false}\n"
+      "tyre: {model: linear}\ncar_instance: 3\ntermination: {cone: thesis-code}\n",
       "t.yaml");
+  EXPECT_TRUE(c.sensors.filter_yaw_from_imu);
+  EXPECT_FALSE(c.sensors.filter_odom_extrapolation);
   EXPECT_DOUBLE_EQ(c.latency.median_s, 0.08);
   EXPECT_DOUBLE_EQ(c.latency.spike_prob, 0.0);
   EXPECT_EQ(c.localization.model, LocalizationConfig::Model::kNoise);
@@ -76,6 +83,10 @@ TEST(WorldConfig, BadFilesNameFileAndKey) {
                    "[f1ope.sim.E101] w.yaml: unknown key 'foo'");
   EXPECT_THROW_MSG(parse_world_config("type: sim\nlatency: {median_s: 0.1}\n", "w.yaml"), ConfigError,
                    "[f1ope.sim.E101] w.yaml: key 'latency' is only valid for type real");
+  EXPECT_THROW_MSG(parse_world_config("type: real\nsensors: {filter_yaw_source: gps}\n", "w.yaml"), ConfigError,
+                   "[f1ope.sim.E108] w.yaml: sensors.filter_yaw_source: unknown value 'gps' (expected imu or odom)");
+  EXPECT_THROW_MSG(parse_world_config("type: real\nlocalization: {mcl: {alpha_lateral: -1}}\n", "w.yaml"),
+                   ConfigError, "alpha_lateral");
   EXPECT_THROW_MSG(parse_world_config("type: sim\nvehicle: {mu: fast}\n", "w.yaml"), ConfigError,
                    "[f1ope.sim.E103] w.yaml: vehicle.mu has the wrong type (expected number)");
   EXPECT_THROW_MSG(parse_world_config("type: sim\nvehicle: {m: 0}\n", "w.yaml"), ConfigError,

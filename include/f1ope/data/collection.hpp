@@ -73,11 +73,34 @@ struct EpisodeStats {
   double lateral_error_rms_m = 0.0;     ///< RMS signed offset of the TRUE pose from `reference`
   double mean_speed = 0.0;              ///< [m/s] mean absolute speed command
   double progress_m = 0.0;              ///< [m] arc length travelled along `reference` (true pose, unwrapped)
+  double mean_true_speed = 0.0;         ///< [m/s] true path length / duration (from the true poses)
+  /// Localisation: position error |observed (x, y) - true (x, y)| per step (0 in `sim`).
+  double pose_error_rms_m = 0.0;
+  double pose_error_max_m = 0.0;
+  int pose_error_steps_over = 0;        ///< steps with error > pose_error_threshold_m
 };
 /// Diagnostics of a log against a reference line (the raceline a PP follows, or the centerline).
 /// agent_period_s is the step period (0.05 s).
 EpisodeStats episode_stats(const EpisodeLog& log, const map::Track& reference, double agent_period_s = 0.05,
-                           double reversal_gap_rad = 0.05);
+                           double reversal_gap_rad = 0.05, double pose_error_threshold_m = 0.3);
+
+/// Aggregate of many episodes of one agent in one world (the sim-to-real figures of
+/// docs/worlds.md; `f1ope_cli rollout --episodes N --summary`). Per-episode rates and RMS values
+/// are averaged over episodes; the localisation figures are pooled over all steps.
+struct RolloutSummary {
+  int episodes = 0, terminated = 0, cone = 0, collision = 0, intervention = 0;
+  double mean_length = 0.0;             ///< [steps]
+  double steer_sign_changes_per_s = 0.0, steer_reversals_per_s = 0.0, steer_rate_rms = 0.0;
+  double lateral_error_rms_m = 0.0, mean_speed = 0.0, mean_true_speed = 0.0, progress_m = 0.0;
+  double pose_error_rms_m = 0.0;        ///< sqrt(mean over all steps of the squared position error)
+  double pose_error_max_m = 0.0;
+  double pose_error_frac_over = 0.0;    ///< fraction of all steps with error > the threshold
+};
+RolloutSummary summarize_episodes(const std::vector<EpisodeLog>& logs, const map::Track& reference,
+                                  double agent_period_s = 0.05, double reversal_gap_rad = 0.05,
+                                  double pose_error_threshold_m = 0.3);
+/// Episode requests 0..n-1: start point i % num_start_points, seed derive_seed(seed, i).
+std::vector<EpisodeRequest> round_robin_requests(int n, std::uint64_t seed, int num_start_points = 10);
 
 /// CSV of a log: one row per step, header
 /// t,x,y,theta,vx,vy,omega,prev_steer,prev_speed,d_steer,d_speed,steer,speed,logp_steer,logp_speed,

@@ -3,9 +3,17 @@
 // parallel on a thread pool, and aggregated into SRC / R@1 / MAE mean +- population std over
 // seeds (§5.1, metrics.hpp).
 //
-// Methods are dispatched through a library registry (name -> MethodFn). The IS family (is, pdis,
-// wis, phwis, hphwis, pdwis-c, pdwis-mean, pdwis-zero, tpdwis) is built in; adding a method is one
-// call: register_benchmark_method("fqe-dd", fn).
+// Methods are dispatched through a library registry (name -> MethodFn). Built in: the IS family
+// (is, pdis, wis, phwis, hphwis, pdwis-c, pdwis-mean, pdwis-zero, tpdwis), simulation and the
+// model-based methods (nm-mse, nm-ll, dm-mse, dm-ll, am, adm, nm-mse5, am5, dm-ll5, adm5;
+// methods_mb.cpp), fqe-l2, fqe-dd and dr-is, dr-pdis, dr-wis, dr-tpdwis (methods_fqe.cpp). The
+// model methods train their models inside the grid as shared artifacts (artifacts.hpp) under
+// <out>/models/. Adding a method is one call: register_benchmark_method("name", fn).
+//
+// Method settings (params.<key>; a key with a family prefix enters only the cache keys of that
+// family, see method_config_text): mb_* (dynamics-model training), rollout_* (MB and simulation
+// rollouts), sim_* (simulation), fqe_* (FQE training; also DR, which uses FQE-DD), dr_* (DR).
+// mb_seeds / fqe_seeds / is_seeds (lists) replace `seeds` for the MB / FQE+DR / IS families.
 #pragma once
 
 #include <cstdint>
@@ -19,6 +27,7 @@
 
 #include "f1ope/agents/stochastic_agent.hpp"
 #include "f1ope/data/dataset.hpp"
+#include "f1ope/eval/artifacts.hpp"
 #include "f1ope/eval/job_cache.hpp"
 #include "f1ope/eval/metrics.hpp"
 #include "f1ope/ope/is/evaluation.hpp"
@@ -46,6 +55,9 @@ struct BenchmarkConfig {
   int t_start = 15;                      ///< PDWIS (Mean)
   int bootstrap = 0;                     ///< bootstrap resamples per job (seeded by the job seed)
   std::map<std::string, std::string> params;  ///< method-specific settings (params.<key>)
+  /// With target "all": one job per evaluation agent instead of one job for all of them (the
+  /// grid then needs the target names, see make_grid), so a grid splits finely over machines.
+  bool split_targets = false;
   // Dataset step (used only when the data directory lacks train.h5/eval.h5/ground_truth.json).
   std::string world = "worlds/real.yaml";                 ///< world YAML of the collection
   std::string map = "maps/lab_circuit/lab_circuit.yaml";  ///< map YAML (also the PP racelines)
@@ -61,7 +73,19 @@ BenchmarkConfig load_profile(const std::filesystem::path& path);
 /// on an unknown key or bad value.
 void apply_override(BenchmarkConfig& cfg, const std::string& key_value);
 /// Canonical text of the method-relevant settings (enters the cache key and the report).
+/// Only the params.* keys relevant to the method enter: unprefixed keys for every method,
+/// prefixed ones for their family (mb_/rollout_ for MB, sim_/rollout_ for simulation, fqe_ for FQE
+/// and DR, dr_ for DR); the world path for MB/simulation. Runtime-only keys
+/// (fqe_checkpoint_every) and the *_seeds lists never enter.
 std::string method_config_text(const BenchmarkConfig& cfg, const std::string& method);
+
+/// Thesis family of a registry name (§5.3): "Simulation", "Model-based", "FQE", "IS", "DR", or
+/// "" for a name outside the thesis's list.
+std::string method_family(const std::string& method);
+/// Seeds of a method's jobs: params.mb_seeds for Model-based, params.fqe_seeds for FQE and DR,
+/// params.is_seeds for IS (comma-separated), else `seeds`. The *_seeds lists never enter a cache
+/// key (each job's own seed does). Throws ConfigError (eval.E111) on a malformed list.
+std::vector<std::uint64_t> method_seeds(const BenchmarkConfig& cfg, const std::string& method);
 
 struct Job {
   std::string method, reward, target = "all";
@@ -70,9 +94,11 @@ struct Job {
   std::string id() const;
 };
 
-/// Grid in method-major order. Throws ConfigError (eval.E113) on an empty methods/rewards/seeds
-/// list, an unknown method (listing the registered ones) or an unknown reward.
-std::vector<Job> make_grid(const BenchmarkConfig& cfg);
+/// Grid in method-major order (method, reward, target, seed). With split_targets and target
+/// "all", one job per name of `targets` (the evaluation agents, in dataset order). Throws
+/// ConfigError (eval.E113) on an empty methods/rewards/seeds list, an unknown method (listing the
+/// registered ones), an unknown reward, or split_targets without target names.
+std::vector<Job> make_grid(const BenchmarkConfig& cfg, const std::vector<std::string>& targets = {});
 /// Shell-style glob (`*`, `?`) over the whole string.
 bool glob_match(const std::string& pattern, const std::string& text);
 /// Jobs whose id matches the glob; a pattern without wildcards matches as a substring.
@@ -84,6 +110,10 @@ struct BenchmarkInputs {
   std::filesystem::path train_path, eval_path, ground_truth_path;
   std::string map_path;  ///< map YAML of Pure Pursuit racelines (empty: the eval dataset's)
   std::string data_hash;  ///< hash of the three files' contents
+  std::string train_hash;  ///< hash of train.h5 (key of the models trained on it)
+  /// Trained models and derived values shared by jobs (null: the model methods use a
+  /// process-wide memory-only store). cmd_benchmark sets <out>/models.
+  std::shared_ptr<ArtifactStore> artifacts;
 };
 /// Reads train.h5, eval.h5 and ground_truth.json from a directory and hashes them.
 BenchmarkInputs load_inputs(const std::filesystem::path& data_dir, const std::string& map_path = {});
@@ -121,6 +151,9 @@ struct RunStats {
 /// alone from its identity, so results never depend on scheduling); stores each result as soon
 /// as it finishes. On a job exception the workers stop taking new jobs, finished results stay
 /// stored, and the first exception is rethrown. `run` is called for uncached jobs only.
+/// With n_threads > 1 every worker runs OpenMP code single-threaded (omp_set_num_threads(1): no
+/// oversubscription), and a job that finds a shared artifact being computed by another worker
+/// (ArtifactBusy) is re-queued behind the others instead of waiting; retried jobs wait.
 RunStats run_jobs(const std::vector<Job>& jobs, const std::vector<std::string>& keys, const JobCache& cache,
                   const std::function<EstimatesFile(const Job&)>& run, int n_threads, bool progress);
 

@@ -22,7 +22,10 @@ struct RacelineOptions {
   double v_max = 5.0;           ///< [m/s] speed cap (agents' max_speed)
   double v_min = 0.5;           ///< [m/s] speed floor (agents' min_speed)
   double spacing_m = 0.05;      ///< [m] point spacing of generated lines
-  double safety_margin_m = 0.25;///< [m] min distance of a generated line to any wall (car half-width 0.155 m + margin)
+  /// [m] min distance of a generated line to any wall: the Eq. 3.5 cone (0.3 m within +-50 deg)
+  /// fires beside a parallel wall closer than 0.3 m * tan(50 deg) = 0.36 m, plus ~0.1 m for
+  /// tracking error (the car is 0.31 m wide).
+  double safety_margin_m = 0.45;
   double max_offset_m = 1.5;    ///< [m] max lateral offset of a generated line from the centerline (open halls)
   int qp_max_iterations = 5000;  ///< active-set iterations per level of the optimised lines (QP)
 

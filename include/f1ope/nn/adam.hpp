@@ -66,6 +66,12 @@ class AdamState {
   long long t_ = 0;
 };
 
+/// Scalars of one update step (bias corrections for step t), for range-wise (fused) updates.
+struct AdamStepScalars {
+  float one_minus_b1 = 0, b2 = 0, one_minus_b2 = 0, step_size = 0, sqrt_bc2 = 0, eps = 0, wd = 0, decay = 0;
+  bool decoupled = false;
+};
+
 /// The update rule. Stateless apart from its options, so one Adam can drive many AdamStates.
 class Adam {
  public:
@@ -80,6 +86,16 @@ class Adam {
   void step(Eigen::Ref<VectorXf> params, const Eigen::Ref<const VectorXf>& grad, AdamState& state) const;
   /// Same for an Mlp; also checks the slot layout (nn.E012).
   void step(Mlp& net, const Eigen::Ref<const VectorXf>& grad, AdamState& state) const;
+
+  /// Fused updates (see train_step_parallel): begin_step() advances the step count of `state`
+  /// and returns the step's scalars; update_range() then applies the update to entries
+  /// [offset, offset + len) of params/grad/state. step() is exactly begin_step() followed by
+  /// update_range() over blocks, so both paths give bit-identical parameters. Throws like step().
+  AdamStepScalars begin_step(Eigen::Index num_params, AdamState& state) const;
+  static void update_range(const AdamStepScalars& c, float* params, const float* grad, AdamState& state,
+                           Eigen::Index offset, Eigen::Index len);
+  /// Checks that `state` was created for the slot layout of `net` (nn.E012).
+  static void check_layout(const Mlp& net, const AdamState& state);
 
  private:
   AdamOptions opt_;

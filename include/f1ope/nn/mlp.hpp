@@ -106,6 +106,8 @@ struct MlpWorkspace {
   MatrixXf delta;             ///< dLoss/dZ of the current layer
   MatrixXf delta_prev;        ///< dLoss/dZ of the layer below
   MatrixXf input_grad;        ///< dLoss/dInput (filled when requested)
+  MatrixXf weight_t;          ///< scratch: transposed weight of the layer being back-propagated
+  std::vector<MatrixXf> deltas;  ///< backward_deltas(): deltas[l] = dLoss/dZ of layer l (l < L-1)
 
   /// Network output of the last forward pass (`output x batch`).
   const MatrixXf& output() const { return act.back(); }
@@ -123,6 +125,17 @@ const MatrixXf& forward(const Mlp& net, const Eigen::Ref<const MatrixXf>& X, Mlp
 void backward(const Mlp& net, const Eigen::Ref<const MatrixXf>& d_output, MlpWorkspace& ws,
               Eigen::Ref<VectorXf> grad, bool accumulate = false, bool want_input_grad = false);
 
+/// W^T of layer l into `out` (resized to `(in + 16) x out`: the padded leading dimension avoids
+/// power-of-two strides), the operand layout backward_deltas() expects.
+void transpose_weight(const Mlp& net, int l, MatrixXf& out);
+
+/// Backward pass without parameter gradients, for the fused training step (parallel.hpp), which
+/// forms the weight gradients of all batch chunks at once: ws.deltas[l] = dLoss/dZ of layer l for
+/// l = 0 .. L-2 (the top layer's is d_output itself). weights_t[l] (l >= 1) must hold
+/// transpose_weight(net, l). Throws ShapeError like backward().
+void backward_deltas(const Mlp& net, const Eigen::Ref<const MatrixXf>& d_output, MlpWorkspace& ws,
+                     const std::vector<MatrixXf>& weights_t);
+
 /// Inference-only forward pass into `out` (`output x batch`), using ws as scratch.
 void predict(const Mlp& net, const Eigen::Ref<const MatrixXf>& X, MlpWorkspace& ws,
              Eigen::Ref<MatrixXf> out);
@@ -131,5 +144,10 @@ void predict(const Mlp& net, const Eigen::Ref<const MatrixXf>& X, MlpWorkspace& 
 /// (FQE, THESIS_CODE_NOTES §8, tau = 0.005). tau = 1 copies. Throws ShapeError (nn.E002) when
 /// the shapes differ and ConfigError (nn.E003) when tau is outside [0, 1].
 void soft_update(Mlp& target, const Mlp& source, float tau);
+
+/// soft_update() of the parameter entries [offset, offset + len) only (fused training steps,
+/// parallel over ranges); soft_update() is exactly this over the whole vector. No checks: the
+/// caller validates shapes and tau once.
+void soft_update_range(Mlp& target, const Mlp& source, float tau, Eigen::Index offset, Eigen::Index len);
 
 }  // namespace f1ope::nn

@@ -74,6 +74,10 @@ struct MclConfig {
   double alpha2 = 0.05;           ///< rotation noise from translation [rad^2/m^2].
   double alpha3 = 0.05;           ///< translation noise from translation.
   double alpha4 = 0.01;           ///< translation noise from rotation [m^2/rad^2].
+  /// Sideways noise from translation: std sqrt(alpha_lateral) |trans| across the particle's
+  /// heading. Wheel odometry has no lateral velocity, but a sliding car (slip angle beta) moves
+  /// sin(beta) |trans| sideways; without this term the cloud cannot follow a power slide.
+  double alpha_lateral = 0.1;
   // Constant dispersion per predict call (car-frame std), keeps a static cloud alive.
   double dispersion_x_m = 0.01;
   double dispersion_y_m = 0.005;

@@ -15,12 +15,13 @@
 //   latency:     {median_s, sigma_log, spike_prob, spike_min_s, spike_max_s}
 //   sensors:     {lidar_hz, lidar_jitter_s, imu_hz, odom_hz, dropout_max_prob, dropout_zero_prob,
 //                 gyro_std, gyro_bias_std, odom_speed_std, odom_speed_scale_std, odom_slip_gain,
-//                 omega_source: odom|imu}
+//                 omega_source: odom|imu, filter_yaw_source: imu|odom, filter_odom_extrapolation}
 //   actuators:   {steer_tau_s, speed_tau_s}
 //   tyre:        {model: pacejka|linear, mu_scale, C, D, E}
 //   localization:{model: mcl|noise, pos_std_m, yaw_std_rad, corr_time_s, speed_gain,
 //                 mcl: {num_particles, num_beams_used, sigma_hit_m, squash_factor,
-//                       alpha1, alpha2, alpha3, alpha4, init_std_xy_m, init_std_theta_rad}}
+//                       alpha1, alpha2, alpha3, alpha4, init_std_xy_m, init_std_theta_rad,
+//                       dispersion_x_m, dispersion_y_m, dispersion_theta_rad}}
 //   car_instance: k (0 = the nominal car; k >= 1 a deterministic perturbation, see CarSpread)
 //   car_spread:  {mu_rel, cs_rel, mass_rel, inertia_rel, steer_offset_rad, tau_rel, odom_scale_rel}
 #pragma once
@@ -63,6 +64,15 @@ struct SensorConfig {
   double odom_speed_scale_std = 0.02; ///< relative wheel-radius error per episode ~ N(0, std)
   double odom_slip_gain = 0.02;    ///< [s] wheel speed over-read per m/s^2 of acceleration (slip)
   bool omega_from_imu = false;     ///< omega_source: imu (gyro) | odom (v tan(servo) / wheelbase)
+  /// filter_yaw_source: heading increments of the odometry the particle filter predicts with:
+  /// odom (v tan(servo) / wheelbase, the VESC odometry) | imu (integrated gyro). The servo rate
+  /// follows the direction of travel in a slide, the gyro the body: with wheel odometry (no
+  /// lateral velocity) `imu` measured larger position errors at speed (docs/worlds.md).
+  bool filter_yaw_from_imu = false;
+  /// filter_odom_extrapolation: predict the filter to the scan's time stamp by extrapolating the
+  /// latest odometry sample with its speed and yaw rate (a tf lookup at the scan stamp) instead
+  /// of using the up to 1/odom_hz old sample.
+  bool filter_odom_extrapolation = true;
 };
 
 /// (e) First-order actuator lags in addition to the gym controller.

@@ -80,6 +80,20 @@ DrEstimate estimate_dr(const fqe::FqeModel& model, const TrajectoryBatch& batch,
                        const fqe::ActionSampler& initial_sampler, const std::vector<RowSet>& groups,
                        const DrOptions& options = {});
 
+/// Percentile bootstrap CI of a DR estimate over the behaviour trajectories of its IS part: resample
+/// b redraws every start group G(e) with replacement (|G(e)| draws from Rng(derive_seed(
+/// fqe::bootstrap_seed(boot.seed), b, e)), ope::bootstrap_resample) and recomputes the mean over
+/// starts of dr_group_value (Eq. 4.26) on est.transformed and est.v0, i.e. the resampled
+/// trajectories carry their corrected rewards and initial values; the Q model and the sampled
+/// actions are held fixed. `groups` and `options` must be the ones of the estimate (empty groups =
+/// one group of all trajectories); boot.seed = the estimate's options.seed (the resamples use a
+/// stream no action draw uses, ope/fqe/bootstrap.hpp). Resamples without a defined per-start
+/// value are dropped (BootstrapResult::n_failed). The same resampling code as the IS family
+/// (ope::bootstrap_over_starts): parallel, bit-identical for any thread count. Throws ConfigError
+/// (ope.E025) on bad options, EstimationError (ope.E024 / E026), ShapeError (ope.E201).
+BootstrapResult bootstrap_dr(const DrEstimate& est, const std::vector<RowSet>& groups, const DrOptions& options,
+                             const BootstrapOptions& boot);
+
 /// Same with precomputed Q(s_t, a_t) (n x H), V(s_{t+1}) (n x H) and V(s_0) (n) — e.g. an exact
 /// Q of a synthetic MDP. next_mask: n x H masks m_t (ignored when !options.mask_next_value).
 DrEstimate estimate_dr_from_values(const TrajectoryBatch& batch, const Eigen::Ref<const Eigen::MatrixXd>& q,

@@ -7,6 +7,9 @@
 
 #include <Eigen/Core>
 
+#include <filesystem>
+#include <string>
+#include <utility>
 #include <vector>
 
 #include "f1ope/agents/stochastic_agent.hpp"
@@ -49,5 +52,48 @@ TransitionSet make_transitions(const data::Dataset& ds, data::Reward reward, con
 /// `agent` must outlive the sampler.
 ActionSampler make_agent_sampler(const agents::StochasticAgent& agent, sim::ObservationBatch obs,
                                  const map::Lidar* lidar = nullptr);
+
+/// Format tag of an F1TENTH FQE model file (`f1ope_cli train-fqe` output), bundle attribute
+/// "format". Version 2 records what the model was trained for (F1tenthFqeInfo); files without it
+/// (older train-fqe) are rejected with a version error (ope.E122): retrain them.
+inline constexpr const char* kF1tenthFqeFormat = "f1ope.fqe-f1tenth.v2";
+
+/// What an F1TENTH FQE model was trained for; stored as the bundle attributes "target",
+/// "reward", "gamma" (%.17g, round-trips exactly) and "variant" (l2 | dd).
+struct F1tenthFqeInfo {
+  std::string target;                        ///< target agent name (StochasticAgent::name())
+  data::Reward reward = data::Reward::kProgress;
+  double gamma = data::kDefaultGamma;         ///< discount of the Bellman targets (FqeOptions::gamma)
+  Variant variant = Variant::kDistributional;  ///< FQE-L2 / FQE-DD
+};
+
+/// An F1TENTH FQE model file: Q model, training info, the "state" feature normaliser (10 dims)
+/// and the whole bundle (other attributes, e.g. seed, steps, data, map).
+struct F1tenthFqeFile {
+  FqeModel model;
+  F1tenthFqeInfo info;
+  nn::Normalizer norm;
+  nn::ModelBundle bundle;
+};
+
+/// Writes `model` with the format tag, `info`, `state_norm` (stored as normaliser "state") and
+/// `extra` attributes (must not use the reserved keys format/target/reward/gamma/variant).
+/// Throws ConfigError (ope.E122) when info.variant differs from model.variant(), a key is
+/// reserved, gamma is not in (0, 1] or the normaliser is not 10-dimensional; IoError on write.
+void save_f1tenth_fqe(const std::filesystem::path& path, const FqeModel& model, const F1tenthFqeInfo& info,
+                      const nn::Normalizer& state_norm,
+                      const std::vector<std::pair<std::string, std::string>>& extra = {});
+
+/// Loads a file written by save_f1tenth_fqe. Throws IoError (FqeModel::load's errors, and
+/// ope.E122 naming the file and field on a missing / other format tag (older train-fqe: retrain),
+/// a missing or unparsable target / reward / gamma / variant, a variant that differs from the
+/// network's, or state / action dims other than 10 / 2).
+F1tenthFqeFile load_f1tenth_fqe(const std::filesystem::path& path);
+
+/// Throws ConfigError (ope.E123) naming `path` and the field (target, reward or gamma) when the
+/// model was trained for another target agent, reward or discount than the estimate asks for
+/// (gamma compared to a relative 1e-12).
+void check_f1tenth_fqe_matches(const F1tenthFqeInfo& stored, const std::string& path, const std::string& target,
+                               data::Reward reward, double gamma);
 
 }  // namespace f1ope::ope::fqe

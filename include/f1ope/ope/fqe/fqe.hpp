@@ -189,6 +189,7 @@ class FqeTrainer {
   MatrixXf x_, xn_, y_;
   VectorXf r_, disc_;
   std::vector<nn::MlpWorkspace> target_ws_;
+  std::vector<MatrixXf> target_probs_;  // per chunk: softmax of the target network (FQE-DD)
   nn::DataParallelWorkspace dp_;
 };
 

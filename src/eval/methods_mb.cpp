@@ -1,0 +1,264 @@
+// Benchmark methods of model-based OPE (thesis §4.1) and the Simulation baseline (§4.1.1): the
+// dynamics model is a shared artifact (methods.hpp); per target, one rollout set gives the
+// returns of all four rewards (§4.1.6), memoized so the reward jobs share it.
+#include <algorithm>
+#include <cmath>
+#include <filesystem>
+
+#include "f1ope/core/error.hpp"
+#include "f1ope/core/rng.hpp"
+#include "f1ope/core/version.hpp"
+#include "f1ope/eval/methods.hpp"
+#include "f1ope/ope/mb/rollout.hpp"
+#include "f1ope/ope/mb/simulation_baseline.hpp"
+#include "f1ope/ope/mb/transitions.hpp"
+#include "f1ope/sim/world_config.hpp"
+#include "methods_internal.hpp"
+
+namespace f1ope::eval {
+
+namespace fs = std::filesystem;
+using detail::store_of;
+
+MbSettings mb_settings(const BenchmarkConfig& cfg) {
+  MbSettings s;
+  s.steps = static_cast<int>(detail::param_int(cfg, "mb_steps", s.steps, 1));
+  s.batch = static_cast<int>(detail::param_int(cfg, "mb_batch", s.batch, 1));
+  s.lr = detail::param_double(cfg, "mb_lr", s.lr);
+  s.weight_decay = detail::param_double(cfg, "mb_weight_decay", s.weight_decay);
+  s.hidden = detail::param_widths(cfg, "mb_hidden", s.hidden);
+  return s;
+}
+
+bool mb_method_kind(const std::string& method, ope::mb::ModelType* type, int* ensemble) {
+  std::string base = method;
+  int ens = 1;
+  if (method == "nm-mse5" || method == "am5" || method == "dm-ll5" || method == "adm5") {
+    base = method.substr(0, method.size() - 1);
+    ens = 5;
+  }
+  static const std::vector<std::string> kinds = {"nm-mse", "nm-ll", "dm-mse", "dm-ll", "am", "adm"};
+  if (std::find(kinds.begin(), kinds.end(), base) == kinds.end()) return false;
+  if (type) *type = ope::mb::parse_model_type(base);
+  if (ensemble) *ensemble = ens;
+  return true;
+}
+
+namespace {
+
+void kind_of(const std::string& method, ope::mb::ModelType* type, int* ensemble) {
+  if (!mb_method_kind(method, type, ensemble))
+    F1OPE_THROW(ConfigError, "eval.E132", "'", method, "' is not a model-based benchmark method");
+}
+
+}  // namespace
+
+std::string dynamics_model_key(const BenchmarkInputs& in, const BenchmarkConfig& cfg, const std::string& method,
+                               std::uint64_t seed) {
+  ope::mb::ModelType type{};
+  int ens = 1;
+  kind_of(method, &type, &ens);
+  const MbSettings s = mb_settings(cfg);
+  return cache_key({"f1ope.benchmark.mb-model.v1", version(), in.train_hash, ope::mb::to_string(type),
+                    std::to_string(ens), std::to_string(seed), std::to_string(s.steps), std::to_string(s.batch),
+                    detail::fmt17(s.lr), detail::fmt17(s.weight_decay), detail::join_ints(s.hidden)});
+}
+
+std::string dynamics_model_file(const BenchmarkInputs& in, const BenchmarkConfig& cfg, const std::string& method,
+                                std::uint64_t seed) {
+  return "mb-" + method + "-seed" + std::to_string(seed) + "-" + dynamics_model_key(in, cfg, method, seed) + ".bin";
+}
+
+std::shared_ptr<const ope::mb::DynamicsModel> dynamics_model_artifact(const BenchmarkInputs& in,
+                                                                      const BenchmarkConfig& cfg,
+                                                                      const std::string& method, std::uint64_t seed) {
+  ope::mb::ModelType type{};
+  int ens = 1;
+  kind_of(method, &type, &ens);
+  const MbSettings s = mb_settings(cfg);
+  ArtifactStore& store = store_of(in);
+  const std::string key = dynamics_model_key(in, cfg, method, seed);
+  return store.get<ope::mb::DynamicsModel>("mb-model:" + key, [&] {
+    const fs::path path = store.path_for(dynamics_model_file(in, cfg, method, seed));
+    std::error_code ec;
+    if (!path.empty() && fs::is_regular_file(path, ec)) {
+      try {
+        auto m = std::make_shared<const ope::mb::DynamicsModel>(ope::mb::DynamicsModel::load(path));
+        store.count("loaded:mb");
+        return m;
+      } catch (const IoError&) {
+        // unreadable (foreign / truncated by a crash before the rename): train again
+      }
+    }
+    const auto tr = store.get<ope::mb::Transitions>("mb-transitions:" + in.train_hash, [&] {
+      return std::make_shared<const ope::mb::Transitions>(ope::mb::transitions_from_dataset(in.train));
+    });
+    ope::mb::DynamicsTrainOptions opt;
+    opt.steps = s.steps;
+    opt.batch_size = s.batch;
+    opt.ensemble = ens;
+    opt.seed = seed;
+    opt.hidden = s.hidden;
+    opt.adam.lr = s.lr;
+    opt.adam.weight_decay = s.weight_decay;
+    std::string err;
+    if (!opt.validate(&err)) F1OPE_THROW(ConfigError, "eval.E133", "benchmark ", method, ": ", err);
+    auto m = std::make_shared<const ope::mb::DynamicsModel>(ope::mb::DynamicsModel::train(type, *tr, opt));
+    store.count("trained:mb");
+    if (!path.empty()) m->save(path);  // atomic: concurrent machines just rename over each other
+    return m;
+  });
+}
+
+namespace {
+
+// Rollout settings (params.rollout_*, sim_world) of one target.
+ope::mb::RolloutOptions rollout_options(const BenchmarkInputs& in, const BenchmarkConfig& cfg, const std::string& target,
+                                        std::uint64_t seed) {
+  ope::mb::RolloutOptions o;
+  o.gamma = cfg.gamma;
+  o.horizon = static_cast<int>(detail::param_int(cfg, "rollout_horizon", o.horizon, 1));
+  o.batch_size = static_cast<int>(detail::param_int(cfg, "rollout_batch", o.batch_size, 1));
+  const int j = in.eval.agent_index(target);
+  o.seed = derive_seed(seed, static_cast<std::uint64_t>(std::max(0, j)), 0);  // as `estimate --method mb`
+  return o;
+}
+
+std::string rollout_text(const ope::mb::RolloutOptions& o) {
+  return "h=" + std::to_string(o.horizon) + ";b=" + std::to_string(o.batch_size) + ";g=" + detail::fmt17(o.gamma) +
+         ";s=" + std::to_string(o.seed);
+}
+
+std::shared_ptr<const sim::WorldConfig> world_artifact(const BenchmarkInputs& in, const std::string& path) {
+  return store_of(in).get<sim::WorldConfig>("world:" + path, [&] {
+    return std::make_shared<const sim::WorldConfig>(path.empty() ? sim::WorldConfig{} : sim::load_world_config(path));
+  });
+}
+
+}  // namespace
+
+AgentEstimateEntry rollout_entry(const std::string& agent, const Eigen::MatrixXd& returns, data::Reward reward,
+                                 int bootstrap, double level, std::uint64_t seed, int agent_index) {
+  Eigen::Index col = 0;
+  for (Eigen::Index c = 0; c < static_cast<Eigen::Index>(data::kAllRewards.size()); ++c)
+    if (data::kAllRewards[static_cast<std::size_t>(c)] == reward) col = c;
+  const Eigen::VectorXd g = returns.col(col);
+  const Eigen::Index n = g.size();
+  AgentEstimateEntry e;
+  e.agent = agent;
+  e.n_starts = static_cast<int>(n);
+  // Plain loops, as ope::mb::RolloutResult::mean / stddev (same rounding as the CLI always had).
+  double sum = 0.0, ss = 0.0;
+  for (Eigen::Index i = 0; i < n; ++i) sum += g(i);
+  e.mean = n > 0 ? sum / static_cast<double>(n) : 0.0;
+  for (Eigen::Index i = 0; i < n; ++i) ss += (g(i) - e.mean) * (g(i) - e.mean);
+  e.std = n > 0 ? std::sqrt(ss / static_cast<double>(n)) : 0.0;
+  e.status = std::isfinite(e.mean) ? "ok" : "non-finite";
+  const int B = bootstrap;
+  if (B > 0 && n > 0) {
+    const auto j = static_cast<std::uint64_t>(std::max(0, agent_index));
+    std::vector<double> means(static_cast<std::size_t>(B));
+    for (int b = 0; b < B; ++b) {
+      Rng rng(derive_seed(derive_seed(seed, j, 1), static_cast<std::uint64_t>(b)));
+      double s = 0.0;
+      for (Eigen::Index i = 0; i < n; ++i) s += g(static_cast<Eigen::Index>(rng.uniform() * static_cast<double>(n)) % n);
+      means[static_cast<std::size_t>(b)] = s / static_cast<double>(n);
+    }
+    std::sort(means.begin(), means.end());
+    // Percentile CI (linear interpolation between order statistics).
+    const auto q = [&](double p) {
+      const double h = p * static_cast<double>(B - 1);
+      const auto lo = static_cast<std::size_t>(std::floor(h));
+      const std::size_t hi = std::min(lo + 1, means.size() - 1);
+      return means[lo] + (h - static_cast<double>(lo)) * (means[hi] - means[lo]);
+    };
+    e.ci_low = q((1.0 - level) / 2.0);
+    e.ci_high = q(1.0 - (1.0 - level) / 2.0);
+  }
+  return e;
+}
+
+namespace {
+
+AgentEstimateEntry job_rollout_entry(const BenchmarkInputs& in, const BenchmarkConfig& cfg, const Job& job,
+                                     const std::string& target, const Eigen::MatrixXd& returns) {
+  return eval::rollout_entry(target, returns, data::parse_reward(job.reward), cfg.bootstrap, 0.95, job.seed,
+                       in.eval.agent_index(target));
+}
+
+EstimatesFile new_file(const BenchmarkConfig& cfg, const Job& job) {
+  EstimatesFile f;
+  f.method = job.method;
+  f.variant = cfg.variant;
+  f.reward = job.reward;
+  f.gamma = cfg.gamma;
+  if (cfg.bootstrap > 0) {
+    f.bootstrap_resamples = cfg.bootstrap;
+    f.bootstrap_seed = job.seed;
+    f.bootstrap_level = 0.95;
+  }
+  return f;
+}
+
+EstimatesFile run_mb_job(const BenchmarkInputs& in, const BenchmarkConfig& cfg, const Job& job) {
+  (void)data::parse_reward(job.reward);
+  const std::vector<std::string> targets = detail::job_targets(in, job);
+  const auto model = dynamics_model_artifact(in, cfg, job.method, job.seed);
+  const std::string model_key = dynamics_model_key(in, cfg, job.method, job.seed);
+  const auto track = detail::benchmark_track(in);
+  // Lidar beams and Eq. 3.5 cone of the cast rays: the collection world (rollout_world; "" =
+  // the built-in sim defaults).
+  const std::string world_path = detail::param_string(cfg, "rollout_world", cfg.world);
+  const auto world = world_artifact(in, world_path);
+  EstimatesFile file = new_file(cfg, job);
+  for (const std::string& name : targets) {
+    ope::mb::RolloutOptions o = rollout_options(in, cfg, name, job.seed);
+    o.lidar = world->lidar;
+    o.cone = world->cone;
+    const std::string key = cache_key({"mb-rollout", model_key, world_path, name, rollout_text(o)});
+    const auto returns = store_of(in).get<Eigen::MatrixXd>(key, [&] {
+      const auto agent = detail::make_target_agent(name, track);
+      const auto est = ope::mb::estimate_model_based(*model, *agent, in.eval, *track, o);
+      store_of(in).count("rollouts:mb");
+      return std::make_shared<const Eigen::MatrixXd>(est.result.returns);
+    });
+    file.agents.push_back(job_rollout_entry(in, cfg, job, name, *returns));
+  }
+  return file;
+}
+
+// Simulation baseline: the same rollouts in the idealised world (sim_world; "" = built-in sim).
+EstimatesFile run_simulation_job(const BenchmarkInputs& in, const BenchmarkConfig& cfg, const Job& job) {
+  (void)data::parse_reward(job.reward);
+  const std::vector<std::string> targets = detail::job_targets(in, job);
+  const auto track = detail::benchmark_track(in);
+  const std::string world_path = detail::param_string(cfg, "sim_world", "");
+  const auto world = world_artifact(in, world_path);
+  EstimatesFile file = new_file(cfg, job);
+  for (const std::string& name : targets) {
+    const ope::mb::RolloutOptions o = rollout_options(in, cfg, name, job.seed);
+    const std::string key =
+        cache_key({"sim-rollout", version(), in.data_hash, world_path, name, rollout_text(o)});
+    const auto returns = store_of(in).get<Eigen::MatrixXd>(key, [&] {
+      const auto agent = detail::make_target_agent(name, track);
+      const auto est = ope::mb::estimate_simulation(*world, track, *agent, in.eval, o);
+      store_of(in).count("rollouts:simulation");
+      return std::make_shared<const Eigen::MatrixXd>(est.result.returns);
+    });
+    file.agents.push_back(job_rollout_entry(in, cfg, job, name, *returns));
+  }
+  return file;
+}
+
+}  // namespace
+
+namespace detail {
+
+void register_mb_methods(std::map<std::string, MethodFn>& fns) {
+  fns["simulation"] = run_simulation_job;
+  for (const char* m : {"nm-mse", "nm-ll", "dm-mse", "dm-ll", "am", "adm", "nm-mse5", "am5", "dm-ll5", "adm5"})
+    fns[m] = run_mb_job;
+}
+
+}  // namespace detail
+}  // namespace f1ope::eval
