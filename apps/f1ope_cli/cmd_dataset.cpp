@@ -216,23 +216,6 @@ void render(const std::vector<std::string>& files, const std::string& map_yaml, 
   std::cout << "wrote " << out << ": " << r.trajectories << " trajectories, " << r.terminations << " terminations\n";
 }
 
-/// Content hash of a map: its YAML, the image it names and the centerline CSV (if any).
-std::string map_hash(const map::TrackMap& tm) {
-  std::string bytes = read_file(tm.yaml);
-  try {
-    const YAML::Node y = YAML::LoadFile(tm.yaml.string());
-    if (y["image"]) {
-      fs::path img = y["image"].as<std::string>();
-      if (img.is_relative()) img = tm.yaml.parent_path() / img;
-      bytes += read_file(img);
-    }
-  } catch (const YAML::Exception&) {
-    // load_track_map already parsed it; an unreadable image would have failed there.
-  }
-  if (!tm.centerline_csv.empty()) bytes += read_file(tm.centerline_csv);
-  return data::fnv1a64_hex(bytes);
-}
-
 struct BuildArgs {
   std::string world, map, out = "data";
   std::uint64_t seed = 0;
@@ -316,7 +299,7 @@ void build(const BuildArgs& a) {
   data::DatasetMetadata meta;
   meta.world_yaml = read_file(a.world);
   meta.map_path = a.map;
-  meta.map_hash = map_hash(*tm);
+  meta.map_hash = map::track_map_hash(*tm);
   meta.seed = a.seed;
   meta.f1ope_version = version();
   {

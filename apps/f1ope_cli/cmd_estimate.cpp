@@ -31,6 +31,7 @@
 #include "f1ope/core/atomic_file.hpp"
 #include "f1ope/core/error.hpp"
 #include "f1ope/data/dataset.hpp"
+#include "f1ope/data/dataset_map.hpp"
 #include "f1ope/data/hdf5_io.hpp"
 #include "f1ope/eval/benchmark.hpp"
 #include "f1ope/eval/metrics.hpp"
@@ -171,10 +172,7 @@ void run_estimate(const EstimateArgs& a) {
   std::shared_ptr<const map::TrackMap> track;  // loaded on the first Pure Pursuit target
   const agents::RacelineResolver resolver = [&](const std::string& name) -> const map::Raceline& {
     if (!track) {
-      const std::string path = !a.map.empty() ? a.map : eval.meta.map_path;
-      if (path.empty())
-        F1OPE_THROW(ConfigError, "cli.E505", "estimate: a Pure Pursuit target needs its raceline: pass --map");
-      track = std::make_shared<const map::TrackMap>(map::load_track_map(path));
+      track = data::load_dataset_map(eval.meta, a.map, "estimate (Pure Pursuit target)");
     }
     return track->raceline(name);
   };

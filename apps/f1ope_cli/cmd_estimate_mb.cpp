@@ -25,6 +25,7 @@
 #include "estimate_registry.hpp"
 #include "f1ope/core/error.hpp"
 #include "f1ope/core/rng.hpp"
+#include "f1ope/data/dataset_map.hpp"
 #include "f1ope/eval/methods.hpp"
 #include "f1ope/map/track_map.hpp"
 #include "f1ope/ope/mb/dynamics_model.hpp"
@@ -42,12 +43,10 @@ using cli::EstimateContext;
 /// Track of the rollouts: --map, else the eval file's map path; cached per path.
 std::shared_ptr<const map::TrackMap> rollout_track(const EstimateContext& ctx) {
   static std::map<std::string, std::shared_ptr<const map::TrackMap>> cache;
-  const std::string path = !ctx.args.map.empty() ? ctx.args.map : ctx.eval.meta.map_path;
-  if (path.empty())
-    F1OPE_THROW(ConfigError, "cli.E541", "--method ", ctx.args.method, ": ", ctx.args.eval,
-                " names no map; pass --map");
+  const std::string what = "estimate --method " + ctx.args.method;
+  const std::string path = data::dataset_map_path(ctx.eval.meta, ctx.args.map, what);
   auto it = cache.find(path);
-  if (it == cache.end()) it = cache.emplace(path, std::make_shared<const map::TrackMap>(map::load_track_map(path))).first;
+  if (it == cache.end()) it = cache.emplace(path, data::load_dataset_map(ctx.eval.meta, path, what)).first;
   return it->second;
 }
 

@@ -19,6 +19,7 @@
 #include "f1ope/core/atomic_file.hpp"
 #include "f1ope/core/error.hpp"
 #include "f1ope/data/dataset.hpp"
+#include "f1ope/data/dataset_map.hpp"
 #include "f1ope/data/hdf5_io.hpp"
 #include "f1ope/map/render.hpp"
 #include "f1ope/map/track_map.hpp"
@@ -38,10 +39,7 @@ void run_model_rollout(const ModelRolloutArgs& a) {
   if (a.eval.empty()) F1OPE_THROW(ConfigError, "cli.E211", "rollout --model: needs --eval FILE (the starts)");
   const ope::mb::DynamicsModel model = ope::mb::DynamicsModel::load(a.model);
   const data::Dataset eval = data::read_dataset(a.eval);
-  const std::string map_path = !a.map.empty() ? a.map : eval.meta.map_path;
-  if (map_path.empty())
-    F1OPE_THROW(ConfigError, "cli.E212", "rollout --model: ", a.eval, " names no map; pass --map");
-  const auto tm = std::make_shared<const map::TrackMap>(map::load_track_map(map_path));
+  const auto tm = data::load_dataset_map(eval.meta, a.map, "rollout --model");
   const auto agent = agents::make_agent(agents::resolve_agent_spec(a.agent),
                                         [&](const std::string& n) -> const map::Raceline& { return tm->raceline(n); });
   const ope::mb::RolloutStarts starts = ope::mb::rollout_starts(eval, a.agent);

@@ -12,6 +12,7 @@
 #include "f1ope/agents/stochastic_agent.hpp"
 #include "f1ope/core/progress.hpp"
 #include "f1ope/data/dataset.hpp"
+#include "f1ope/data/dataset_map.hpp"
 #include "f1ope/data/hdf5_io.hpp"
 #include "f1ope/map/distance_field.hpp"
 #include "f1ope/map/lidar.hpp"
@@ -48,7 +49,7 @@ void run_train_fqe(const TrainFqeArgs& a) {
   // Racelines (and hence the centerline CSV) are needed only by Pure Pursuit targets.
   std::shared_ptr<const map::TrackMap> tm;
   const auto agent = agents::make_agent(spec, [&](const std::string& n) -> const map::Raceline& {
-    if (!tm) tm = std::make_shared<const map::TrackMap>(map::load_track_map(a.map));
+    if (!tm) tm = data::load_dataset_map(ds.meta, a.map, "train-fqe");
     return tm->raceline(n);
   });
   auto grid = std::make_shared<const map::OccupancyGrid>(map::load_occupancy_grid(a.map));

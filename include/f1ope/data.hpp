@@ -7,4 +7,5 @@
 #include "f1ope/data/ground_truth.hpp"
 #include "f1ope/data/protocol.hpp"
 #include "f1ope/data/collection.hpp"
+#include "f1ope/data/dataset_map.hpp"
 #include "f1ope/data/render.hpp"

@@ -474,17 +474,6 @@ DatasetMetadata read_meta(Reader& r) {
 
 }  // namespace
 
-std::string fnv1a64_hex(const std::string& bytes) {
-  std::uint64_t h = 0xcbf29ce484222325ULL;
-  for (unsigned char c : bytes) {
-    h ^= c;
-    h *= 0x100000001b3ULL;
-  }
-  char buf[17];
-  std::snprintf(buf, sizeof buf, "%016llx", static_cast<unsigned long long>(h));
-  return buf;
-}
-
 void write_dataset(const fs::path& path, const Dataset& ds, const WriteOptions& options) {
   std::string err;
   if (!ds.validate(&err)) F1OPE_THROW(ShapeError, "data.E100", "cannot write ", path.string(), ": ", err);

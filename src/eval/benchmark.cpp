@@ -20,6 +20,7 @@
 #include "f1ope/core/error.hpp"
 #include "f1ope/core/progress.hpp"
 #include "f1ope/core/version.hpp"
+#include "f1ope/data/dataset_map.hpp"
 #include "f1ope/data/hdf5_io.hpp"
 #include "f1ope/eval/method_names.hpp"
 #include "f1ope/map/track_map.hpp"
@@ -204,11 +205,8 @@ std::vector<TargetInputs> prepare_targets(const BenchmarkInputs& in, const Bench
   std::shared_ptr<const map::TrackMap> track;  // loaded on the first Pure Pursuit target
   const agents::RacelineResolver resolver = [&](const std::string& name) -> const map::Raceline& {
     if (!track) {
-      const std::string path = !in.map_path.empty() ? in.map_path : in.eval.meta.map_path;
-      if (path.empty())
-        F1OPE_THROW(ConfigError, "eval.E122", "a Pure Pursuit target needs its raceline: pass the map");
       track = in.artifacts ? detail::benchmark_track(in)  // loaded once per process
-                           : std::make_shared<const map::TrackMap>(map::load_track_map(path));
+                           : data::load_dataset_map(in.eval.meta, in.map_path, "benchmark (Pure Pursuit target)");
     }
     return track->raceline(name);
   };

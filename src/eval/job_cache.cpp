@@ -10,33 +10,6 @@ namespace f1ope::eval {
 
 namespace fs = std::filesystem;
 
-std::uint64_t fnv1a64(std::string_view data, std::uint64_t h) {
-  for (const char c : data) {
-    h ^= static_cast<unsigned char>(c);
-    h *= kFnvPrime;
-  }
-  return h;
-}
-
-std::string hex64(std::uint64_t v) {
-  char buf[17];
-  std::snprintf(buf, sizeof buf, "%016llx", static_cast<unsigned long long>(v));
-  return buf;
-}
-
-std::string hash_file_content(const fs::path& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) F1OPE_THROW(IoError, "eval.E101", "cannot read ", path.string(), " to hash it");
-  std::uint64_t h = kFnvOffset;
-  std::string buf(1 << 16, '\0');
-  while (in) {
-    in.read(buf.data(), static_cast<std::streamsize>(buf.size()));
-    h = fnv1a64(std::string_view(buf.data(), static_cast<std::size_t>(in.gcount())), h);
-  }
-  if (in.bad()) F1OPE_THROW(IoError, "eval.E101", "read error while hashing ", path.string());
-  return hex64(h);
-}
-
 std::string cache_key(const std::vector<std::string>& parts) {
   std::uint64_t h = kFnvOffset;
   for (const std::string& p : parts) {

@@ -5,6 +5,7 @@
 
 #include "f1ope/agents/agent_spec.hpp"
 #include "f1ope/core/error.hpp"
+#include "f1ope/data/dataset_map.hpp"
 #include "methods_internal.hpp"
 
 namespace f1ope::eval::detail {
@@ -49,12 +50,9 @@ std::vector<std::string> job_targets(const BenchmarkInputs& in, const Job& job) 
 }
 
 std::shared_ptr<const map::TrackMap> benchmark_track(const BenchmarkInputs& in) {
-  const std::string path = !in.map_path.empty() ? in.map_path : in.eval.meta.map_path;
-  if (path.empty())
-    F1OPE_THROW(ConfigError, "eval.E122", "model methods need the map (rollouts / ray casts): pass the map");
-  return store_of(in).get<map::TrackMap>("track:" + path, [&] {
-    return std::make_shared<const map::TrackMap>(map::load_track_map(path));
-  });
+  const std::string path = data::dataset_map_path(in.eval.meta, in.map_path, "benchmark");
+  return store_of(in).get<map::TrackMap>("track:" + path,
+                                         [&] { return data::load_dataset_map(in.eval.meta, path, "benchmark"); });
 }
 
 std::unique_ptr<agents::StochasticAgent> make_target_agent(const std::string& name,

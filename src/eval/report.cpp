@@ -10,6 +10,7 @@
 #include "f1ope/core/atomic_file.hpp"
 #include "f1ope/core/error.hpp"
 #include "f1ope/core/version.hpp"
+#include "f1ope/data/dataset_map.hpp"
 #include "f1ope/data/protocol.hpp"
 #include "f1ope/data/render.hpp"
 #include "f1ope/map/track_map.hpp"
@@ -470,7 +471,8 @@ ReportFiles write_report(const std::filesystem::path& dir, const std::vector<Cel
     const std::string map_path = !in.map_path.empty() ? in.map_path : in.eval.meta.map_path;
     try {
       if (map_path.empty()) F1OPE_THROW(ConfigError, "eval.E131", "no map: the eval dataset names none");
-      const map::TrackMap tm = map::load_track_map(map_path);
+      const auto track = data::load_dataset_map(in.eval.meta, map_path, "report (trajectories plot)");
+      const map::TrackMap& tm = *track;
       data::TrajectoryRenderOptions opt;
       opt.scale = 3;
       traj = data::render_trajectories({&in.train, &in.eval}, tm, opt);

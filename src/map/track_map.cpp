@@ -3,6 +3,7 @@
 #include <sstream>
 
 #include "f1ope/core/error.hpp"
+#include "f1ope/core/hash.hpp"
 #include "f1ope/map/distance_field.hpp"
 #include "f1ope/map/map_io.hpp"
 
@@ -72,6 +73,19 @@ TrackMap load_track_map(const fs::path& yaml, const RacelineOptions& options) {
     }
   }
   return m;
+}
+
+std::string track_map_hash(const TrackMap& tm) {
+  auto part = [](std::uint64_t h, const std::string& name) { return fnv1a64(std::to_string(name.size()) + ":" + name, h); };
+  std::uint64_t h = fnv1a64_file(tm.yaml, part(kFnvOffset, "yaml"));
+  h = fnv1a64_file(load_map_metadata(tm.yaml).image_path, part(h, "image"));
+  h = fnv1a64_file(tm.centerline_csv, part(h, "centerline_csv"));
+  const fs::path dir = tm.yaml.parent_path();
+  for (const Raceline& r : tm.racelines) {
+    const fs::path csv = dir / (r.name + ".csv");
+    h = fs::exists(csv) ? fnv1a64_file(csv, part(h, r.name)) : part(h, "generated:" + r.name);
+  }
+  return hex64(h);
 }
 
 }  // namespace f1ope::map

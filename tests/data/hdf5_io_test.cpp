@@ -294,13 +294,6 @@ TEST(Hdf5Io, InconsistentContents) {
   EXPECT_THROW_MSG(data::read_dataset(p), IoError, "data.E118");
 }
 
-TEST(Hdf5Io, FnvHash) {
-  // FNV-1a 64 reference values (Fowler/Noll/Vo test vectors).
-  EXPECT_EQ(data::fnv1a64_hex(""), "cbf29ce484222325");
-  EXPECT_EQ(data::fnv1a64_hex("a"), "af63dc4c8601ec8c");
-  EXPECT_EQ(data::fnv1a64_hex("foobar"), "85944171f73967e8");
-}
-
 TEST(Hdf5Io, FixedLengthStringsAreAccepted) {
   // Writers such as h5py with dtype "S8" store fixed-length strings; the reader accepts them.
   const fs::path p = write_small("h5fixed");

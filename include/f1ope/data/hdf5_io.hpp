@@ -42,7 +42,4 @@ Dataset read_dataset(const std::filesystem::path& path);
 /// Reads only the root attributes (cheap). Same errors as read_dataset for the attributes.
 DatasetMetadata read_metadata(const std::filesystem::path& path);
 
-/// FNV-1a 64-bit hash of a byte string as 16 hex digits (used for the `map` content hash).
-std::string fnv1a64_hex(const std::string& bytes);
-
 }  // namespace f1ope::data

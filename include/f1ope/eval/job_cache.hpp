@@ -10,19 +10,11 @@
 #include <string>
 #include <string_view>
 
+#include "f1ope/core/hash.hpp"  // fnv1a64, hex64, hash_file_content
 #include "f1ope/eval/metrics.hpp"
 
 namespace f1ope::eval {
 
-constexpr std::uint64_t kFnvOffset = 14695981039346656037ULL;
-constexpr std::uint64_t kFnvPrime = 1099511628211ULL;
-
-/// FNV-1a 64 of `data`, continuing from `h`.
-std::uint64_t fnv1a64(std::string_view data, std::uint64_t h = kFnvOffset);
-/// 16 lowercase hex digits.
-std::string hex64(std::uint64_t v);
-/// Hex FNV-1a 64 of a file's bytes. Throws IoError (eval.E101) when it cannot be read.
-std::string hash_file_content(const std::filesystem::path& path);
 /// Key of a job: hash over the length-prefixed parts (so ("ab","c") != ("a","bc")).
 std::string cache_key(const std::vector<std::string>& parts);
 

@@ -39,4 +39,10 @@ std::filesystem::path find_centerline_csv(const std::filesystem::path& yaml);
 /// IoError/ConfigError naming the file.
 TrackMap load_track_map(const std::filesystem::path& yaml, const RacelineOptions& options = {});
 
+/// Content hash (FNV-1a 64, hex) of everything a dataset depends on: the map YAML, its image, the
+/// centerline CSV and every raceline CSV next to the YAML (a generated raceline enters by name).
+/// A dataset stores it (DatasetMetadata::map_hash) so a changed map is detected. Throws IoError
+/// when a file cannot be read.
+std::string track_map_hash(const TrackMap& tm);
+
 }  // namespace f1ope::map
