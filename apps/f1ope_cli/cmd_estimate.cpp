@@ -183,16 +183,7 @@ void run_estimate(const EstimateArgs& a) {
   if (a.bootstrap > 0) std::cout << ", bootstrap " << a.bootstrap << " (seed " << a.seed << ")";
   std::cout << "\n";
 
-  eval::EstimatesFile file;
-  file.method = a.method;
-  file.variant = a.variant;
-  file.reward = a.reward;
-  file.gamma = a.gamma;
-  if (a.bootstrap > 0) {
-    file.bootstrap_resamples = a.bootstrap;
-    file.bootstrap_seed = a.seed;
-    file.bootstrap_level = a.level;
-  }
+  eval::EstimatesFile file = eval::make_estimates_file(a.method, a.variant, a.reward, a.gamma, a.bootstrap, a.seed, a.level);
   std::string diag_csv = "agent,start,group_size,t,n_alive,ess_alive,ess_constant,alive_mass,hazard,survival\n";
   std::string weights_csv = "agent,trajectory,behaviour_agent,termination_index";
   Eigen::Index max_len = 0;

@@ -48,26 +48,6 @@ using namespace f1ope;
 using cli::AgentOutput;
 using cli::EstimateContext;
 
-/// Rows `rows` of `obs` (in that order).
-sim::ObservationBatch select_rows(const sim::ObservationBatch& obs, const std::vector<Eigen::Index>& rows) {
-  sim::ObservationBatch o;
-  o.resize(static_cast<Eigen::Index>(rows.size()));
-  for (std::size_t k = 0; k < rows.size(); ++k) {
-    const Eigen::Index i = static_cast<Eigen::Index>(k), r = rows[k];
-    o.scans.row(i) = obs.scans.row(r);
-    o.x(i) = obs.x(r);
-    o.y(i) = obs.y(r);
-    o.theta(i) = obs.theta(r);
-    o.vx(i) = obs.vx(r);
-    o.vy(i) = obs.vy(r);
-    o.omega(i) = obs.omega(r);
-    o.prev_steer(i) = obs.prev_steer(r);
-    o.prev_speed(i) = obs.prev_speed(r);
-    o.timestep(i) = obs.timestep(r);
-  }
-  return o;
-}
-
 /// Method settings from --param (unknown keys are an error so that typos do not go unnoticed).
 struct FqeParams {
   int n_actions = 20;          ///< fqe: actions per start (§8)
@@ -152,7 +132,7 @@ AgentOutput run_fqe(EstimateContext& ctx) {
   std::vector<Eigen::Index> rows;
   for (const Eigen::Index t : ctx.eval.agent_trajectories(ctx.target))
     rows.push_back(ctx.eval.trajectories[static_cast<std::size_t>(t)].start);
-  const sim::ObservationBatch obs0 = select_rows(ctx.eval.obs, rows);
+  const sim::ObservationBatch obs0 = ctx.eval.obs.select_rows(rows);
   const ope::fqe::MatrixXf s0 = m.norm.normalize(ope::fqe::raw_state_features(obs0));
   const ope::fqe::ActionSampler sampler = ope::fqe::make_agent_sampler(ctx.agent, obs0, &lidar);
   const ope::fqe::FqeEstimate est = ope::fqe::estimate_fqe(m.model, s0, sampler, p.n_actions, ctx.args.seed);  // Eq. 2.6
@@ -198,7 +178,7 @@ AgentOutput run_dr(const std::string& method, EstimateContext& ctx) {
   const ope::fqe::ActionSampler next_sampler =
       ope::fqe::make_agent_sampler(ctx.agent, ope::fqe::next_observations(train));
   const ope::fqe::ActionSampler init_sampler =
-      ope::fqe::make_agent_sampler(ctx.agent, select_rows(train.obs, first_rows));
+      ope::fqe::make_agent_sampler(ctx.agent, train.obs.select_rows(first_rows));
 
   ope::dr::DrOptions opt;
   opt.method = ope::dr::parse_dr_method(method);

@@ -266,16 +266,7 @@ EstimatesFile run_is_job(ope::is::Method m, const BenchmarkInputs& in, const Ben
   std::optional<ope::BootstrapOptions> boot;
   if (cfg.bootstrap > 0) boot = ope::BootstrapOptions{cfg.bootstrap, job.seed, 0.95};
 
-  EstimatesFile file;
-  file.method = job.method;
-  file.variant = cfg.variant;
-  file.reward = job.reward;
-  file.gamma = cfg.gamma;
-  if (boot) {
-    file.bootstrap_resamples = boot->n_resamples;
-    file.bootstrap_seed = boot->seed;
-    file.bootstrap_level = boot->level;
-  }
+  EstimatesFile file = make_estimates_file(job.method, cfg.variant, job.reward, cfg.gamma, cfg.bootstrap, job.seed);
   for (const TargetInputs& t : targets) {
     const std::string& name = t.name;
     const Eigen::MatrixXd& target_lp = t.target_log_prob;

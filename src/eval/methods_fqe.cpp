@@ -50,25 +50,6 @@ std::string fqe_model_file(const BenchmarkInputs& in, const BenchmarkConfig& cfg
 
 namespace {
 
-sim::ObservationBatch select_rows(const sim::ObservationBatch& obs, const std::vector<Eigen::Index>& rows) {
-  sim::ObservationBatch o;
-  o.resize(static_cast<Eigen::Index>(rows.size()));
-  for (std::size_t k = 0; k < rows.size(); ++k) {
-    const Eigen::Index i = static_cast<Eigen::Index>(k), r = rows[k];
-    o.scans.row(i) = obs.scans.row(r);
-    o.x(i) = obs.x(r);
-    o.y(i) = obs.y(r);
-    o.theta(i) = obs.theta(r);
-    o.vx(i) = obs.vx(r);
-    o.vy(i) = obs.vy(r);
-    o.omega(i) = obs.omega(r);
-    o.prev_steer(i) = obs.prev_steer(r);
-    o.prev_speed(i) = obs.prev_speed(r);
-    o.timestep(i) = obs.timestep(r);
-  }
-  return o;
-}
-
 // Noise-free 54-ray lidar on the benchmark map (§8: FQE next actions and start actions).
 std::shared_ptr<const map::Lidar> lidar_artifact(const BenchmarkInputs& in) {
   const auto track = detail::benchmark_track(in);
@@ -178,12 +159,7 @@ std::shared_ptr<const FqeArtifact> fqe_model_artifact(const BenchmarkInputs& in,
 namespace {
 
 EstimatesFile new_file(const BenchmarkConfig& cfg, const Job& job) {
-  EstimatesFile f;
-  f.method = job.method;
-  f.variant = cfg.variant;
-  f.reward = job.reward;
-  f.gamma = cfg.gamma;
-  return f;
+  return make_estimates_file(job.method, cfg.variant, job.reward, cfg.gamma);
 }
 
 // FQE estimate (Eq. 2.6) per target: mean over its evaluation starts of Q averaged over
@@ -199,7 +175,7 @@ EstimatesFile run_fqe_job(ope::fqe::Variant variant, const BenchmarkInputs& in, 
     std::vector<Eigen::Index> rows;
     for (const Eigen::Index t : in.eval.agent_trajectories(name))
       rows.push_back(in.eval.trajectories[static_cast<std::size_t>(t)].start);
-    const sim::ObservationBatch obs0 = select_rows(in.eval.obs, rows);
+    const sim::ObservationBatch obs0 = in.eval.obs.select_rows(rows);
     const ope::fqe::MatrixXf s0 = m->norm.normalize(ope::fqe::raw_state_features(obs0));
     const auto agent = detail::make_target_agent(name, track);
     const ope::fqe::ActionSampler sampler = ope::fqe::make_agent_sampler(*agent, obs0, lidar_artifact(in).get());
@@ -256,7 +232,7 @@ EstimatesFile run_dr_job(const BenchmarkInputs& in, const BenchmarkConfig& cfg, 
       // §10: next actions at the recorded next scans; initial actions at each trajectory's first row.
       const ope::fqe::ActionSampler next_sampler = ope::fqe::make_agent_sampler(*t.agent, *next_obs(in));
       const ope::fqe::ActionSampler init_sampler =
-          ope::fqe::make_agent_sampler(*t.agent, select_rows(train.obs, first_rows));
+          ope::fqe::make_agent_sampler(*t.agent, train.obs.select_rows(first_rows));
       const ope::dr::DrEstimate est =
           ope::dr::estimate_dr(m->model, d->batch, tr, next_sampler, init_sampler, t.groups, opt);
       d->q = est.q;

@@ -187,17 +187,7 @@ AgentEstimateEntry job_rollout_entry(const BenchmarkInputs& in, const BenchmarkC
 }
 
 EstimatesFile new_file(const BenchmarkConfig& cfg, const Job& job) {
-  EstimatesFile f;
-  f.method = job.method;
-  f.variant = cfg.variant;
-  f.reward = job.reward;
-  f.gamma = cfg.gamma;
-  if (cfg.bootstrap > 0) {
-    f.bootstrap_resamples = cfg.bootstrap;
-    f.bootstrap_seed = job.seed;
-    f.bootstrap_level = 0.95;
-  }
-  return f;
+  return make_estimates_file(job.method, cfg.variant, job.reward, cfg.gamma, cfg.bootstrap, job.seed);
 }
 
 EstimatesFile run_mb_job(const BenchmarkInputs& in, const BenchmarkConfig& cfg, const Job& job) {

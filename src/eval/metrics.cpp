@@ -112,6 +112,22 @@ MetricsSummary summarize(const std::vector<Metrics>& runs) {
   return {ms(src), ms(reg), ms(mae)};
 }
 
+EstimatesFile make_estimates_file(const std::string& method, const std::string& variant, const std::string& reward,
+                                  double gamma, int bootstrap, unsigned long long bootstrap_seed,
+                                  double bootstrap_level) {
+  EstimatesFile f;
+  f.method = method;
+  f.variant = variant;
+  f.reward = reward;
+  f.gamma = gamma;
+  if (bootstrap > 0) {
+    f.bootstrap_resamples = bootstrap;
+    f.bootstrap_seed = bootstrap_seed;
+    f.bootstrap_level = bootstrap_level;
+  }
+  return f;
+}
+
 void write_estimates(const std::filesystem::path& path, const EstimatesFile& f) {
   Json j;
   j["format"] = "f1ope.estimates.v1";

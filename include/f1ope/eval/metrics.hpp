@@ -85,6 +85,12 @@ struct EstimatesFile {
   std::vector<AgentEstimateEntry> agents;  ///< file order
 };
 
+/// An empty estimates file: method, variant, reward, gamma and, when bootstrap > 0, the bootstrap
+/// settings (resamples, seed, level).
+EstimatesFile make_estimates_file(const std::string& method, const std::string& variant, const std::string& reward,
+                                  double gamma, int bootstrap = 0, unsigned long long bootstrap_seed = 0,
+                                  double bootstrap_level = 0.95);
+
 /// Writes atomically. Non-finite means (overflow) are written as null with log_abs_value.
 void write_estimates(const std::filesystem::path& path, const EstimatesFile& file);
 /// Throws IoError (eval.E010) on a missing/unparsable file, (eval.E011) on a missing or

@@ -34,6 +34,16 @@ struct ObservationBatch {
     x.resize(n); y.resize(n); theta.resize(n); vx.resize(n); vy.resize(n); omega.resize(n);
     prev_steer.resize(n); prev_speed.resize(n); timestep.resize(n);
   }
+  /// The rows `rows` of this batch, in that order (Eigen indexed views).
+  template <typename Rows>
+  ObservationBatch select_rows(const Rows& rows) const {
+    ObservationBatch o;
+    o.scans = scans(rows, Eigen::all);
+    o.x = x(rows); o.y = y(rows); o.theta = theta(rows); o.vx = vx(rows); o.vy = vy(rows);
+    o.omega = omega(rows); o.prev_steer = prev_steer(rows); o.prev_speed = prev_speed(rows);
+    o.timestep = timestep(rows);
+    return o;
+  }
 };
 
 /// N x 2 actions, columns [steer, speed]: delta actions (rad, m/s) or absolute targets.
