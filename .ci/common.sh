@@ -20,7 +20,12 @@ f1ope_install_packages() {
   fi
 }
 
+# f1ope_build [TARGET...]: configure, then build the given targets (default: everything).
 f1ope_build() {
   cmake -S "$F1OPE_ROOT" -B "$F1OPE_BUILD" -G Ninja -DCMAKE_BUILD_TYPE=Release ${F1OPE_CMAKE_ARGS:-}
-  cmake --build "$F1OPE_BUILD" -j "$(nproc)"
+  if [ $# -gt 0 ]; then
+    cmake --build "$F1OPE_BUILD" -j "$(nproc)" --target "$@"
+  else
+    cmake --build "$F1OPE_BUILD" -j "$(nproc)"
+  fi
 }
