@@ -108,10 +108,10 @@ std::shared_ptr<const FqeArtifact> fqe_model_artifact(const BenchmarkInputs& in,
     std::error_code ec;
     if (!path.empty() && fs::is_regular_file(path, ec)) {
       try {
-        nn::ModelBundle bundle;
+        ope::fqe::F1tenthFqeFile file = ope::fqe::load_f1tenth_fqe(path);
         auto a = std::make_shared<FqeArtifact>();
-        a->model = ope::fqe::FqeModel::load(path, &bundle);
-        a->norm = bundle.normalizer("state", path.string());
+        a->model = std::move(file.model);
+        a->norm = std::move(file.norm);
         store.count("loaded:fqe");
         return std::shared_ptr<const FqeArtifact>(a);
       } catch (const IoError&) {
@@ -142,14 +142,13 @@ std::shared_ptr<const FqeArtifact> fqe_model_artifact(const BenchmarkInputs& in,
     a->norm = *norm;
     store.count("trained:fqe");
     if (!path.empty()) {
-      a->model.save(path,
-                    {{"target", agent->name()},
-                     {"reward", reward},
-                     {"seed", std::to_string(seed)},
-                     {"steps", std::to_string(s.steps)},
-                     {"data", in.train_path.string()},
-                     {"map", track->yaml.string()}},
-                    norm.get());
+      // The train-fqe file format, so a grid model also serves `estimate --method fqe --model`.
+      const ope::fqe::F1tenthFqeInfo info{agent->name(), data::parse_reward(reward), cfg.gamma, variant};
+      ope::fqe::save_f1tenth_fqe(path, a->model, info, *norm,
+                                 {{"seed", std::to_string(seed)},
+                                  {"steps", std::to_string(s.steps)},
+                                  {"data", in.train_path.string()},
+                                  {"map", track->yaml.string()}});
       fs::remove(ckpt, ec);
     }
     return std::shared_ptr<const FqeArtifact>(a);

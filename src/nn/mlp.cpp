@@ -134,8 +134,12 @@ const MatrixXf& forward(const Mlp& net, const Eigen::Ref<const MatrixXf>& X, Mlp
   return ws.act.back();
 }
 
-void backward(const Mlp& net, const Eigen::Ref<const MatrixXf>& d_output, MlpWorkspace& ws,
-              Eigen::Ref<VectorXf> grad, bool accumulate, bool want_input_grad) {
+namespace {
+
+/// Shape checks shared by backward and backward_deltas: ws holds a forward pass of net and
+/// d_output matches its output. Returns the batch size.
+Eigen::Index check_backward_inputs(const Mlp& net, const Eigen::Ref<const MatrixXf>& d_output,
+                                   const MlpWorkspace& ws) {
   const int L = net.num_layers();
   if (ws.act.size() != static_cast<size_t>(L + 1) || ws.act[0].rows() != net.input_dim())
     F1OPE_THROW(ShapeError, "nn.E005", "backward: workspace does not hold a forward pass of network ",
@@ -144,6 +148,15 @@ void backward(const Mlp& net, const Eigen::Ref<const MatrixXf>& d_output, MlpWor
   if (d_output.rows() != net.output_dim() || d_output.cols() != n)
     F1OPE_THROW(ShapeError, "nn.E006", "backward: d_output is ", d_output.rows(), "x", d_output.cols(),
                 ", expected ", net.output_dim(), "x", n);
+  return n;
+}
+
+}  // namespace
+
+void backward(const Mlp& net, const Eigen::Ref<const MatrixXf>& d_output, MlpWorkspace& ws,
+              Eigen::Ref<VectorXf> grad, bool accumulate, bool want_input_grad) {
+  const int L = net.num_layers();
+  const Eigen::Index n = check_backward_inputs(net, d_output, ws);
   if (grad.size() != net.num_params())
     F1OPE_THROW(ShapeError, "nn.E007", "backward: grad has ", grad.size(), " entries, network ",
                 net.shape().to_string(), " has ", net.num_params(), " parameters");
@@ -217,13 +230,7 @@ void transpose_weight(const Mlp& net, int l, MatrixXf& out) {
 void backward_deltas(const Mlp& net, const Eigen::Ref<const MatrixXf>& d_output, MlpWorkspace& ws,
                      const std::vector<MatrixXf>& weights_t) {
   const int L = net.num_layers();
-  if (ws.act.size() != static_cast<size_t>(L + 1) || ws.act[0].rows() != net.input_dim())
-    F1OPE_THROW(ShapeError, "nn.E005", "backward: workspace does not hold a forward pass of network ",
-                net.shape().to_string());
-  const Eigen::Index n = ws.act[0].cols();
-  if (d_output.rows() != net.output_dim() || d_output.cols() != n)
-    F1OPE_THROW(ShapeError, "nn.E006", "backward: d_output is ", d_output.rows(), "x", d_output.cols(),
-                ", expected ", net.output_dim(), "x", n);
+  const Eigen::Index n = check_backward_inputs(net, d_output, ws);
   if (weights_t.size() != static_cast<size_t>(L))
     F1OPE_THROW(ShapeError, "nn.E009", "backward_deltas: ", weights_t.size(), " transposed weights for ", L,
                 " layers");

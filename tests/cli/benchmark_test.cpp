@@ -11,6 +11,7 @@
 
 #include "f1ope/core/atomic_file.hpp"
 #include "f1ope/eval/metrics.hpp"
+#include "f1ope/ope/fqe/f1tenth.hpp"
 #include "support/test_util.hpp"
 
 namespace {
@@ -274,6 +275,16 @@ TEST(CliBenchmark, ModelMethodsTrainOnceResumeAndIgnoreJobs) {
   // A killed run: some job results and one FQE model missing. The rerun redoes exactly those jobs,
   // retrains only the missing model, and ends with the same results.
   const auto before = job_files(o2);
+  // Grid FQE models are train-fqe files (one format), so `estimate --model` can use them.
+  int fqe_files = 0;
+  for (const auto& e : fs::directory_iterator(o2 / "models"))
+    if (e.path().extension() == ".bin" && e.path().filename().string().rfind("fqe-dd-progress-", 0) == 0) {
+      const ope::fqe::F1tenthFqeFile f = ope::fqe::load_f1tenth_fqe(e.path());
+      EXPECT_EQ(f.info.reward, data::Reward::kProgress);
+      EXPECT_EQ(f.info.variant, ope::fqe::Variant::kDistributional);
+      ++fqe_files;
+    }
+  EXPECT_GT(fqe_files, 0);
   int removed = 0;
   for (const auto& e : fs::directory_iterator(o2 / "jobs"))
     if (removed < 3 && e.path().extension() == ".json") {
