@@ -7,6 +7,7 @@
 // input gradients of the layers above the first (4), target network forward (5).
 // Anchors (issue 7, this kind of machine, 2 threads): PyTorch CPU FQE-DD 127 steps/s as the
 // thesis wrote it, 230 lean, FQE-L2 285. Target: FQE-DD >= 400 steps/s at 2 threads.
+// BM_FqeNextActionSampling: one epoch of target-policy next-action sampling (see there).
 #include <benchmark/benchmark.h>
 
 #include <Eigen/Core>
@@ -16,10 +17,13 @@
 #include <chrono>
 #include <ctime>
 #include <map>
+#include <string>
 #include <vector>
 
 #include "f1ope/core/rng.hpp"
 #include "f1ope/nn/denormals.hpp"
+#include "f1ope/agents/stochastic_agent.hpp"
+#include "f1ope/ope/fqe/f1tenth.hpp"
 #include "f1ope/ope/fqe/fqe.hpp"
 
 namespace {
@@ -159,6 +163,180 @@ void BM_C51Project(benchmark::State& state) {
   }
 }
 
+// --- Next-action sampling of one FQE epoch (issue 7) -----------------------------------------
+// N = 100 000 logged next states, FTG or Pure Pursuit target agent (synthetic 2200-point loop
+// raceline, corridor-like scans). range(0) = agent (0 FTG, 1 PP), range(1) = path:
+//   0 "old": per epoch Rng(derive_seed(seed, i)) per row + agent.sample(obs, rngs) (controller
+//     re-run every epoch, as make_agent_sampler did before),
+//   1 "new": the make_agent_sampler closure (draws from the PreparedActionDistribution built once),
+//   2 "construct": make_agent_sampler itself (action_distribution + preparation; no ray cast),
+//   3 "dist": StochasticAgent::sample(dist, rngs) from an ActionDistribution computed once
+//     (no controller, but each draw recomputes its truncated normal's constants).
+constexpr Eigen::Index kSampleN = 100000;
+
+const f1ope::map::Raceline& loop_raceline() {
+  static const f1ope::map::Raceline line = [] {
+    f1ope::map::Raceline r;
+    r.name = "raceline2";
+    const int n = 2200;
+    r.x.resize(n), r.y.resize(n), r.v.resize(n);
+    for (int i = 0; i < n; ++i) {
+      const double phi = -2 * 3.14159265358979323846 * i / n;
+      r.x[i] = 5 + 4 * std::cos(phi);
+      r.y[i] = 4 + 2.5 * std::sin(phi) + 0.5 * std::sin(3 * phi);
+      r.v[i] = 3.0 + std::sin(phi);
+    }
+    return r;
+  }();
+  return line;
+}
+
+const f1ope::sim::ObservationBatch& sampling_obs() {
+  static const f1ope::sim::ObservationBatch obs = [] {
+    const auto& line = loop_raceline();
+    f1ope::Rng rng(1);
+    f1ope::sim::ObservationBatch o;
+    o.resize(kSampleN);
+    for (Eigen::Index i = 0; i < kSampleN; ++i) {
+      const auto k = static_cast<Eigen::Index>(rng.uniform_index(static_cast<std::uint64_t>(line.size())));
+      o.x[i] = line.x[k] + 0.3 * rng.normal();
+      o.y[i] = line.y[k] + 0.3 * rng.normal();
+      o.theta[i] = rng.uniform(0, 2 * 3.14159265358979323846);
+      o.vx[i] = o.vy[i] = o.omega[i] = 0;
+      o.prev_steer[i] = rng.uniform(-0.4, 0.4);
+      o.prev_speed[i] = rng.uniform(0.5, 5.0);
+      o.timestep[i] = static_cast<double>(i % 250);
+      double v = rng.uniform();
+      for (int j = 0; j < 54; ++j) {
+        v = std::min(1.0, std::max(0.02, v + 0.2 * (rng.uniform() - 0.5)));
+        o.scans(i, j) = static_cast<float>(v);
+      }
+    }
+    return o;
+  }();
+  return obs;
+}
+
+void BM_FqeNextActionSampling(benchmark::State& state) {
+  const bool pp = state.range(0) == 1;
+  const int path = static_cast<int>(state.range(1));
+  const auto agent =
+      pp ? f1ope::agents::make_agent(f1ope::agents::parse_agent_name("pure_pursuit2_0.6_1.0_raceline2_0.3_0.5"),
+                                     [](const std::string&) -> const f1ope::map::Raceline& { return loop_raceline(); })
+         : f1ope::agents::make_agent(
+               f1ope::agents::parse_agent_name("StochasticContinousFTGAgent_0.5_2_0.7_0.03_0.1_5.0_0.3_0.5"));
+  const f1ope::sim::ObservationBatch& obs = sampling_obs();
+  const Eigen::Index n = obs.size();
+  const f1ope::ope::fqe::ActionSampler sampler = f1ope::ope::fqe::make_agent_sampler(*agent, obs);
+  f1ope::agents::ActionDistribution dist;
+  agent->action_distribution(obs, &dist);
+  MatrixXf out(2, n);
+  std::uint64_t seed = 0;
+  const double cpu0 = process_cpu_seconds();
+  for (auto _ : state) {
+    ++seed;
+    if (path == 0) {
+      std::vector<f1ope::Rng> rngs;
+      rngs.reserve(static_cast<std::size_t>(n));
+      for (Eigen::Index i = 0; i < n; ++i) rngs.emplace_back(f1ope::derive_seed(seed, static_cast<std::uint64_t>(i)));
+      f1ope::sim::ActionsX delta(n, 2);
+      agent->sample(obs, rngs.data(), &delta, nullptr);
+      out = delta.transpose().cast<float>();
+    } else if (path == 1) {
+      sampler(seed, out);
+    } else if (path == 2) {
+      const f1ope::ope::fqe::ActionSampler s = f1ope::ope::fqe::make_agent_sampler(*agent, obs);
+      benchmark::DoNotOptimize(&s);
+    } else {
+      std::vector<f1ope::Rng> rngs(static_cast<std::size_t>(n));
+#pragma omp parallel for schedule(static)
+      for (Eigen::Index i = 0; i < n; ++i)
+        rngs[static_cast<std::size_t>(i)].reseed(f1ope::derive_seed(seed, static_cast<std::uint64_t>(i)));
+      f1ope::sim::ActionsX delta(n, 2);
+      f1ope::agents::StochasticAgent::sample(dist, rngs.data(), &delta, nullptr);
+      out = delta.transpose().cast<float>();
+    }
+    benchmark::DoNotOptimize(out.data());
+  }
+  const int nt = omp_get_max_threads();
+  state.counters["cpu_ms/thread"] = 1e3 * (process_cpu_seconds() - cpu0) / static_cast<double>(state.iterations()) / nt;
+  state.counters["threads"] = nt;
+  const char* const kPaths[] = {" old", " new", " construct", " dist"};
+  state.SetLabel(std::string(pp ? "pure_pursuit" : "ftg") + kPaths[path]);
+}
+
+// Effective FQE-DD training speed over whole epochs (OpenMP default threads, paper network, batch 256) with
+// N transitions: range(0) = N, range(1) = next-action sampler: 0 Gaussian noise (as
+// BM_FqeTrainStep), 1 make_agent_sampler (FTG), 2 the old per-epoch controller path (FTG).
+// Runs exactly two epochs after a warm-up epoch; sampler_ms/epoch and sampler_share = wall time
+// inside the next-action sampler (robust to the machine's load, unlike steps/s).
+void BM_FqeTrainEpochs(benchmark::State& state) {
+  const Eigen::Index n = state.range(0);
+  const int which = static_cast<int>(state.range(1));
+  const int nt = omp_get_max_threads();  // OMP_NUM_THREADS=1: one job worker of `--jobs 2`
+  f1ope::ope::fqe::TransitionSet d;
+  d.states = random_matrix(kStateDim, static_cast<int>(n), 1);
+  d.next_states = random_matrix(kStateDim, static_cast<int>(n), 2);
+  d.actions = random_matrix(kActionDim, static_cast<int>(n), 3) * 0.1f;
+  d.rewards = (random_matrix(1, static_cast<int>(n), 4).transpose().array().abs() * 0.5f).matrix();
+  d.mask = Eigen::VectorXf::Ones(n);
+  for (Eigen::Index i = 0; i < n; i += 250) d.mask(i) = 0.0f;
+  const auto agent = f1ope::agents::make_agent(
+      f1ope::agents::parse_agent_name("StochasticContinousFTGAgent_0.5_2_0.7_0.03_0.1_5.0_0.3_0.5"));
+  f1ope::sim::ObservationBatch obs = sampling_obs();
+  if (obs.size() != n) obs = obs.select_rows([&] {
+    std::vector<Eigen::Index> rows(static_cast<std::size_t>(n));
+    for (Eigen::Index i = 0; i < n; ++i) rows[static_cast<std::size_t>(i)] = i % obs.size();
+    return rows;
+  }());
+  f1ope::ope::fqe::ActionSampler sampler;
+  if (which == 0) {
+    sampler = [](std::uint64_t seed, Eigen::Ref<MatrixXf> out) {
+      for (Eigen::Index i = 0; i < out.cols(); ++i) {
+        f1ope::Rng rng(f1ope::derive_seed(seed, static_cast<std::uint64_t>(i)));
+        for (Eigen::Index k = 0; k < out.rows(); ++k) out(k, i) = static_cast<float>(0.1 * rng.normal());
+      }
+    };
+  } else if (which == 1) {
+    sampler = f1ope::ope::fqe::make_agent_sampler(*agent, obs);
+  } else {
+    sampler = [&agent, &obs](std::uint64_t seed, Eigen::Ref<MatrixXf> out) {
+      const Eigen::Index m = obs.size();
+      std::vector<f1ope::Rng> rngs;
+      rngs.reserve(static_cast<std::size_t>(m));
+      for (Eigen::Index i = 0; i < m; ++i) rngs.emplace_back(f1ope::derive_seed(seed, static_cast<std::uint64_t>(i)));
+      f1ope::sim::ActionsX delta(m, 2);
+      agent->sample(obs, rngs.data(), &delta, nullptr);
+      out = delta.transpose().cast<float>();
+    };
+  }
+  double sampler_secs = 0.0;  // wall time inside the sampler (its share of the epoch)
+  const auto timed = [&sampler, &sampler_secs](std::uint64_t seed, Eigen::Ref<MatrixXf> out) {
+    const auto s0 = Clock::now();
+    sampler(seed, out);
+    sampler_secs += std::chrono::duration<double>(Clock::now() - s0).count();
+  };
+  f1ope::ope::fqe::FqeOptions o;
+  o.variant = Variant::kDistributional;
+  o.num_threads = nt;
+  o.num_steps = 1LL << 40;
+  f1ope::ope::fqe::FqeTrainer tr(d, timed, o, 1);
+  const long long spe = tr.steps_per_epoch();
+  tr.train(spe);  // warm-up epoch
+  sampler_secs = 0.0;
+  const double cpu0 = process_cpu_seconds();
+  const auto t0 = Clock::now();
+  for (auto _ : state) tr.train(2 * spe);
+  const double secs = std::chrono::duration<double>(Clock::now() - t0).count();
+  const double steps = 2.0 * static_cast<double>(spe) * static_cast<double>(state.iterations());
+  state.counters["steps/s"] = steps / secs;
+  state.counters["cpu_ms/step/thread"] = 1e3 * (process_cpu_seconds() - cpu0) / steps / nt;
+  state.counters["sampler_ms/epoch"] = 1e3 * sampler_secs / (2.0 * static_cast<double>(state.iterations()));
+  state.counters["sampler_share"] = sampler_secs / secs;
+  state.counters["threads"] = nt;
+  state.SetLabel(which == 0 ? "gaussian" : which == 1 ? "agent new" : "agent old");
+}
+
 }  // namespace
 
 BENCHMARK(BM_C51Project)->Unit(benchmark::kMicrosecond);
@@ -168,5 +346,17 @@ BENCHMARK(BM_FqeTrainStep)
     ->Iterations(300)
     ->UseRealTime()
     ->Unit(benchmark::kMicrosecond);
+
+BENCHMARK(BM_FqeTrainEpochs)
+    ->Args({100000, 0})
+    ->Args({100000, 1})
+    ->Args({100000, 2})
+    ->Iterations(1)
+    ->UseRealTime()
+    ->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_FqeNextActionSampling)
+    ->ArgsProduct({{0, 1}, {0, 3, 1, 2}})
+    ->UseRealTime()
+    ->Unit(benchmark::kMillisecond);
 
 BENCHMARK_MAIN();

@@ -37,19 +37,75 @@ double StochasticAgent::dim_log_prob(const RowDistribution& r, int d, double x) 
   return TruncatedNormal::unchecked(r.mean[d], sigma(d), r.lo[d], r.hi[d]).log_prob(x);
 }
 
-double StochasticAgent::dim_sample(const RowDistribution& r, int d, Rng& rng, double* log_prob) const {
-  if (std::isnan(r.mean[d]) || std::isnan(r.lo[d]) || std::isnan(r.hi[d])) {
+namespace {
+
+// One draw of dim d of row i of a distribution (the single sampling code path): NaN parameters
+// give NaN, a point mass (hi <= lo) gives mu with log-prob 0 and consumes nothing.
+double dim_sample(const ActionDistribution& dist, Eigen::Index i, int d, Rng& rng, double* log_prob) {
+  const double mean = dist.mean(i, d), lo = dist.lo(i, d), hi = dist.hi(i, d);
+  if (std::isnan(mean) || std::isnan(lo) || std::isnan(hi)) {
     *log_prob = std::numeric_limits<double>::quiet_NaN();
     return std::numeric_limits<double>::quiet_NaN();
   }
-  if (!(r.hi[d] > r.lo[d])) {
+  if (!(hi > lo)) {
     *log_prob = 0.0;
-    return r.mean[d];
+    return mean;
   }
-  const TruncatedNormal tn = TruncatedNormal::unchecked(r.mean[d], sigma(d), r.lo[d], r.hi[d]);
+  const TruncatedNormal tn = TruncatedNormal::unchecked(mean, dist.sigma[d], lo, hi);
   const double x = tn.sample(rng);
   *log_prob = tn.log_prob(x);
   return x;
+}
+
+void check_distribution(const ActionDistribution& dist) {
+  const Eigen::Index n = dist.mean.rows();
+  F1OPE_CHECK_SIZE("agent sample: distribution lo rows", dist.lo.rows(), n);
+  F1OPE_CHECK_SIZE("agent sample: distribution hi rows", dist.hi.rows(), n);
+}
+
+}  // namespace
+
+// --- PreparedActionDistribution ------------------------------------------------------------
+
+PreparedActionDistribution::PreparedActionDistribution(const ActionDistribution& dist) {
+  check_distribution(dist);
+  n_ = dist.mean.rows();
+  dims_.resize(static_cast<std::size_t>(2 * n_));
+#pragma omp parallel for schedule(static) if (n_ >= 64)
+  for (Eigen::Index i = 0; i < n_; ++i)
+    for (int d = 0; d < 2; ++d) {
+      Dim& x = dims_[static_cast<std::size_t>(2 * i + d)];
+      const double mean = dist.mean(i, d), lo = dist.lo(i, d), hi = dist.hi(i, d);
+      // The cases of dim_sample, in its order.
+      if (std::isnan(mean) || std::isnan(lo) || std::isnan(hi)) {
+        x.point = std::numeric_limits<double>::quiet_NaN();
+      } else if (!(hi > lo)) {
+        x.point = mean;
+      } else {
+        x.tn = TruncatedNormal::unchecked(mean, dist.sigma[d], lo, hi);
+        x.c = x.tn->sample_constants();
+      }
+    }
+}
+
+void PreparedActionDistribution::sample(Rng* rngs, sim::ActionsX* delta, LogProbsX* log_prob) const {
+  delta->resize(n_, 2);
+  if (log_prob) log_prob->resize(n_, 2);
+#pragma omp parallel for schedule(static) if (n_ >= 64)
+  for (Eigen::Index i = 0; i < n_; ++i)
+    for (int d = 0; d < 2; ++d) {
+      const Dim& x = dims_[static_cast<std::size_t>(2 * i + d)];
+      double v, lp;
+      if (x.tn) {
+        v = x.tn->sample(rngs[i], x.c);
+        lp = x.tn->log_prob(v);
+      } else {
+        v = x.point;
+        lp = std::isnan(v) ? v : 0.0;
+      }
+      (*delta)(i, d) = v;
+      if (log_prob) (*log_prob)(i, d) = lp;
+    }
 }
 
 void StochasticAgent::targets(const sim::ObservationBatch& obs, sim::ActionsX* out) const {
@@ -96,40 +152,41 @@ void StochasticAgent::sample(const sim::ObservationBatch& obs, Rng& rng, sim::Ac
                              LogProbsX* log_prob) const {
   ActionDistribution dist;
   action_distribution(obs, &dist);
-  const Eigen::Index n = obs.size();
-  delta->resize(n, 2);
-  if (log_prob) log_prob->resize(n, 2);
-  for (Eigen::Index i = 0; i < n; ++i) {
-    RowDistribution r;
-    for (int d = 0; d < 2; ++d) {
-      r.target[d] = dist.target(i, d);
-      r.mean[d] = dist.mean(i, d);
-      r.lo[d] = dist.lo(i, d);
-      r.hi[d] = dist.hi(i, d);
-    }
-    for (int d = 0; d < 2; ++d) {
-      double lp;
-      (*delta)(i, d) = dim_sample(r, d, rng, &lp);
-      if (log_prob) (*log_prob)(i, d) = lp;
-    }
-  }
+  sample(dist, rng, delta, log_prob);
 }
 
 void StochasticAgent::sample(const sim::ObservationBatch& obs, Rng* rngs, sim::ActionsX* delta,
                              LogProbsX* log_prob) const {
-  check_observation(obs);
-  const Eigen::Index n = obs.size();
+  ActionDistribution dist;
+  action_distribution(obs, &dist);
+  sample(dist, rngs, delta, log_prob);
+}
+
+void StochasticAgent::sample(const ActionDistribution& dist, Rng& rng, sim::ActionsX* delta, LogProbsX* log_prob) {
+  check_distribution(dist);
+  const Eigen::Index n = dist.mean.rows();
+  delta->resize(n, 2);
+  if (log_prob) log_prob->resize(n, 2);
+  for (Eigen::Index i = 0; i < n; ++i)
+    for (int d = 0; d < 2; ++d) {
+      double lp;
+      (*delta)(i, d) = dim_sample(dist, i, d, rng, &lp);
+      if (log_prob) (*log_prob)(i, d) = lp;
+    }
+}
+
+void StochasticAgent::sample(const ActionDistribution& dist, Rng* rngs, sim::ActionsX* delta, LogProbsX* log_prob) {
+  check_distribution(dist);
+  const Eigen::Index n = dist.mean.rows();
   delta->resize(n, 2);
   if (log_prob) log_prob->resize(n, 2);
 #pragma omp parallel for schedule(static) if (n >= 64)
-  for (Eigen::Index i = 0; i < n; ++i) {
-    const RowDistribution r = row_distribution(obs, i);
+  for (Eigen::Index i = 0; i < n; ++i)
     for (int d = 0; d < 2; ++d) {
       double lp;
-      (*delta)(i, d) = dim_sample(r, d, rngs[i], &lp);
+      (*delta)(i, d) = dim_sample(dist, i, d, rngs[i], &lp);
       if (log_prob) (*log_prob)(i, d) = lp;
     }
-  }
 }
 
 void StochasticAgent::log_prob(const sim::ObservationBatch& obs, const Eigen::Ref<const sim::ActionsX>& delta,

@@ -105,16 +105,26 @@ ActionSampler make_agent_sampler(const agents::StochasticAgent& agent, sim::Obse
     map::cast_preprocessed(*lidar, poses, rays);  // §8: noise-free ray cast at the logged pose
     obs.scans = rays;
   }
-  auto shared = std::make_shared<const sim::ObservationBatch>(std::move(obs));
-  return [&agent, shared](std::uint64_t seed, Eigen::Ref<MatrixXf> out) {
-    const Eigen::Index n = shared->size();
+  // The controller runs once here; every call (one per FQE epoch) only draws from the stored
+  // truncated normals: bit-identical to agent.sample(obs, rngs, ...), without the controller and
+  // the per-distribution constants of each draw.
+  std::shared_ptr<const agents::PreparedActionDistribution> prepared;
+  {
+    agents::ActionDistribution dist;
+    agent.action_distribution(obs, &dist);
+    obs = sim::ObservationBatch();  // not needed any more: free the scans before training
+    prepared = std::make_shared<const agents::PreparedActionDistribution>(dist);
+  }
+  return [prepared](std::uint64_t seed, Eigen::Ref<MatrixXf> out) {
+    const Eigen::Index n = prepared->size();
     if (out.rows() != 2 || out.cols() != n)
       F1OPE_THROW(ShapeError, "ope.E120", "agent sampler: out is ", out.rows(), "x", out.cols(), ", expected 2 x ", n);
-    std::vector<Rng> rngs;
-    rngs.reserve(static_cast<std::size_t>(n));
-    for (Eigen::Index i = 0; i < n; ++i) rngs.emplace_back(derive_seed(seed, static_cast<std::uint64_t>(i)));
+    std::vector<Rng> rngs(static_cast<std::size_t>(n));
+#pragma omp parallel for schedule(static) if (n >= 1024)
+    for (Eigen::Index i = 0; i < n; ++i)
+      rngs[static_cast<std::size_t>(i)].reseed(derive_seed(seed, static_cast<std::uint64_t>(i)));
     sim::ActionsX delta(n, 2);
-    agent.sample(*shared, rngs.data(), &delta, nullptr);
+    prepared->sample(rngs.data(), &delta, nullptr);
     out = delta.transpose().cast<float>();
   };
 }

@@ -8,6 +8,7 @@
 #include <cmath>
 #include <cstring>
 #include <limits>
+#include <vector>
 
 #include "f1ope/core/error.hpp"
 #include "f1ope/core/math.hpp"
@@ -305,6 +306,98 @@ TEST(StochasticAgent, SamplesAreDeterministicAndConsistent) {
     ActionsX mu;
     agent->mean_action(obs, &mu);
     EXPECT_TRUE((mu.array() == dist.mean.array()).all());
+  }
+}
+
+// sample(dist, ...) draws from a precomputed distribution (FQE re-samples the same next
+// states every epoch): bit-identical to sample(obs, ...) and to an independent per-row draw
+// from TruncatedNormal(mean, sigma, lo, hi), incl. point-mass and NaN rows, any thread count.
+TEST(StochasticAgent, SamplingFromPrecomputedDistributionEqualsSamplingAtObservations) {
+  const auto line = circle(2.0, 1257);
+  for (const bool pp : {false, true}) {
+    const auto agent = pp ? pp_agent(line) : ftg_agent();
+    ObservationBatch obs = random_obs(500, 88);
+    obs.prev_speed[3] = 0.1;   // degenerate speed dim (lo = hi = 0.3)
+    obs.prev_steer[4] = 0.8;   // degenerate steer dim (infeasible previous steering)
+    obs.prev_speed[5] = std::numeric_limits<double>::quiet_NaN();  // NaN speed dim
+    ActionDistribution dist;
+    agent->action_distribution(obs, &dist);
+    ASSERT_TRUE(dist.degenerate(3, 1));
+    ASSERT_TRUE(dist.degenerate(4, 0));
+    const auto rngs_of = [](std::uint64_t seed) {
+      std::vector<f1ope::Rng> r;
+      for (int i = 0; i < 500; ++i) r.emplace_back(f1ope::derive_seed(seed, static_cast<std::uint64_t>(i)));
+      return r;
+    };
+    // Independent reference: one generator per row, dims in order, point masses draw nothing.
+    ActionsX ref(500, 2);
+    LogProbsX ref_lp(500, 2);
+    std::vector<f1ope::Rng> r0 = rngs_of(9);
+    for (int i = 0; i < 500; ++i)
+      for (int d = 0; d < 2; ++d) {
+        const double sigma = d == 0 ? 0.03 : 0.1;  // the agent name's sigma_steer, sigma_speed
+        const double mu = dist.mean(i, d), lo = dist.lo(i, d), hi = dist.hi(i, d);
+        if (std::isnan(mu) || std::isnan(lo) || std::isnan(hi)) {
+          ref(i, d) = ref_lp(i, d) = std::numeric_limits<double>::quiet_NaN();
+        } else if (!(hi > lo)) {
+          ref(i, d) = mu;
+          ref_lp(i, d) = 0.0;
+        } else {
+          const TruncatedNormal tn(mu, sigma, lo, hi);
+          ref(i, d) = tn.sample(r0[static_cast<size_t>(i)]);
+          ref_lp(i, d) = tn.log_prob(ref(i, d));
+        }
+      }
+    const auto same = [](const auto& a, const auto& b) {  // bitwise (NaN == NaN)
+      return a.rows() == b.rows() &&
+             std::memcmp(a.data(), b.data(), sizeof(double) * static_cast<size_t>(a.size())) == 0;
+    };
+    EXPECT_TRUE(std::isnan(ref(5, 1)));
+    EXPECT_EQ(ref(3, 1), 0.3);
+    const int threads = omp_get_max_threads();
+    for (const int nt : {1, 2}) {
+      omp_set_num_threads(nt);
+      std::vector<f1ope::Rng> r1 = rngs_of(9), r2 = rngs_of(9);
+      ActionsX a, b;
+      LogProbsX la, lb;
+      agent->sample(obs, r1.data(), &a, &la);
+      StochasticAgent::sample(dist, r2.data(), &b, &lb);
+      EXPECT_TRUE(same(a, ref)) << "pp " << pp << " threads " << nt;
+      EXPECT_TRUE(same(la, ref_lp)) << "pp " << pp << " threads " << nt;
+      EXPECT_TRUE(same(b, ref)) << "pp " << pp << " threads " << nt;
+      EXPECT_TRUE(same(lb, ref_lp)) << "pp " << pp << " threads " << nt;
+      // Without log-probs: the same actions.
+      std::vector<f1ope::Rng> r3 = rngs_of(9);
+      StochasticAgent::sample(dist, r3.data(), &b, nullptr);
+      EXPECT_TRUE(same(b, ref));
+      // Prepared once for many draws (FQE): the same actions and log-probs.
+      const PreparedActionDistribution prepared(dist);
+      EXPECT_EQ(prepared.size(), 500);
+      for (int rep = 0; rep < 2; ++rep) {
+        std::vector<f1ope::Rng> r4 = rngs_of(9);
+        prepared.sample(r4.data(), &b, &lb);
+        EXPECT_TRUE(same(b, ref)) << "prepared, pp " << pp << " threads " << nt;
+        EXPECT_TRUE(same(lb, ref_lp)) << "prepared, pp " << pp << " threads " << nt;
+        std::vector<f1ope::Rng> used = r2;  // the generators after sample(dist, ...)
+        bool same_use = true;
+        for (size_t i = 0; i < 500; ++i) same_use = same_use && r4[i].next_u64() == used[i].next_u64();
+        EXPECT_TRUE(same_use) << "the same generator use";
+      }
+    }
+    omp_set_num_threads(threads);
+    // Single generator consumed row by row: both overloads agree.
+    f1ope::Rng g1(41), g2(41);
+    ActionsX a, b;
+    LogProbsX la, lb;
+    agent->sample(obs, g1, &a, &la);
+    StochasticAgent::sample(dist, g2, &b, &lb);
+    EXPECT_TRUE(same(a, b));
+    EXPECT_TRUE(same(la, lb));
+    // Inconsistent distribution shapes are rejected.
+    ActionDistribution bad = dist;
+    bad.hi.resize(499, 2);
+    EXPECT_THROW(StochasticAgent::sample(bad, g1, &a, nullptr), f1ope::ShapeError);
+    EXPECT_THROW(PreparedActionDistribution{bad}, f1ope::ShapeError);
   }
 }
 

@@ -5,6 +5,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstring>
 #include <limits>
 #include <vector>
 
@@ -159,6 +160,29 @@ TEST(TruncatedNormal, SamplesMatchDensityChiSquare) {
         << "chi2 " << chi2 << " bins " << used << " case mu " << c.mu << " [" << c.lo << ", " << c.hi << "]";
     // The sample mean agrees with mean() within 5 standard errors (sd <= sigma).
     EXPECT_NEAR(sum / kSamples, tn.mean(), 5.0 * c.sigma / std::sqrt(kSamples)) << "case mu " << c.mu;
+  }
+}
+
+// sample(rng, sample_constants()) is the same draw as sample(rng) (FQE's prepared sampler):
+// bitwise over all cases (narrow, flipped, far tails, infinite ends) and both inversion branches;
+// the constants are log Phi at the oriented standardised ends.
+TEST(TruncatedNormal, SampleWithPrecomputedConstantsIsBitIdentical) {
+  for (const Case& c : kCases) {
+    const TruncatedNormal tn(c.mu, c.sigma, c.lo, c.hi);
+    const TruncatedNormal::SampleConstants k = tn.sample_constants();
+    const double a = (c.lo - c.mu) / c.sigma, b = (c.hi - c.mu) / c.sigma;
+    if (!f1ope::agents::normal::is_narrow(a, b)) {
+      const bool flip = a > 0.0;
+      EXPECT_EQ(k.log_cdf_lower, f1ope::agents::normal::log_cdf(flip ? -b : a)) << c.mu << " " << c.lo;
+      EXPECT_EQ(k.log_cdf_neg_upper, f1ope::agents::normal::log_cdf(flip ? a : -b)) << c.mu << " " << c.lo;
+    }
+    f1ope::Rng r1(99), r2(99);
+    for (int s = 0; s < 2000; ++s) {
+      const double x = tn.sample(r1), y = tn.sample(r2, k);
+      ASSERT_EQ(std::memcmp(&x, &y, sizeof x), 0)
+          << "case mu " << c.mu << " [" << c.lo << ", " << c.hi << "] draw " << s;
+    }
+    EXPECT_EQ(r1.next_u64(), r2.next_u64());  // the same number of uniforms consumed
   }
 }
 

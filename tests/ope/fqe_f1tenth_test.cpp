@@ -6,10 +6,16 @@
 
 #include <cmath>
 #include <string>
+#include <vector>
 
 #include "data/synthetic_dataset.hpp"
 #include "f1ope/agents/agent_spec.hpp"
 #include "f1ope/core/error.hpp"
+#include "f1ope/core/frames.hpp"
+#include "f1ope/core/math.hpp"
+#include "f1ope/core/rng.hpp"
+#include "f1ope/map/lidar.hpp"
+#include "support/ring_track.hpp"
 #include "support/test_util.hpp"
 
 namespace {
@@ -106,6 +112,58 @@ TEST(FqeF1tenth, AgentSamplerIsDeterministicPerItem) {
   EXPECT_TRUE(h == a.leftCols(3));
   MatrixXf wrong(2, 2);
   EXPECT_THROW_MSG(s(1, wrong), f1ope::ShapeError, "[f1ope.ope.E120]");
+}
+
+// The sampler draws from the distribution computed once at construction: the same actions as
+// agent.sample at the (ray-cast) observations with Rng(derive_seed(seed, i)) per item, for FTG
+// (scans from the lidar) and Pure Pursuit; it keeps no reference to the agent.
+TEST(FqeF1tenth, AgentSamplerEqualsSamplingTheAgentDirectly) {
+  namespace ring = f1ope::test::ring;
+  const auto tm = ring::ring_track();
+  const f1ope::map::Lidar lidar(f1ope::map::LidarConfig{}, tm->grid, tm->dist);
+  const Eigen::Index n = 300;
+  f1ope::Rng rng(4);
+  f1ope::sim::ObservationBatch obs;
+  obs.resize(n);
+  obs.scans.setConstant(0.5f);  // replaced by the ray cast in the FTG case
+  for (Eigen::Index i = 0; i < n; ++i) {
+    const double a = rng.uniform(0.0, 2.0 * M_PI), r = rng.uniform(1.8, 2.4);
+    obs.x(i) = ring::kCx + r * std::cos(a);
+    obs.y(i) = ring::kCy + r * std::sin(a);
+    obs.theta(i) = f1ope::wrap_to_2pi(a - M_PI / 2 + 0.2 * rng.normal());
+    obs.prev_steer(i) = rng.uniform(-0.4, 0.4);
+    obs.prev_speed(i) = i % 17 == 0 ? 0.1 : rng.uniform(0.5, 4.0);  // some point-mass speed dims
+    obs.timestep(i) = static_cast<double>(i % 250);
+  }
+  for (const bool pp : {false, true}) {
+    auto agent = pp ? f1ope::agents::make_agent(
+                          f1ope::agents::parse_agent_name("pure_pursuit2_0.6_1.0_raceline2_0.3_0.5"),
+                          [&](const std::string&) -> const f1ope::map::Raceline& { return tm->racelines[0]; })
+                    : f1ope::agents::make_agent(f1ope::agents::parse_agent_name(
+                          "StochasticContinousFTGAgent_0.5_2_0.7_0.03_0.1_5.0_0.3_0.5"));
+    f1ope::sim::ObservationBatch cast = obs;
+    if (!pp) {
+      f1ope::PosesX poses(n, 3);
+      for (Eigen::Index i = 0; i < n; ++i) poses.row(i) << obs.x(i), obs.y(i), obs.theta(i);
+      f1ope::RangesXf rays(n, f1ope::sim::kNumRays);
+      f1ope::map::cast_preprocessed(lidar, poses, rays);
+      cast.scans = rays;
+      EXPECT_GT((cast.scans.array() != 0.5f).count(), n);  // the cast did change the scans
+    }
+    std::vector<f1ope::Rng> rngs;
+    for (Eigen::Index i = 0; i < n; ++i) rngs.emplace_back(f1ope::derive_seed(23, static_cast<std::uint64_t>(i)));
+    f1ope::sim::ActionsX delta;
+    agent->sample(cast, rngs.data(), &delta, nullptr);
+    const MatrixXf want = delta.transpose().cast<float>();
+    const ActionSampler s = make_agent_sampler(*agent, obs, pp ? nullptr : &lidar);
+    agent.reset();  // the sampler does not need the agent any more
+    MatrixXf got(2, n);
+    s(23, got);
+    EXPECT_TRUE(got == want) << "pp " << pp;
+    EXPECT_TRUE(got.allFinite());
+    s(24, got);
+    EXPECT_FALSE(got == want);
+  }
 }
 
 // --- model files (train-fqe output) ---------------------------------------------------------

@@ -18,7 +18,9 @@
 #include <Eigen/Core>
 #include <functional>
 #include <memory>
+#include <optional>
 #include <string>
+#include <vector>
 
 #include "f1ope/agents/agent_spec.hpp"
 #include "f1ope/agents/truncated_normal.hpp"
@@ -48,6 +50,30 @@ struct ActionDistribution {
   bool degenerate(Eigen::Index i, int d) const { return !(hi(i, d) > lo(i, d)); }
 };
 
+/// An ActionDistribution prepared for many draws at the same rows (FQE re-samples the target's
+/// next actions at every epoch, §8): per row and dim the truncated normal with its sampling
+/// constants, so a draw costs only its own transcendentals (about half of a one-off draw).
+/// sample() is bit-identical to StochasticAgent::sample(dist, rngs, ...) for the same generators
+/// (NaN and point-mass dims included). Immutable after construction; thread-safe queries.
+class PreparedActionDistribution {
+ public:
+  PreparedActionDistribution() = default;
+  /// OpenMP over rows. Throws ShapeError unless mean, lo and hi have the same number of rows.
+  explicit PreparedActionDistribution(const ActionDistribution& dist);
+  Eigen::Index size() const { return n_; }
+  /// Row i draws from rngs[i] (size() entries); log_prob (per dim) may be null. OpenMP over rows.
+  void sample(Rng* rngs, sim::ActionsX* delta, LogProbsX* log_prob) const;
+
+ private:
+  struct Dim {
+    std::optional<TruncatedNormal> tn;  ///< empty: point mass at `point` (NaN: undefined dim)
+    TruncatedNormal::SampleConstants c;
+    double point = 0.0;
+  };
+  Eigen::Index n_ = 0;
+  std::vector<Dim> dims_;  ///< 2 per row: [steer, speed]
+};
+
 /// Maps a raceline name ("raceline2", "centerline") to the raceline (e.g. TrackMap::raceline).
 using RacelineResolver = std::function<const map::Raceline&(const std::string&)>;
 
@@ -74,6 +100,12 @@ class StochasticAgent {
   void sample(const sim::ObservationBatch& obs, Rng& rng, sim::ActionsX* delta, LogProbsX* log_prob) const;
   /// Same with one generator per row: row i uses rngs[i] (rngs has N entries). OpenMP over rows.
   void sample(const sim::ObservationBatch& obs, Rng* rngs, sim::ActionsX* delta, LogProbsX* log_prob) const;
+  /// The same two draws from a precomputed distribution (action_distribution() of the same
+  /// observations; sigma = dist.sigma), without running the controller again: bit-identical to
+  /// the obs overloads for the same generators (they call these). Only mean, lo, hi and sigma
+  /// are read; throws ShapeError unless mean, lo and hi have the same number of rows.
+  static void sample(const ActionDistribution& dist, Rng& rng, sim::ActionsX* delta, LogProbsX* log_prob);
+  static void sample(const ActionDistribution& dist, Rng* rngs, sim::ActionsX* delta, LogProbsX* log_prob);
 
   /// Exact per-dim log density of given delta actions (N x 2): -inf outside the feasible
   /// interval, 0 for degenerate dims, NaN if the observation or action is NaN.
@@ -101,7 +133,6 @@ class StochasticAgent {
   };
   RowDistribution row_distribution(const sim::ObservationBatch& obs, Eigen::Index i) const;
   double dim_log_prob(const RowDistribution& r, int d, double x) const;
-  double dim_sample(const RowDistribution& r, int d, Rng& rng, double* log_prob) const;
   double sigma(int d) const { return d == 0 ? spec_.noise.sigma_steer : spec_.noise.sigma_speed; }
 
   AgentSpec spec_;

@@ -198,8 +198,42 @@ class TruncatedNormal {
     return std::clamp(mu_ + sigma_ * (pa - pb), lo_, hi_);
   }
 
+  /// The constants of sample() that depend only on the distribution: log Phi at both ends of
+  /// the standardised interval oriented so that its lower end is <= 0 (unused when narrow).
+  struct SampleConstants {
+    double log_cdf_lower = 0.0;    ///< log Phi(a'), a' = a (or -b if a > 0)
+    double log_cdf_neg_upper = 0.0;  ///< log Phi(-b'), b' = b (or -a if a > 0)
+  };
+  SampleConstants sample_constants() const {
+    SampleConstants c;
+    if (normal::is_narrow(a_, b_)) return c;
+    const bool flip = a_ > 0.0;
+    c.log_cdf_lower = normal::log_cdf(flip ? -b_ : a_);
+    c.log_cdf_neg_upper = normal::log_cdf(-(flip ? -a_ : b_));
+    return c;
+  }
+
   /// One draw. Consumes one uniform (inversion) or a few (rejection, narrow intervals only).
   double sample(Rng& rng) const {
+    return sample_impl(rng, [](double a) { return normal::log_cdf(a); },
+                       [](double b) { return normal::log_cdf(-b); });
+  }
+  /// The same draw with the constants precomputed (many draws from one distribution): bit-identical
+  /// to sample(rng) for the same generator state, without the two log Phi evaluations.
+  double sample(Rng& rng, const SampleConstants& c) const {
+    return sample_impl(rng, [&c](double) { return c.log_cdf_lower; }, [&c](double) { return c.log_cdf_neg_upper; });
+  }
+
+ private:
+  struct Unchecked {};
+  TruncatedNormal(double mu, double sigma, double lo, double hi, Unchecked)
+      : mu_(mu), sigma_(sigma), lo_(lo), hi_(hi) {
+    init();
+  }
+  // sample()'s one code path; log_cdf_lower(a') and log_cdf_neg_upper(b') give log Phi(a'),
+  // log Phi(-b') (computed or looked up).
+  template <class LowerTail, class UpperTail>
+  double sample_impl(Rng& rng, LowerTail log_cdf_lower, UpperTail log_cdf_neg_upper) const {
     double t;
     if (normal::is_narrow(a_, b_)) {
       // Uniform proposal on [a, b], accept with phi(t)/phi(m), m = the point of [a, b] nearest 0.
@@ -214,24 +248,17 @@ class TruncatedNormal {
       double u = rng.uniform();
       while (u == 0.0) u = rng.uniform();  // (0, 1): keeps infinite bounds out of reach
       // Phi(t) = Phi(a) + u Z; if that exceeds 1/2 use 1 - Phi(t) = Phi(-b) + (1 - u) Z instead.
-      const double log_p = normal::log_add_exp(normal::log_cdf(a), std::log(u) + log_mass_);
+      const double log_p = normal::log_add_exp(log_cdf_lower(a), std::log(u) + log_mass_);
       if (log_p <= -0.69314718055994530942) {
         t = normal::quantile_from_log_lower(log_p);
       } else {
-        const double log_q = normal::log_add_exp(normal::log_cdf(-b), std::log1p(-u) + log_mass_);
+        const double log_q = normal::log_add_exp(log_cdf_neg_upper(b), std::log1p(-u) + log_mass_);
         t = -normal::quantile_from_log_lower(log_q);
       }
       t = std::clamp(t, a, b);
       if (flip) t = -t;
     }
     return std::clamp(mu_ + sigma_ * t, lo_, hi_);
-  }
-
- private:
-  struct Unchecked {};
-  TruncatedNormal(double mu, double sigma, double lo, double hi, Unchecked)
-      : mu_(mu), sigma_(sigma), lo_(lo), hi_(hi) {
-    init();
   }
   void init() {
     a_ = (lo_ - mu_) / sigma_;

@@ -49,7 +49,10 @@ TransitionSet make_transitions(const data::Dataset& ds, data::Reward reward, con
 /// Sampler of target-agent delta actions at the N observations `obs` (copied): item i uses
 /// Rng(derive_seed(seed, i)); out is 2 x N (float). If `lidar` is given, the observations' scans
 /// are replaced once by the noise-free 54-ray cast at (x, y, theta) (map::cast_preprocessed).
-/// `agent` must outlive the sampler.
+/// The agent's action distribution is computed and prepared once here
+/// (agents::PreparedActionDistribution: the controller does not run per call); each call only
+/// draws from it, bit-identical to agent.sample(obs, rngs, ...). The sampler keeps no reference
+/// to `agent` and holds 2 N prepared truncated normals (~190 bytes per row), not the observations.
 ActionSampler make_agent_sampler(const agents::StochasticAgent& agent, sim::ObservationBatch obs,
                                  const map::Lidar* lidar = nullptr);
 
