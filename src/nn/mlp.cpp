@@ -105,6 +105,12 @@ Eigen::Map<VectorXf> Mlp::mutable_bias(int l) {
   return Eigen::Map<VectorXf>(params_.data() + s.offset, s.rows);
 }
 
+#ifdef F1OPE_NN_FAST_GEMM
+namespace {
+constexpr int kActPad = 16;  // extra rows of the hidden activation matrices (see forward)
+}  // namespace
+#endif
+
 const MatrixXf& forward(const Mlp& net, const Eigen::Ref<const MatrixXf>& X, MlpWorkspace& ws) {
   if (X.rows() != net.input_dim())
     F1OPE_THROW(ShapeError, "nn.E004", "forward: input has ", X.rows(), " rows, network ",
@@ -114,15 +120,19 @@ const MatrixXf& forward(const Mlp& net, const Eigen::Ref<const MatrixXf>& X, Mlp
   ws.act[0] = X;
   for (int l = 0; l < L; ++l) {
     MatrixXf& z = ws.act[static_cast<size_t>(l + 1)];
-    z.resize(net.shape().layer_out(l), X.cols());
 #ifdef F1OPE_NN_FAST_GEMM
-    // Z = W x + b, fused with the ReLU of hidden layers.
+    // Z = W x + b, fused with the ReLU of hidden layers. Hidden activations are the top rows of
+    // a matrix with a padded leading dimension (kActPad): a stride of 256 floats would map an
+    // operand panel to a few L1 sets.
+    const int out = net.shape().layer_out(l);
+    z.resize(l + 1 < L ? out + kActPad : out, X.cols());
     const MatrixXf& x = ws.act[static_cast<size_t>(l)];
     const auto w = net.weight(l);
-    detail::gemm(static_cast<int>(w.rows()), static_cast<int>(x.cols()), static_cast<int>(w.cols()), w.data(),
-                 w.rows(), x.data(), 1, x.rows(), z.data(), z.rows(),
+    detail::gemm(out, static_cast<int>(x.cols()), static_cast<int>(w.cols()), w.data(), w.rows(), x.data(), 1,
+                 x.rows(), z.data(), z.rows(),
                  l + 1 < L ? detail::GemmEpilogue::kBiasRelu : detail::GemmEpilogue::kBias, net.bias(l).data());
 #else
+    z.resize(net.shape().layer_out(l), X.cols());
     z.noalias() = net.weight(l) * ws.act[static_cast<size_t>(l)];
     const auto b = net.bias(l);
     if (l + 1 < L)
@@ -136,8 +146,20 @@ const MatrixXf& forward(const Mlp& net, const Eigen::Ref<const MatrixXf>& X, Mlp
 
 namespace {
 
-/// Shape checks shared by backward and backward_deltas: ws holds a forward pass of net and
-/// d_output matches its output. Returns the batch size.
+#ifdef F1OPE_NN_FAST_GEMM
+// W^T of layer l into `out` ((in + 16) x out).
+void transpose_weight(const Mlp& net, int l, MatrixXf& out) {
+  // Padded leading dimension: a power-of-two stride would alias in L1 (4K aliasing in the
+  // transpose, set conflicts in the GEMM's A panel); measured 2.4x faster transpose.
+  const auto w = net.weight(l);
+  const auto in = static_cast<int>(w.cols()), o = static_cast<int>(w.rows());
+  out.resize(in + 16, o);
+  detail::transpose(o, in, w.data(), out.data(), out.rows());
+}
+#endif
+
+/// Shape checks of backward: ws holds a forward pass of net and d_output matches its output.
+/// Returns the batch size.
 Eigen::Index check_backward_inputs(const Mlp& net, const Eigen::Ref<const MatrixXf>& d_output,
                                    const MlpWorkspace& ws) {
   const int L = net.num_layers();
@@ -167,10 +189,10 @@ void backward(const Mlp& net, const Eigen::Ref<const MatrixXf>& d_output, MlpWor
   for (int l = L - 1; l >= 0; --l) {
     const ParamSlot& sw = net.slots()[static_cast<size_t>(2 * l)];
     const ParamSlot& sb = net.slots()[static_cast<size_t>(2 * l + 1)];
-    const MatrixXf& x = ws.act[static_cast<size_t>(l)];
+    const MatrixXf& x = ws.act[static_cast<size_t>(l)];  // x.rows() >= in: padded below the top
     const int out = sw.rows, in = sw.cols, nn = static_cast<int>(n);
     // dL/dW = dZ x^T (B(k, j) = x(j, k)), dL/db = sum over the batch of dZ (in column order).
-    detail::gemm(out, in, nn, dz, ldz, x.data(), in, 1, grad.data() + sw.offset, out,
+    detail::gemm(out, in, nn, dz, ldz, x.data(), x.rows(), 1, grad.data() + sw.offset, out,
                  accumulate ? detail::GemmEpilogue::kAccumulate : detail::GemmEpilogue::kStore);
     Eigen::Map<VectorXf> gb(grad.data() + sb.offset, sb.rows);
     if (!accumulate) gb.setZero();
@@ -179,8 +201,8 @@ void backward(const Mlp& net, const Eigen::Ref<const MatrixXf>& d_output, MlpWor
     // dL/dx = W^T dZ; below a hidden layer also through its ReLU (x > 0 <=> pre-activation > 0).
     transpose_weight(net, l, ws.weight_t);
     MatrixXf& dst = l > 0 ? ws.delta_prev : ws.input_grad;
-    dst.resize(in, n);
-    detail::gemm(in, nn, out, ws.weight_t.data(), ws.weight_t.rows(), dz, 1, ldz, dst.data(), in,
+    dst.resize(x.rows(), n);  // the ReLU mask x and dst share a leading dimension
+    detail::gemm(in, nn, out, ws.weight_t.data(), ws.weight_t.rows(), dz, 1, ldz, dst.data(), dst.rows(),
                  l > 0 ? detail::GemmEpilogue::kReluMask : detail::GemmEpilogue::kStore, x.data());
     if (l > 0) {
       ws.delta.swap(ws.delta_prev);
@@ -218,40 +240,6 @@ void backward(const Mlp& net, const Eigen::Ref<const MatrixXf>& d_output, MlpWor
 #endif
 }
 
-void transpose_weight(const Mlp& net, int l, MatrixXf& out) {
-  // Padded leading dimension: a power-of-two stride would alias in L1 (4K aliasing in the
-  // transpose, set conflicts in the GEMM's A panel); measured 2.4x faster transpose.
-  const auto w = net.weight(l);
-  const auto in = static_cast<int>(w.cols()), o = static_cast<int>(w.rows());
-  out.resize(in + 16, o);
-  detail::transpose(o, in, w.data(), out.data(), out.rows());
-}
-
-void backward_deltas(const Mlp& net, const Eigen::Ref<const MatrixXf>& d_output, MlpWorkspace& ws,
-                     const std::vector<MatrixXf>& weights_t) {
-  const int L = net.num_layers();
-  const Eigen::Index n = check_backward_inputs(net, d_output, ws);
-  if (weights_t.size() != static_cast<size_t>(L))
-    F1OPE_THROW(ShapeError, "nn.E009", "backward_deltas: ", weights_t.size(), " transposed weights for ", L,
-                " layers");
-  ws.deltas.resize(static_cast<size_t>(L));
-  const float* dz = d_output.data();
-  Eigen::Index ldz = d_output.outerStride();
-  for (int l = L - 1; l >= 1; --l) {
-    const MatrixXf& wt = weights_t[static_cast<size_t>(l)];
-    const int out = net.shape().layer_out(l), in = net.shape().layer_in(l);
-    if (wt.rows() < in || wt.cols() != out)
-      F1OPE_THROW(ShapeError, "nn.E009", "backward_deltas: transposed weight ", l, " is ", wt.rows(), "x", wt.cols(),
-                  ", expected >= ", in, "x", out);
-    // dL/dZ_{l-1} = (W_l^T dZ_l) through the ReLU of layer l-1 (x > 0 <=> pre-activation > 0).
-    MatrixXf& dst = ws.deltas[static_cast<size_t>(l - 1)];
-    dst.resize(in, n);
-    detail::gemm(in, static_cast<int>(n), out, wt.data(), wt.rows(), dz, 1, ldz, dst.data(), in,
-                 detail::GemmEpilogue::kReluMask, ws.act[static_cast<size_t>(l)].data());
-    dz = dst.data();
-    ldz = in;
-  }
-}
 
 void predict(const Mlp& net, const Eigen::Ref<const MatrixXf>& X, MlpWorkspace& ws, Eigen::Ref<MatrixXf> out) {
   const MatrixXf& y = forward(net, X, ws);

@@ -330,19 +330,21 @@ double FqeTrainer::train_step() {
   const bool l2 = opt_.variant == Variant::kL2;
   const int out_dim = net_.output_dim();
   y_.resize(out_dim, nb);
-  // One fused parallel step (nn::train_step_parallel): per chunk, the Bellman targets from the
-  // target network theta' (evaluated before any parameter changes), then forward + loss +
-  // backward of the online network; then the gradient reduction, AdamW and the Polyak update
+  // Q_theta'(s', a') for the whole batch first (nn::predict_parallel, feature-parallel like the
+  // step), then one fused parallel step (nn::train_step_parallel): per chunk, the Bellman targets
+  // from those values and the loss of the online network; then AdamW and the Polyak update
   // theta' <- tau theta + (1 - tau) theta' range by range.
   const Eigen::Index cc = opt_.chunk_cols;
   const nn::ChunkPlan plan{nb, cc};
   const auto nc = static_cast<std::size_t>(plan.num_chunks());
-  target_ws_.resize(nc);
   target_probs_.resize(nc);
   const int nt = num_threads_of(opt_.num_threads);
+  target_q_.resize(out_dim, nb);
+  target_dp_.chunk_cols = cc;
+  nn::predict_parallel(target_, xn_, target_q_, target_dp_, nt);
   auto bellman_targets = [&](Eigen::Index cb, Eigen::Index len) {
     const auto c = static_cast<std::size_t>(cb / cc);
-    const MatrixXf& o = nn::forward(target_, xn_.middleCols(cb, len), target_ws_[c]);
+    const auto o = target_q_.middleCols(cb, len);
     if (l2) {
       l2_targets(o, r_.segment(cb, len), disc_.segment(cb, len), opt_.value_scale, opt_.support,
                  y_.middleCols(cb, len));

@@ -4,10 +4,13 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
+#include <vector>
 
 #include "f1ope/core/error.hpp"
 #include "f1ope/nn/adam.hpp"
+#include "f1ope/nn/detail/gemm.hpp"
 #include "f1ope/nn/loss.hpp"
 #include "support/test_util.hpp"
 
@@ -165,6 +168,94 @@ TEST(TrainStepParallel, MatchesSeparateStepsAndIsThreadCountInvariant) {
       }
     }
   }
+}
+
+// Golden gradient by a naive second method: every output, delta and weight-gradient element as
+// one scalar std::fma chain in index order (what the step's kernels promise), bias gradients as
+// plain sums over the batch in column order. With the AVX-512 kernels the fused step must match
+// this bit for bit for 1, 2 and 3 threads; the layer sizes (9 -> 50 -> 37 -> 14, 300 columns in
+// chunks of 128) are no multiples of the 16-feature blocks the threads split.
+TEST(TrainStepParallel, GradientIsTheFixedOrderFmaChain) {
+  const MlpShape shape{9, {50, 37}, 14};
+  const int n = 300, L = shape.num_layers();
+  const MatrixXf X = random_matrix(9, n, 21), Y = random_matrix(14, n, 22);
+  const Mlp net0(shape, 23);
+  // Naive forward.
+  std::vector<MatrixXf> act{X};
+  for (int l = 0; l < L; ++l) {
+    const auto W = net0.weight(l);
+    const auto b = net0.bias(l);
+    MatrixXf z(W.rows(), n);
+    for (int j = 0; j < n; ++j)
+      for (int i = 0; i < W.rows(); ++i) {
+        float acc = 0.0f;
+        for (int k = 0; k < W.cols(); ++k) acc = std::fma(W(i, k), act.back()(k, j), acc);
+        acc += b(i);
+        z(i, j) = l + 1 < L ? std::max(acc, 0.0f) : acc;
+      }
+    act.push_back(z);
+  }
+  MatrixXf dz(14, n);
+  const double loss_ref = mse_loss(act.back(), Y, dz);
+  // Naive backward.
+  VectorXf g_ref(net0.num_params());
+  for (int l = L - 1; l >= 0; --l) {
+    const auto W = net0.weight(l);
+    const ParamSlot& sw = net0.slots()[static_cast<size_t>(2 * l)];
+    const ParamSlot& sb = net0.slots()[static_cast<size_t>(2 * l + 1)];
+    const MatrixXf& x = act[static_cast<size_t>(l)];
+    for (int k = 0; k < W.cols(); ++k)
+      for (int i = 0; i < W.rows(); ++i) {
+        float acc = 0.0f;
+        for (int j = 0; j < n; ++j) acc = std::fma(dz(i, j), x(k, j), acc);
+        g_ref(sw.offset + static_cast<Eigen::Index>(k) * sw.rows + i) = acc;
+      }
+    for (int i = 0; i < W.rows(); ++i) {
+      float acc = 0.0f;
+      for (int j = 0; j < n; ++j) acc += dz(i, j);
+      g_ref(sb.offset + i) = acc;
+    }
+    if (l == 0) break;
+    MatrixXf below(W.cols(), n);
+    for (int j = 0; j < n; ++j)
+      for (int k = 0; k < W.cols(); ++k) {
+        float acc = 0.0f;
+        for (int i = 0; i < W.rows(); ++i) acc = std::fma(W(i, k), dz(i, j), acc);
+        below(k, j) = x(k, j) > 0.0f ? acc : 0.0f;
+      }
+    dz = below;
+  }
+  for (int threads : {1, 2, 3}) {
+    Mlp net = net0;
+    AdamState state(net);
+    DataParallelWorkspace dp;
+    dp.chunk_cols = 128;
+    const double loss = train_step_parallel(net, X, mse_fn(Y), dp, Adam(), state, threads);
+    EXPECT_NEAR(loss, loss_ref, 1e-12 * loss_ref);
+    if (detail::gemm_is_vectorized())
+      EXPECT_EQ(dp.grad, g_ref) << threads << " threads";
+    else
+      EXPECT_TRUE(dp.grad.isApprox(g_ref, 1e-4f)) << threads << " threads";
+  }
+}
+
+// predict_parallel equals forward() bit for bit for any thread count and for batches of several
+// panels (700 columns in chunks of 128 = 3 panels, the last one partial).
+TEST(PredictParallel, EqualsForwardForAnyThreadCount) {
+  const Mlp net(MlpShape{12, {64, 40, 64}, 101}, 31);
+  const MatrixXf X = random_matrix(12, 700, 32);
+  MlpWorkspace ws;
+  const MatrixXf ref = forward(net, X, ws);
+  for (int threads : {1, 2, 3}) {
+    DataParallelWorkspace dp;
+    dp.chunk_cols = 128;
+    MatrixXf out(101, 700);
+    predict_parallel(net, X, out, dp, threads);
+    EXPECT_EQ(out, ref) << threads << " threads";
+  }
+  DataParallelWorkspace dp;
+  MatrixXf wrong(100, 700);
+  EXPECT_THROW_MSG(predict_parallel(net, X, wrong, dp), ShapeError, "[f1ope.nn.E032]");
 }
 
 TEST(TrainStepParallel, Errors) {

@@ -102,12 +102,12 @@ class Mlp {
 /// layer, and the back-propagated deltas. Resized on demand; reusing a workspace for the same
 /// batch size allocates nothing.
 struct MlpWorkspace {
-  std::vector<MatrixXf> act;  ///< act[0] = input copy, act[l+1] = output of layer l (features x batch)
+  std::vector<MatrixXf> act;  ///< act[0] = input copy, act[l+1] = output of layer l (features x batch;
+                              ///< hidden ones may carry padding rows below the features)
   MatrixXf delta;             ///< dLoss/dZ of the current layer
   MatrixXf delta_prev;        ///< dLoss/dZ of the layer below
   MatrixXf input_grad;        ///< dLoss/dInput (filled when requested)
   MatrixXf weight_t;          ///< scratch: transposed weight of the layer being back-propagated
-  std::vector<MatrixXf> deltas;  ///< backward_deltas(): deltas[l] = dLoss/dZ of layer l (l < L-1)
 
   /// Network output of the last forward pass (`output x batch`).
   const MatrixXf& output() const { return act.back(); }
@@ -124,17 +124,6 @@ const MatrixXf& forward(const Mlp& net, const Eigen::Ref<const MatrixXf>& X, Mlp
 /// ws.input_grad receives dLoss/dX (`input x batch`).
 void backward(const Mlp& net, const Eigen::Ref<const MatrixXf>& d_output, MlpWorkspace& ws,
               Eigen::Ref<VectorXf> grad, bool accumulate = false, bool want_input_grad = false);
-
-/// W^T of layer l into `out` (resized to `(in + 16) x out`: the padded leading dimension avoids
-/// power-of-two strides), the operand layout backward_deltas() expects.
-void transpose_weight(const Mlp& net, int l, MatrixXf& out);
-
-/// Backward pass without parameter gradients, for the fused training step (parallel.hpp), which
-/// forms the weight gradients of all batch chunks at once: ws.deltas[l] = dLoss/dZ of layer l for
-/// l = 0 .. L-2 (the top layer's is d_output itself). weights_t[l] (l >= 1) must hold
-/// transpose_weight(net, l). Throws ShapeError like backward().
-void backward_deltas(const Mlp& net, const Eigen::Ref<const MatrixXf>& d_output, MlpWorkspace& ws,
-                     const std::vector<MatrixXf>& weights_t);
 
 /// Inference-only forward pass into `out` (`output x batch`), using ws as scratch.
 void predict(const Mlp& net, const Eigen::Ref<const MatrixXf>& X, MlpWorkspace& ws,

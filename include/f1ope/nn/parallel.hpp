@@ -41,7 +41,11 @@ struct DataParallelWorkspace {
   std::vector<MatrixXf> d_out;
   std::vector<double> losses;
   VectorXf grad;  ///< reduced dLoss/dParams of the last call
-  std::vector<MatrixXf> weights_t;  ///< train_step_parallel: W^T per layer, shared by all chunks
+  // train_step_parallel with the AVX-512 kernels (whole-batch, feature-parallel):
+  std::vector<MatrixXf> weights_t;  ///< W_l^T per layer (l >= 1), padded leading dimension
+  std::vector<MatrixXf> hidden;     ///< hidden[l] = output of hidden layer l, one batch panel (top rows of a padded matrix)
+  std::vector<MatrixXf> dz;         ///< dLoss/dZ of layer l in dz[l % 2] (padded as hidden; the top one gathered from d_out)
+  std::vector<MatrixXf> outs;       ///< network output per chunk (what the loss function sees)
 };
 
 /// Parameter-range granularity of the parallel gradient reduction.
@@ -98,6 +102,53 @@ inline double sum_losses(const DataParallelWorkspace& dp) {
 }
 }  // namespace detail
 
+/// A Polyak-averaged target network updated in the same pass (FQE): after the optimiser update,
+/// net <- tau * trained + (1 - tau) * net, exactly as soft_update().
+struct PolyakTarget {
+  Mlp* net = nullptr;  ///< nullptr: no target network
+  float tau = 1.0f;
+};
+
+#ifdef F1OPE_NN_FAST_GEMM
+namespace detail {
+/// Features [begin, end) of a layer dimension owned by part p of P: whole 16-feature blocks
+/// spread evenly (a part may be empty).
+struct FeatureRange {
+  int begin = 0, end = 0;
+  int size() const { return end - begin; }
+};
+FeatureRange feature_part(int dim, int parts, int p);
+
+/// What the optimiser pass of the fused step applies to each owned parameter range.
+struct FusedUpdate {
+  const AdamStepScalars* scalars = nullptr;
+  AdamState* state = nullptr;
+  PolyakTarget target;
+};
+
+/// Batch columns per panel of the fused step (rounded to whole chunks): the panel's activations
+/// and deltas stay in the two cores' caches.
+inline constexpr Eigen::Index kPanelCols = 256;
+
+// Phases of train_step_parallel (src/nn/parallel.cpp). Sizing runs serially before the region;
+// the others are called by every thread p of a team of P, and the forward/backward ones contain
+// the team's barriers.
+void size_fused_workspace(const Mlp& net, const ChunkPlan& plan, int panel_chunks, DataParallelWorkspace& dp,
+                          bool training = true);
+void fused_transpose_own(const Mlp& net, DataParallelWorkspace& dp, int p, int P);
+void fused_forward_hidden(const Mlp& net, const Eigen::Ref<const MatrixXf>& Xp, DataParallelWorkspace& dp, int p,
+                          int P);
+/// Output layer for the panel columns [col0, col0 + ncols) into `out` (leading dimension ld_out).
+void fused_forward_top(const Mlp& net, const Eigen::Ref<const MatrixXf>& Xp, const DataParallelWorkspace& dp,
+                       Eigen::Index col0, int ncols, float* out, Eigen::Index ld_out);
+/// `last` given: the optimiser update of each own range right after its gradient is complete.
+void fused_backward_panel(Mlp& net, const Eigen::Ref<const MatrixXf>& Xp, DataParallelWorkspace& dp, bool first,
+                          const FusedUpdate* last, int p, int P);
+/// Empty batch: zero gradient, then the update.
+void fused_zero_step(Mlp& net, DataParallelWorkspace& dp, const FusedUpdate& u, int p, int P);
+}  // namespace detail
+#endif
+
 /// Forward + loss + backward of `net` on X (`input x n`), split into chunks run in parallel on
 /// `num_threads` OpenMP threads (0 = omp default). `loss_fn(out_chunk, col_begin, n, d_out_chunk)`
 /// computes the chunk's share of the loss (normalised by the full batch n, see loss.hpp) and
@@ -126,27 +177,22 @@ double forward_backward_parallel(const Mlp& net, const Eigen::Ref<const MatrixXf
   return detail::sum_losses(dp);
 }
 
-/// A Polyak-averaged target network updated in the same pass (FQE): after the optimiser update,
-/// net <- tau * trained + (1 - tau) * net, exactly as soft_update().
-struct PolyakTarget {
-  Mlp* net = nullptr;  ///< nullptr: no target network
-  float tau = 1.0f;
-};
-
 /// One complete training step in one OpenMP region: forward + loss + backward of every chunk (as
 /// forward_backward_parallel), the gradient, the Adam update (adam.step) and, if given, the
 /// Polyak update of `target` (soft_update(*target.net, net, target.tau)). dp.grad holds the
 /// gradient afterwards. The loss function may read networks the step updates (e.g. the target
 /// network of a Bellman target): all chunks finish before any parameter changes.
 ///
-/// With the AVX-512 kernels (F1OPE_NN_FAST_GEMM) the step is organised for two cores: the W^T of
-/// every layer is formed once per step (not per chunk); chunks run forward and propagate only the
-/// deltas; then the weight gradients are formed by parameter column block over the whole batch
-/// (one FMA chain over all batch columns in order, so no chunk reduction pass) and each block is
-/// updated by Adam/Polyak while it is hot in cache. Every gradient entry is one fixed-order sum
-/// over the batch, so the result is bit-identical for any thread count and any schedule (it
-/// differs in the last bits from forward_backward_parallel's chunk-wise sums). Without AVX-512 it
-/// is forward_backward_parallel() followed by the reduction fused with Adam (+ Polyak).
+/// With the AVX-512 kernels (F1OPE_NN_FAST_GEMM) the step runs feature-parallel over the whole
+/// batch: thread p of P owns the features detail::feature_part(dim, P, p) of every layer, i.e.
+/// the rows of the layer outputs it computes, the weight columns (inputs) whose gradient, Adam
+/// moments and Polyak update it forms, and the matching rows of W^T, so weights, moments and
+/// activations mostly stay in the thread's own cache; the threads meet at one barrier per layer
+/// and direction. Every output, delta and gradient element is one fixed-order FMA chain (the
+/// weight gradients over all batch columns in order), so the result is bit-identical for any
+/// thread count (it differs in the last bits from forward_backward_parallel's chunk-wise sums).
+/// The loss function still sees the output chunk by chunk. Without AVX-512 the step is
+/// forward_backward_parallel() followed by the reduction fused with Adam (+ Polyak).
 /// Throws like the separate calls.
 template <class LossFn>
 double train_step_parallel(Mlp& net, const Eigen::Ref<const MatrixXf>& X, LossFn&& loss_fn, DataParallelWorkspace& dp,
@@ -161,79 +207,44 @@ double train_step_parallel(Mlp& net, const Eigen::Ref<const MatrixXf>& X, LossFn
   }
   const ChunkPlan plan = detail::prepare_chunks(net, X, dp);
   const int nc = plan.num_chunks();
-  const Eigen::Index np = net.num_params();
-  const AdamStepScalars sc = adam.begin_step(np, state);
+  const AdamStepScalars sc = adam.begin_step(net.num_params(), state);
   const int nt = num_threads > 0 ? num_threads : omp_get_max_threads();
+  Eigen::setNbThreads(1);
+#ifdef F1OPE_NN_FAST_GEMM
+  const int panel_chunks = static_cast<int>(std::max<Eigen::Index>(1, detail::kPanelCols / plan.chunk_cols));
+  const int npanels = (nc + panel_chunks - 1) / panel_chunks;
+  detail::size_fused_workspace(net, plan, panel_chunks, dp);
+  const detail::FusedUpdate fu{&sc, &state, target};
+  MatrixXf& dz_top = dp.dz[static_cast<size_t>((net.num_layers() - 1) % 2)];
+#pragma omp parallel num_threads(nt)
+  {
+    ScopedFlushDenormals ftz;
+    const int p = omp_get_thread_num(), P = omp_get_num_threads();
+    detail::fused_transpose_own(net, dp, p, P);
+    for (int q = 0; q < npanels; ++q) {
+      const int c0 = q * panel_chunks, c1 = std::min(nc, c0 + panel_chunks);
+      const Eigen::Index col0 = plan.begin(c0);
+      const auto Xp = X.middleCols(col0, plan.begin(c1 - 1) + plan.size(c1 - 1) - col0);
+      detail::fused_forward_hidden(net, Xp, dp, p, P);
+#pragma omp for schedule(static) nowait
+      for (int c = c0; c < c1; ++c) {
+        const auto uc = static_cast<size_t>(c);
+        detail::fused_forward_top(net, Xp, dp, plan.begin(c) - col0, static_cast<int>(plan.size(c)), dp.outs[uc].data(),
+                                  net.output_dim());
+        dp.losses[uc] = loss_fn(static_cast<const MatrixXf&>(dp.outs[uc]), plan.begin(c), plan.n, dp.d_out[uc]);
+        dz_top.block(0, plan.begin(c) - col0, net.output_dim(), plan.size(c)) = dp.d_out[uc];
+      }
+      detail::fused_backward_panel(net, Xp, dp, q == 0, q + 1 == npanels ? &fu : nullptr, p, P);
+    }
+    if (npanels == 0) detail::fused_zero_step(net, dp, fu, p, P);
+  }
+#else
   float* params = net.mutable_params().data();
   auto update = [&](Eigen::Index off, Eigen::Index len) {
     Adam::update_range(sc, params, dp.grad.data(), state, off, len);
     if (target.net) soft_update_range(*target.net, net, target.tau, off, len);
   };
-  Eigen::setNbThreads(1);
-#ifdef F1OPE_NN_FAST_GEMM
-  const int L = net.num_layers();
-  dp.weights_t.resize(static_cast<size_t>(L));
-  // Gradient tasks: (layer, first W column, column count), count 0 = the layer's bias.
-  constexpr int kCols = 48;  // a multiple of the kernels' 12-column register block
-  struct Task {
-    int layer, col0, ncols;
-  };
-  std::vector<Task> tasks;
-  for (int l = 0; l < L; ++l) {
-    const int in = net.shape().layer_in(l);
-    for (int j0 = 0; j0 < in; j0 += kCols) tasks.push_back({l, j0, std::min(kCols, in - j0)});
-    tasks.push_back({l, 0, 0});
-  }
-  const int ntasks = static_cast<int>(tasks.size());
-#pragma omp parallel num_threads(nt)
-  {
-    ScopedFlushDenormals ftz;
-#pragma omp for schedule(dynamic, 1)
-    for (int l = 1; l < L; ++l) transpose_weight(net, l, dp.weights_t[static_cast<size_t>(l)]);
-#pragma omp for schedule(static)
-    for (int c = 0; c < nc; ++c) {
-      const auto uc = static_cast<size_t>(c);
-      const MatrixXf& out = forward(net, X.middleCols(plan.begin(c), plan.size(c)), dp.ws[uc]);
-      dp.d_out[uc].resize(out.rows(), out.cols());
-      dp.losses[uc] = loss_fn(out, plan.begin(c), plan.n, dp.d_out[uc]);
-      backward_deltas(net, dp.d_out[uc], dp.ws[uc], dp.weights_t);
-    }
-    // Any schedule gives the same bits: each task owns its parameter range.
-#pragma omp for schedule(dynamic, 1)
-    for (int t = 0; t < ntasks; ++t) {
-      const Task& tk = tasks[static_cast<size_t>(t)];
-      const int l = tk.layer;
-      const ParamSlot& sw = net.slots()[static_cast<size_t>(2 * l)];
-      const ParamSlot& sb = net.slots()[static_cast<size_t>(2 * l + 1)];
-      const int out = sw.rows, in = sw.cols;
-      auto dz = [&](int c) -> const MatrixXf& {
-        return l + 1 == L ? dp.d_out[static_cast<size_t>(c)] : dp.ws[static_cast<size_t>(c)].deltas[static_cast<size_t>(l)];
-      };
-      if (tk.ncols > 0) {
-        // dL/dW[:, j0:j0+nj] = sum over the batch of dZ x^T (chunks in order, one FMA chain).
-        const Eigen::Index off = sw.offset + static_cast<Eigen::Index>(tk.col0) * out;
-        const Eigen::Index len = static_cast<Eigen::Index>(tk.ncols) * out;
-        float* g = dp.grad.data() + off;
-        if (nc == 0) dp.grad.segment(off, len).setZero();
-        for (int c = 0; c < nc; ++c) {
-          const MatrixXf& x = dp.ws[static_cast<size_t>(c)].act[static_cast<size_t>(l)];
-          nn::detail::gemm(out, tk.ncols, static_cast<int>(x.cols()), dz(c).data(), out, x.data() + tk.col0, in, 1, g,
-                           out, c == 0 ? nn::detail::GemmEpilogue::kStore : nn::detail::GemmEpilogue::kAccumulate);
-        }
-        update(off, len);
-      } else {
-        // dL/db = sum over the batch of dZ, columns in order.
-        auto gb = dp.grad.segment(sb.offset, sb.rows);
-        gb.setZero();
-        for (int c = 0; c < nc; ++c) {
-          const MatrixXf& d = dz(c);
-          for (Eigen::Index j = 0; j < d.cols(); ++j) gb += d.col(j);
-        }
-        update(sb.offset, sb.rows);
-      }
-    }
-  }
-#else
+  const Eigen::Index np = net.num_params();
   const Eigen::Index nblocks = (np + kFusedBlock - 1) / kFusedBlock;
 #pragma omp parallel num_threads(nt)
   {
@@ -249,6 +260,48 @@ double train_step_parallel(Mlp& net, const Eigen::Ref<const MatrixXf>& X, LossFn
   }
 #endif
   return detail::sum_losses(dp);
+}
+
+/// Inference of `net` on X (`input x n`) into out (`output x n`) on `num_threads` OpenMP threads
+/// (0 = omp default), organised like train_step_parallel (feature-parallel over batch panels with
+/// the AVX-512 kernels, else chunk-parallel forward()). Every entry equals forward()'s bit for bit,
+/// for any thread count. Used for the Bellman targets of FQE. Throws ShapeError on wrong shapes.
+inline void predict_parallel(const Mlp& net, const Eigen::Ref<const MatrixXf>& X, Eigen::Ref<MatrixXf> out,
+                             DataParallelWorkspace& dp, int num_threads = 0) {
+  const ChunkPlan plan = detail::prepare_chunks(net, X, dp);
+  if (out.rows() != net.output_dim() || out.cols() != X.cols())
+    F1OPE_THROW(ShapeError, "nn.E032", "predict_parallel: out is ", out.rows(), "x", out.cols(), ", expected ",
+                net.output_dim(), "x", X.cols());
+  const int nc = plan.num_chunks();
+  const int nt = num_threads > 0 ? num_threads : omp_get_max_threads();
+  Eigen::setNbThreads(1);
+#ifdef F1OPE_NN_FAST_GEMM
+  const int panel_chunks = static_cast<int>(std::max<Eigen::Index>(1, detail::kPanelCols / plan.chunk_cols));
+  const int npanels = (nc + panel_chunks - 1) / panel_chunks;
+  detail::size_fused_workspace(net, plan, panel_chunks, dp, false);
+#pragma omp parallel num_threads(nt)
+  {
+    ScopedFlushDenormals ftz;
+    const int p = omp_get_thread_num(), P = omp_get_num_threads();
+    for (int q = 0; q < npanels; ++q) {
+      const int c0 = q * panel_chunks, c1 = std::min(nc, c0 + panel_chunks);
+      const Eigen::Index col0 = plan.begin(c0);
+      const auto Xp = X.middleCols(col0, plan.begin(c1 - 1) + plan.size(c1 - 1) - col0);
+      detail::fused_forward_hidden(net, Xp, dp, p, P);
+#pragma omp for schedule(static)
+      for (int c = c0; c < c1; ++c)
+        detail::fused_forward_top(net, Xp, dp, plan.begin(c) - col0, static_cast<int>(plan.size(c)),
+                                  out.data() + plan.begin(c) * out.outerStride(), out.outerStride());
+    }
+  }
+#else
+#pragma omp parallel for num_threads(nt) schedule(static)
+  for (int c = 0; c < nc; ++c) {
+    ScopedFlushDenormals ftz;
+    out.middleCols(plan.begin(c), plan.size(c)) = forward(net, X.middleCols(plan.begin(c), plan.size(c)),
+                                                          dp.ws[static_cast<size_t>(c)]);
+  }
+#endif
 }
 
 }  // namespace f1ope::nn

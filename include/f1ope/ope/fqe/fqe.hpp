@@ -188,7 +188,8 @@ class FqeTrainer {
   // Scratch.
   MatrixXf x_, xn_, y_;
   VectorXf r_, disc_;
-  std::vector<nn::MlpWorkspace> target_ws_;
+  nn::DataParallelWorkspace target_dp_;  // predict_parallel of the target network
+  MatrixXf target_q_;                     // Q_theta'(s', a') of the batch
   std::vector<MatrixXf> target_probs_;  // per chunk: softmax of the target network (FQE-DD)
   nn::DataParallelWorkspace dp_;
 };
