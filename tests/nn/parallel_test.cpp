@@ -231,11 +231,13 @@ TEST(TrainStepParallel, GradientIsTheFixedOrderFmaChain) {
     DataParallelWorkspace dp;
     dp.chunk_cols = 128;
     const double loss = train_step_parallel(net, X, mse_fn(Y), dp, Adam(), state, threads);
-    EXPECT_NEAR(loss, loss_ref, 1e-12 * loss_ref);
-    if (detail::gemm_is_vectorized())
+    if (detail::gemm_is_vectorized()) {
+      EXPECT_NEAR(loss, loss_ref, 1e-12 * loss_ref);
       EXPECT_EQ(dp.grad, g_ref) << threads << " threads";
-    else
+    } else {  // portable build: Eigen's products sum in another order
+      EXPECT_NEAR(loss, loss_ref, 1e-6 * loss_ref);
       EXPECT_TRUE(dp.grad.isApprox(g_ref, 1e-4f)) << threads << " threads";
+    }
   }
 }
 
