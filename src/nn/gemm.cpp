@@ -3,64 +3,114 @@
 #include <algorithm>
 #include <array>
 #include <utility>
+#include <vector>
 
 #if defined(__AVX512F__)
 #include <immintrin.h>
-#define F1OPE_NN_AVX512 1
+#define F1OPE_NN_SIMD 1
+#elif defined(__AVX2__) && defined(__FMA__)
+#include <immintrin.h>
+#define F1OPE_NN_SIMD 1
 #endif
 
 namespace f1ope::nn::detail {
 
 namespace {
 
-#ifdef F1OPE_NN_AVX512
+#ifdef F1OPE_NN_SIMD
 
-constexpr int kMr = 32;   // rows of a register block (2 zmm)
-constexpr int kNr = 12;   // columns of a register block: 24 accumulators + 2 A + 1 B registers
+// The vector operations of the register blocks. Every lane does the same IEEE operation (one FMA
+// per k, then the epilogue) whatever the vector width, so the AVX-512 and the AVX2 kernels give
+// the same bits.
+#if defined(__AVX512F__)
+struct Simd {
+  using V = __m512;
+  using Mask = __mmask16;
+  static constexpr int kWidth = 16;
+  static constexpr int kNr = 12;  // 24 accumulators + 2 A + 1 B of 32 zmm registers
+  static constexpr bool kPackRowMajorB = false;  // not measured on AVX-512: kept unpacked
+  static Mask mask(int rem) { return static_cast<Mask>(rem == 16 ? 0xFFFF : (1u << rem) - 1u); }
+  static V zero() { return _mm512_setzero_ps(); }
+  static V load(const float* p) { return _mm512_loadu_ps(p); }
+  static V load(const float* p, Mask m) { return _mm512_maskz_loadu_ps(m, p); }
+  static void store(float* p, V x) { _mm512_storeu_ps(p, x); }
+  static void store(float* p, V x, Mask m) { _mm512_mask_storeu_ps(p, m, x); }
+  static V broadcast(float x) { return _mm512_set1_ps(x); }
+  static V fmadd(V a, V b, V c) { return _mm512_fmadd_ps(a, b, c); }
+  static V add(V a, V b) { return _mm512_add_ps(a, b); }
+  static V max(V a, V b) { return _mm512_max_ps(a, b); }
+  static V keep_where_positive(V x, V y) { return _mm512_maskz_mov_ps(_mm512_cmp_ps_mask(x, zero(), _CMP_GT_OQ), y); }
+};
+#else
+struct Simd {
+  using V = __m256;
+  using Mask = __m256i;
+  static constexpr int kWidth = 8;
+  static constexpr int kNr = 6;  // 12 accumulators + 2 A + 1 B of 16 ymm registers
+  static constexpr bool kPackRowMajorB = true;  // measured (Zen 3): weight gradients ~20 % faster
+  static Mask mask(int rem) { return _mm256_cmpgt_epi32(_mm256_set1_epi32(rem), _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7)); }
+  static V zero() { return _mm256_setzero_ps(); }
+  static V load(const float* p) { return _mm256_loadu_ps(p); }
+  static V load(const float* p, Mask m) { return _mm256_maskload_ps(p, m); }
+  static void store(float* p, V x) { _mm256_storeu_ps(p, x); }
+  static void store(float* p, V x, Mask m) { _mm256_maskstore_ps(p, m, x); }
+  static V broadcast(float x) { return _mm256_set1_ps(x); }
+  static V fmadd(V a, V b, V c) { return _mm256_fmadd_ps(a, b, c); }
+  static V add(V a, V b) { return _mm256_add_ps(a, b); }
+  static V max(V a, V b) { return _mm256_max_ps(a, b); }
+  static V keep_where_positive(V x, V y) { return _mm256_and_ps(_mm256_cmp_ps(x, zero(), _CMP_GT_OQ), y); }
+};
+#endif
+
+using V = Simd::V;
+using Mask = Simd::Mask;
+constexpr int kW = Simd::kWidth;
+constexpr int kMr = 2 * kW;      // rows of a register block (2 vectors)
+constexpr int kNr = Simd::kNr;   // columns of a register block
 constexpr int kKc = 256;  // k-panel depth (measured: 256 beats 128 and 64 on the 256 x 256 x 128 shapes)
 
-// One kMr x kNr (or smaller) block of C over the k range of `a`/`b`. MV = number of 16-row
-// vectors, the last one masked with `mask`. load_c: continue the partial sums stored in C;
+// One kMr x kNr (or smaller) block of C over the k range of `a`/`b`. MV = number of kW-row
+// vectors, the last one holding `rem` rows (masked loads and stores when Tail; AVX2's masked
+// loads cost 3-7 % of the kernel rate when used for full vectors). load_c: continue the partial sums stored in C;
 // final: apply the epilogue.
-template <int MV, int NR, bool BColMajor>
+template <int MV, int NR, bool BColMajor, bool Tail>
 inline void block(int K, const float* a, std::ptrdiff_t lda, const float* b, std::ptrdiff_t bs, float* c,
-                  std::ptrdiff_t ldc, GemmEpilogue ep, const float* aux, __mmask16 mask, bool load_c, bool final) {
-  __m512 acc[MV][NR];
+                  std::ptrdiff_t ldc, GemmEpilogue ep, const float* aux, int rem, bool load_c, bool final) {
+  const Mask mask = Simd::mask(rem);
+  V acc[MV][NR];
   if (load_c) {
 #pragma GCC unroll 12
     for (int j = 0; j < NR; ++j)
 #pragma GCC unroll 2
       for (int v = 0; v < MV; ++v)
-        acc[v][j] = v + 1 == MV ? _mm512_maskz_loadu_ps(mask, c + j * ldc + 16 * v) : _mm512_loadu_ps(c + j * ldc + 16 * v);
+        acc[v][j] = Tail && v + 1 == MV ? Simd::load(c + j * ldc + kW * v, mask) : Simd::load(c + j * ldc + kW * v);
   } else {
 #pragma GCC unroll 12
     for (int j = 0; j < NR; ++j)
 #pragma GCC unroll 2
-      for (int v = 0; v < MV; ++v) acc[v][j] = _mm512_setzero_ps();
+      for (int v = 0; v < MV; ++v) acc[v][j] = Simd::zero();
   }
 #pragma GCC unroll 2  // measured: ~8% faster training step than no unrolling (4 is not better)
   for (int k = 0; k < K; ++k) {
     const float* ak = a + k * lda;
-    __m512 av[MV];
+    V av[MV];
 #pragma GCC unroll 2
-    for (int v = 0; v < MV; ++v)
-      av[v] = v + 1 == MV ? _mm512_maskz_loadu_ps(mask, ak + 16 * v) : _mm512_loadu_ps(ak + 16 * v);
+    for (int v = 0; v < MV; ++v) av[v] = Tail && v + 1 == MV ? Simd::load(ak + kW * v, mask) : Simd::load(ak + kW * v);
 #pragma GCC unroll 12
     for (int j = 0; j < NR; ++j) {
-      const __m512 bb = _mm512_set1_ps(BColMajor ? b[j * bs + k] : b[k * bs + j]);
+      const V bb = Simd::broadcast(BColMajor ? b[j * bs + k] : b[k * bs + j]);
 #pragma GCC unroll 2
-      for (int v = 0; v < MV; ++v) acc[v][j] = _mm512_fmadd_ps(av[v], bb, acc[v][j]);
+      for (int v = 0; v < MV; ++v) acc[v][j] = Simd::fmadd(av[v], bb, acc[v][j]);
     }
   }
-  const __m512 zero = _mm512_setzero_ps();
   if (final && (ep == GemmEpilogue::kBias || ep == GemmEpilogue::kBiasRelu)) {
 #pragma GCC unroll 2
     for (int v = 0; v < MV; ++v) {
-      const __m512 bias = v + 1 == MV ? _mm512_maskz_loadu_ps(mask, aux + 16 * v) : _mm512_loadu_ps(aux + 16 * v);
+      const V bias = Tail && v + 1 == MV ? Simd::load(aux + kW * v, mask) : Simd::load(aux + kW * v);
 #pragma GCC unroll 12
       for (int j = 0; j < NR; ++j) {
-        acc[v][j] = _mm512_add_ps(acc[v][j], bias);
-        if (ep == GemmEpilogue::kBiasRelu) acc[v][j] = _mm512_max_ps(acc[v][j], zero);
+        acc[v][j] = Simd::add(acc[v][j], bias);
+        if (ep == GemmEpilogue::kBiasRelu) acc[v][j] = Simd::max(acc[v][j], Simd::zero());
       }
     }
   }
@@ -69,37 +119,58 @@ inline void block(int K, const float* a, std::ptrdiff_t lda, const float* b, std
     for (int j = 0; j < NR; ++j)
 #pragma GCC unroll 2
       for (int v = 0; v < MV; ++v) {
-        const float* xp = aux + j * ldc + 16 * v;
-        const __m512 x = v + 1 == MV ? _mm512_maskz_loadu_ps(mask, xp) : _mm512_loadu_ps(xp);
-        acc[v][j] = _mm512_maskz_mov_ps(_mm512_cmp_ps_mask(x, zero, _CMP_GT_OQ), acc[v][j]);
+        const float* xp = aux + j * ldc + kW * v;
+        const V x = Tail && v + 1 == MV ? Simd::load(xp, mask) : Simd::load(xp);
+        acc[v][j] = Simd::keep_where_positive(x, acc[v][j]);
       }
   }
 #pragma GCC unroll 12
   for (int j = 0; j < NR; ++j)
 #pragma GCC unroll 2
     for (int v = 0; v < MV; ++v) {
-      float* cp = c + j * ldc + 16 * v;
-      if (v + 1 == MV)
-        _mm512_mask_storeu_ps(cp, mask, acc[v][j]);
+      float* cp = c + j * ldc + kW * v;
+      if (Tail && v + 1 == MV)
+        Simd::store(cp, acc[v][j], mask);
       else
-        _mm512_storeu_ps(cp, acc[v][j]);
+        Simd::store(cp, acc[v][j]);
     }
 }
 
 template <int MV, bool BColMajor>
 using BlockFn = void (*)(int, const float*, std::ptrdiff_t, const float*, std::ptrdiff_t, float*, std::ptrdiff_t,
-                         GemmEpilogue, const float*, __mmask16, bool, bool);
+                         GemmEpilogue, const float*, int, bool, bool);
 
-template <int MV, bool BColMajor, int... NR>
+template <int MV, bool BColMajor, bool Tail, int... NR>
 constexpr auto make_table(std::integer_sequence<int, NR...>) {
-  return std::array<BlockFn<MV, BColMajor>, sizeof...(NR)>{&block<MV, NR + 1, BColMajor>...};
+  return std::array<BlockFn<MV, BColMajor>, sizeof...(NR)>{&block<MV, NR + 1, BColMajor, Tail>...};
+}
+
+// Row-major B of one k panel (kn x N, row stride bs) copied into kNr-column strips, each kn x kNr
+// row-major (zero-padded): a register block then reads kNr consecutive floats per k instead of
+// touching kn cache lines for kNr floats each (weight gradients: the panel is reused by every row
+// block). Thread-local, grown on demand.
+const float* pack_row_major_panel(int kn, int N, const float* b, std::ptrdiff_t bs) {
+  thread_local std::vector<float> buf;
+  const int strips = (N + kNr - 1) / kNr;
+  buf.resize(static_cast<std::size_t>(strips) * kNr * kn);
+  float* out = buf.data();
+  for (int s = 0; s < strips; ++s) {
+    const int j0 = s * kNr, cols = std::min(kNr, N - j0);
+    for (int k = 0; k < kn; ++k, out += kNr) {
+      const float* row = b + k * bs + j0;
+      for (int j = 0; j < kNr; ++j) out[j] = j < cols ? row[j] : 0.0f;
+    }
+  }
+  return buf.data();
 }
 
 template <bool BColMajor>
-void gemm_avx512(int M, int N, int K, const float* a, std::ptrdiff_t lda, const float* b, std::ptrdiff_t bs,
-                 float* c, std::ptrdiff_t ldc, GemmEpilogue ep, const float* aux) {
-  static constexpr auto t1 = make_table<1, BColMajor>(std::make_integer_sequence<int, kNr>{});
-  static constexpr auto t2 = make_table<2, BColMajor>(std::make_integer_sequence<int, kNr>{});
+void gemm_simd(int M, int N, int K, const float* a, std::ptrdiff_t lda, const float* b, std::ptrdiff_t bs,
+               float* c, std::ptrdiff_t ldc, GemmEpilogue ep, const float* aux) {
+  static constexpr auto t1 = make_table<1, BColMajor, true>(std::make_integer_sequence<int, kNr>{});
+  static constexpr auto t2 = make_table<2, BColMajor, true>(std::make_integer_sequence<int, kNr>{});
+  static constexpr auto f1 = make_table<1, BColMajor, false>(std::make_integer_sequence<int, kNr>{});
+  static constexpr auto f2 = make_table<2, BColMajor, false>(std::make_integer_sequence<int, kNr>{});
   if (K == 0) {
     // Empty sum: C = epilogue(0).
     for (int j = 0; j < N; ++j)
@@ -121,29 +192,37 @@ void gemm_avx512(int M, int N, int K, const float* a, std::ptrdiff_t lda, const 
     const bool final = k0 + kn >= K;
     const float* ak = a + static_cast<std::ptrdiff_t>(k0) * lda;
     const float* bk = BColMajor ? b + k0 : b + static_cast<std::ptrdiff_t>(k0) * bs;
+    std::ptrdiff_t bsk = bs;  // B's stride within this k panel
+    if (!BColMajor && Simd::kPackRowMajorB) {
+      bk = pack_row_major_panel(kn, N, bk, bs);
+      bsk = kNr;
+    }
     for (int i0 = 0; i0 < M; i0 += kMr) {
       const int rows = std::min(kMr, M - i0);
-      const int mv = rows > 16 ? 2 : 1;
-      const int rem = rows - 16 * (mv - 1);
-      const __mmask16 mask = static_cast<__mmask16>(rem == 16 ? 0xFFFF : (1u << rem) - 1u);
+      const int mv = rows > kW ? 2 : 1;
+      const int rem = rows - kW * (mv - 1);
       const float* ai = ak + i0;
       float* ci = c + i0;
-      const float* auxi = aux == nullptr ? nullptr : (ep == GemmEpilogue::kReluMask ? aux + i0 : aux + i0);
+      const float* auxi = aux == nullptr ? nullptr : aux + i0;
       for (int j0 = 0; j0 < N; j0 += kNr) {
         const int cols = std::min(kNr, N - j0);
-        const float* bj = BColMajor ? bk + static_cast<std::ptrdiff_t>(j0) * bs : bk + j0;
+        const float* bj = BColMajor                ? bk + static_cast<std::ptrdiff_t>(j0) * bs
+                          : Simd::kPackRowMajorB ? bk + static_cast<std::ptrdiff_t>(j0) * kn
+                                                 : bk + j0;
         float* cj = ci + static_cast<std::ptrdiff_t>(j0) * ldc;
         const float* auxj = ep == GemmEpilogue::kReluMask ? auxi + static_cast<std::ptrdiff_t>(j0) * ldc : auxi;
-        if (mv == 2)
-          t2[static_cast<std::size_t>(cols - 1)](kn, ai, lda, bj, bs, cj, ldc, ep, auxj, mask, load_c, final);
+        if (rem == kW)
+          (mv == 2 ? f2 : f1)[static_cast<std::size_t>(cols - 1)](kn, ai, lda, bj, bsk, cj, ldc, ep, auxj, rem, load_c, final);
+        else if (mv == 2)
+          t2[static_cast<std::size_t>(cols - 1)](kn, ai, lda, bj, bsk, cj, ldc, ep, auxj, rem, load_c, final);
         else
-          t1[static_cast<std::size_t>(cols - 1)](kn, ai, lda, bj, bs, cj, ldc, ep, auxj, mask, load_c, final);
+          t1[static_cast<std::size_t>(cols - 1)](kn, ai, lda, bj, bsk, cj, ldc, ep, auxj, rem, load_c, final);
       }
     }
   }
 }
 
-#endif  // F1OPE_NN_AVX512
+#endif  // F1OPE_NN_SIMD
 
 // Portable fallback with the same summation order (one sequential chain over k per element).
 [[maybe_unused]] void gemm_scalar(int M, int N, int K, const float* a, std::ptrdiff_t lda, const float* b, std::ptrdiff_t b_k,
@@ -168,11 +247,11 @@ void gemm_avx512(int M, int N, int K, const float* a, std::ptrdiff_t lda, const 
 void gemm(int M, int N, int K, const float* a, std::ptrdiff_t lda, const float* b, std::ptrdiff_t b_k,
           std::ptrdiff_t b_j, float* c, std::ptrdiff_t ldc, GemmEpilogue ep, const float* aux) {
   if (M <= 0 || N <= 0) return;
-#ifdef F1OPE_NN_AVX512
+#ifdef F1OPE_NN_SIMD
   if (b_k == 1)
-    gemm_avx512<true>(M, N, K, a, lda, b, b_j, c, ldc, ep, aux);
+    gemm_simd<true>(M, N, K, a, lda, b, b_j, c, ldc, ep, aux);
   else
-    gemm_avx512<false>(M, N, K, a, lda, b, b_k, c, ldc, ep, aux);
+    gemm_simd<false>(M, N, K, a, lda, b, b_k, c, ldc, ep, aux);
 #else
   gemm_scalar(M, N, K, a, lda, b, b_k, b_j, c, ldc, ep, aux);
 #endif
@@ -180,8 +259,8 @@ void gemm(int M, int N, int K, const float* a, std::ptrdiff_t lda, const float* 
 
 void transpose(int rows, int cols, const float* in, float* out, std::ptrdiff_t ldo) {
   int j0 = 0;
-#ifdef F1OPE_NN_AVX512
-  // 8 x 8 register transposes (unpack / shuffle / lane permute).
+#ifdef F1OPE_NN_SIMD
+  // 8 x 8 AVX register transposes (unpack / shuffle / lane permute).
   for (; j0 + 8 <= cols; j0 += 8) {
     int i0 = 0;
     for (; i0 + 8 <= rows; i0 += 8) {
@@ -214,7 +293,7 @@ void transpose(int rows, int cols, const float* in, float* out, std::ptrdiff_t l
 }
 
 bool gemm_is_vectorized() {
-#ifdef F1OPE_NN_AVX512
+#ifdef F1OPE_NN_SIMD
   return true;
 #else
   return false;
