@@ -2,16 +2,13 @@
 
 #include <omp.h>
 
-#ifdef __AVX512F__
-#include <immintrin.h>
-#endif
-
 #include <algorithm>
 #include <cmath>
 #include <sstream>
 
 #include "f1ope/core/error.hpp"
 #include "f1ope/nn/denormals.hpp"
+#include "f1ope/nn/detail/simd.hpp"
 
 namespace f1ope::nn {
 
@@ -66,32 +63,34 @@ AdamStepScalars Adam::begin_step(Eigen::Index num_params, AdamState& s) const {
 
 void Adam::update_range(const AdamStepScalars& c, float* params, const float* grad, AdamState& s, Eigen::Index off,
                         Eigen::Index len) {
-#ifdef __AVX512F__
-  // One instruction sequence for every entry (full vectors and the tail share the masked code),
-  // so the result of an entry cannot depend on where a range starts or ends.
+#ifdef F1OPE_NN_SIMD
+  // One masked instruction sequence for every entry (the tail shares it), so the result of an
+  // entry cannot depend on where a range starts or ends (the fused step's ranges depend on the
+  // thread count; Eigen's scalar peeling would be contracted differently from its packets).
+  using detail::Simd;
   float* P = params + off;
   const float* G = grad + off;
   float* M = s.m_.data() + off;
   float* V = s.v_.data() + off;
-  const __m512 one_minus_b1 = _mm512_set1_ps(c.one_minus_b1), b2 = _mm512_set1_ps(c.b2),
-               one_minus_b2 = _mm512_set1_ps(c.one_minus_b2), step_size = _mm512_set1_ps(c.step_size),
-               sqrt_bc2 = _mm512_set1_ps(c.sqrt_bc2), eps = _mm512_set1_ps(c.eps), wd = _mm512_set1_ps(c.wd),
-               decay = _mm512_set1_ps(c.decay);
-  for (Eigen::Index i = 0; i < len; i += 16) {
-    const __mmask16 k = len - i >= 16 ? static_cast<__mmask16>(0xFFFF) : static_cast<__mmask16>((1u << (len - i)) - 1u);
-    __m512 p = _mm512_maskz_loadu_ps(k, P + i), g = _mm512_maskz_loadu_ps(k, G + i);
-    __m512 m = _mm512_maskz_loadu_ps(k, M + i), v = _mm512_maskz_loadu_ps(k, V + i);
+  const Simd::V one_minus_b1 = Simd::broadcast(c.one_minus_b1), b2 = Simd::broadcast(c.b2),
+                one_minus_b2 = Simd::broadcast(c.one_minus_b2), step_size = Simd::broadcast(c.step_size),
+                sqrt_bc2 = Simd::broadcast(c.sqrt_bc2), eps = Simd::broadcast(c.eps), wd = Simd::broadcast(c.wd),
+                decay = Simd::broadcast(c.decay);
+  for (Eigen::Index i = 0; i < len; i += Simd::kWidth) {
+    const Simd::Mask k = Simd::mask(static_cast<int>(std::min<Eigen::Index>(Simd::kWidth, len - i)));
+    Simd::V p = Simd::load(P + i, k), g = Simd::load(G + i, k);
+    Simd::V m = Simd::load(M + i, k), v = Simd::load(V + i, k);
     if (c.decoupled)
-      p = _mm512_mul_ps(p, decay);  // AdamW: p *= 1 - lr * wd
+      p = Simd::mul(p, decay);  // AdamW: p *= 1 - lr * wd
     else
-      g = _mm512_add_ps(g, _mm512_mul_ps(wd, p));  // Adam: L2 weight decay in the gradient, g' = g + wd p
-    m = _mm512_add_ps(m, _mm512_mul_ps(one_minus_b1, _mm512_sub_ps(g, m)));  // torch: exp_avg.lerp_(grad, 1 - beta1)
-    v = _mm512_add_ps(_mm512_mul_ps(b2, v), _mm512_mul_ps(one_minus_b2, _mm512_mul_ps(g, g)));
-    const __m512 denom = _mm512_add_ps(_mm512_div_ps(_mm512_sqrt_ps(v), sqrt_bc2), eps);
-    p = _mm512_sub_ps(p, _mm512_div_ps(_mm512_mul_ps(step_size, m), denom));
-    _mm512_mask_storeu_ps(P + i, k, p);
-    _mm512_mask_storeu_ps(M + i, k, m);
-    _mm512_mask_storeu_ps(V + i, k, v);
+      g = Simd::add(g, Simd::mul(wd, p));  // Adam: L2 weight decay in the gradient, g' = g + wd p
+    m = Simd::add(m, Simd::mul(one_minus_b1, Simd::sub(g, m)));  // torch: exp_avg.lerp_(grad, 1 - beta1)
+    v = Simd::add(Simd::mul(b2, v), Simd::mul(one_minus_b2, Simd::mul(g, g)));
+    const Simd::V denom = Simd::add(Simd::div(Simd::sqrt(v), sqrt_bc2), eps);
+    p = Simd::sub(p, Simd::div(Simd::mul(step_size, m), denom));
+    Simd::store(P + i, p, k);
+    Simd::store(M + i, m, k);
+    Simd::store(V + i, v, k);
   }
 #else
   // Vectorised Eigen array expressions (a scalar loop with std::sqrt does not vectorise without

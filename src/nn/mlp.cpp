@@ -2,16 +2,13 @@
 
 #include <Eigen/QR>
 
-#ifdef __AVX512F__
-#include <immintrin.h>
-#endif
-
 #include <algorithm>
 #include <cmath>
 #include <sstream>
 
 #include "f1ope/core/error.hpp"
 #include "f1ope/nn/detail/gemm.hpp"
+#include "f1ope/nn/detail/simd.hpp"
 
 namespace f1ope::nn {
 
@@ -263,16 +260,15 @@ void soft_update(Mlp& target, const Mlp& source, float tau) {
 
 void soft_update_range(Mlp& target, const Mlp& source, float tau, Eigen::Index offset, Eigen::Index len) {
   // theta' <- tau theta + (1 - tau) theta'
-#ifdef __AVX512F__
+#ifdef F1OPE_NN_SIMD
   // One masked instruction sequence for every entry: results independent of the range split.
+  using detail::Simd;
   float* t = target.mutable_params().data() + offset;
   const float* src = source.params().data() + offset;
-  const __m512 a = _mm512_set1_ps(tau), b = _mm512_set1_ps(1.0f - tau);
-  for (Eigen::Index i = 0; i < len; i += 16) {
-    const __mmask16 k = len - i >= 16 ? static_cast<__mmask16>(0xFFFF) : static_cast<__mmask16>((1u << (len - i)) - 1u);
-    const __m512 y = _mm512_add_ps(_mm512_mul_ps(a, _mm512_maskz_loadu_ps(k, src + i)),
-                                   _mm512_mul_ps(b, _mm512_maskz_loadu_ps(k, t + i)));
-    _mm512_mask_storeu_ps(t + i, k, y);
+  const Simd::V a = Simd::broadcast(tau), b = Simd::broadcast(1.0f - tau);
+  for (Eigen::Index i = 0; i < len; i += Simd::kWidth) {
+    const Simd::Mask k = Simd::mask(static_cast<int>(std::min<Eigen::Index>(Simd::kWidth, len - i)));
+    Simd::store(t + i, Simd::add(Simd::mul(a, Simd::load(src + i, k)), Simd::mul(b, Simd::load(t + i, k))), k);
   }
 #else
   auto t = target.mutable_params().segment(offset, len);

@@ -94,32 +94,24 @@ double masked_gauss_nll(const MatrixXf& mean, const MatrixXf& logvar, const Eige
   return sum / batch_total;
 }
 
-/// Per-chunk scratch of the two-network (A, B) delta models.
+/// Per-chunk scratch of the two-network (A, B) delta models' loss.
 struct DeltaChunk {
-  nn::MlpWorkspace wa, wb;
-  VectorXf ga, gb;
-  MatrixXf dA, dB, d_mean, d_logvar;
+  MatrixXf d_mean, d_logvar;
   DeltaHead head;
-  double loss = 0.0;
 };
 
-/// Forward + loss + backward of a delta model over columns of X (inputs of A and B), split into
-/// fixed chunks run in parallel; gradients reduced in chunk order (thread-count invariant).
-double delta_forward_backward(const Mlp& A, const Mlp& B, const MatrixXf& X, const MatrixXf& S, const MatrixXf& Act,
-                              const MatrixXf& Y, const MatrixXf& mask, bool ll, float dt, double batch_total,
-                              std::vector<DeltaChunk>& chunks, VectorXf& gA, VectorXf& gB, int threads) {
-  const nn::ChunkPlan plan{X.cols(), kChunkCols};
-  const int nc = plan.num_chunks();
-  chunks.resize(static_cast<size_t>(nc));
-  const int nt = threads > 0 ? threads : omp_get_max_threads();
-  Eigen::setNbThreads(1);
-#pragma omp parallel for num_threads(nt) schedule(static)
-  for (int c = 0; c < nc; ++c) {
-    nn::ScopedFlushDenormals ftz;
-    DeltaChunk& ch = chunks[static_cast<size_t>(c)];
-    const Index c0 = plan.begin(c), cn = plan.size(c);
-    const MatrixXf& oa = nn::forward(A, X.middleCols(c0, cn), ch.wa);
-    const MatrixXf& ob = nn::forward(B, X.middleCols(c0, cn), ch.wb);
+/// One training step of a delta model: A and B read the same inputs X and meet in the delta head
+/// (Eq. 4.4: dx = A s + B a); the loss of every chunk and both Adam updates run in one fused step
+/// (nn::train_step_parallel_pair, bit-identical for any thread count).
+double delta_train_step(Mlp& net_a, Mlp& net_b, const MatrixXf& X, const MatrixXf& S, const MatrixXf& Act, const MatrixXf& Y,
+                        const MatrixXf& mask, bool ll, float dt, double batch_total, std::vector<DeltaChunk>& chunks,
+                        nn::DataParallelWorkspace& dp_a, nn::DataParallelWorkspace& dp_b, const nn::Adam& adam,
+                        nn::AdamState& state_a, nn::AdamState& state_b, int threads) {
+  chunks.resize(static_cast<size_t>(nn::ChunkPlan{X.cols(), kChunkCols}.num_chunks()));
+  dp_a.chunk_cols = dp_b.chunk_cols = kChunkCols;
+  auto loss_fn = [&](const MatrixXf& oa, const MatrixXf& ob, Index c0, Index, MatrixXf& dA, MatrixXf& dB) {
+    DeltaChunk& ch = chunks[static_cast<size_t>(c0 / kChunkCols)];
+    const Index cn = oa.cols();
     ch.head.h = ll ? 2 : 1;
     ch.head.dt = dt;
     const auto s = S.middleCols(c0, cn);
@@ -127,30 +119,18 @@ double delta_forward_backward(const Mlp& A, const Mlp& B, const MatrixXf& X, con
     ch.head.forward(oa, ob, s, a);
     if (ll) {
       const MatrixXf logvar = ch.head.dx.bottomRows(kStateDim);
-      ch.loss = masked_gauss_nll(ch.head.mean, logvar, Y.middleCols(c0, cn), mask.middleCols(c0, cn), batch_total,
-                                 ch.d_mean, ch.d_logvar);
-      ch.head.backward(ch.d_mean, &ch.d_logvar, s, a, ch.dA, ch.dB);
-    } else {
-      // MSE, mean over batch and the 7 dims (Eq. 4.1; torch MSELoss).
-      ch.d_mean.resize(kStateDim, cn);
-      ch.loss = nn::mse_loss(ch.head.mean, Y.middleCols(c0, cn), ch.d_mean, static_cast<Index>(batch_total));
-      ch.head.backward(ch.d_mean, nullptr, s, a, ch.dA, ch.dB);
+      const double loss = masked_gauss_nll(ch.head.mean, logvar, Y.middleCols(c0, cn), mask.middleCols(c0, cn),
+                                           batch_total, ch.d_mean, ch.d_logvar);
+      ch.head.backward(ch.d_mean, &ch.d_logvar, s, a, dA, dB);
+      return loss;
     }
-    ch.ga.resize(A.num_params());
-    ch.gb.resize(B.num_params());
-    nn::backward(A, ch.dA, ch.wa, ch.ga);
-    nn::backward(B, ch.dB, ch.wb, ch.gb);
-  }
-  double loss = 0.0;
-  gA = chunks[0].ga;
-  gB = chunks[0].gb;
-  loss = chunks[0].loss;
-  for (int c = 1; c < nc; ++c) {
-    gA += chunks[static_cast<size_t>(c)].ga;
-    gB += chunks[static_cast<size_t>(c)].gb;
-    loss += chunks[static_cast<size_t>(c)].loss;
-  }
-  return loss;
+    // MSE, mean over batch and the 7 dims (Eq. 4.1; torch MSELoss).
+    ch.d_mean.resize(kStateDim, cn);
+    const double loss = nn::mse_loss(ch.head.mean, Y.middleCols(c0, cn), ch.d_mean, static_cast<Index>(batch_total));
+    ch.head.backward(ch.d_mean, nullptr, s, a, dA, dB);
+    return loss;
+  };
+  return nn::train_step_parallel_pair(net_a, net_b, X, loss_fn, dp_a, dp_b, adam, state_a, state_b, threads);
 }
 
 MatrixXf gather(const MatrixXf& M, const std::vector<Index>& idx) {
@@ -278,8 +258,8 @@ DynamicsModel DynamicsModel::train(ModelType type, const Transitions& d, const D
   std::vector<Index> batch(static_cast<size_t>(bs)), idx(static_cast<size_t>(bs));
   nn::DataParallelWorkspace dp;
   dp.chunk_cols = kChunkCols;
+  nn::DataParallelWorkspace dp_b;
   std::vector<DeltaChunk> chunks;
-  VectorXf gA, gB;
   const std::vector<int> ps = passes(type);
   const Index np = static_cast<Index>(ps.size());
 
@@ -344,10 +324,8 @@ DynamicsModel DynamicsModel::train(ModelType type, const Transitions& d, const D
           yrep = y;
           mask = MatrixXf::Ones(kStateDim, bs);
         }
-        loss = delta_forward_backward(mem.a, mem.b, x, srep, arep, yrep, mask, ll, o.dt, static_cast<double>(bs),
-                                      chunks, gA, gB, o.threads);
-        adam.step(mem.a, gA, state_a[static_cast<size_t>(m)]);
-        adam.step(mem.b, gB, state_b[static_cast<size_t>(m)]);
+        loss = delta_train_step(mem.a, mem.b, x, srep, arep, yrep, mask, ll, o.dt, static_cast<double>(bs), chunks, dp, dp_b,
+                                adam, state_a[static_cast<size_t>(m)], state_b[static_cast<size_t>(m)], o.threads);
       }
       loss_sum += loss;
     }

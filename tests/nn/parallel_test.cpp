@@ -260,6 +260,85 @@ TEST(PredictParallel, EqualsForwardForAnyThreadCount) {
   EXPECT_THROW_MSG(predict_parallel(net, X, wrong, dp), ShapeError, "[f1ope.nn.E032]");
 }
 
+// Two networks in one step (the Delta Models' A and B): with a loss that separates into a part
+// per network, the pair step must give exactly the parameters of two single steps, for 1, 2 and
+// 3 threads (layer sizes no multiples of the 16-feature blocks, 300 columns in chunks of 128).
+TEST(TrainStepParallelPair, SeparableLossEqualsTwoSingleStepsBitForBit) {
+  const MlpShape sa{6, {40, 37}, 5}, sb{6, {30}, 3};
+  const int n = 300;
+  const MatrixXf X = random_matrix(6, n, 21), Ya = random_matrix(5, n, 22), Yb = random_matrix(3, n, 23);
+  AdamOptions o;
+  o.lr = 1e-2;
+  o.weight_decay = 1e-3;
+  const Adam adam(o);
+  for (int threads : {1, 2, 3}) {
+    Mlp a(sa, 3), b(sb, 4);
+    Mlp ra = a, rb = b;
+    AdamState st_a(a), st_b(b), rst_a(ra), rst_b(rb);
+    DataParallelWorkspace dp_a, dp_b, rdp_a, rdp_b;
+    for (int step = 0; step < 2; ++step) {
+      const double loss = train_step_parallel_pair(
+          a, b, X,
+          [&](const MatrixXf& oa, const MatrixXf& ob, Eigen::Index c0, Eigen::Index nn, MatrixXf& da, MatrixXf& db) {
+            return mse_loss(oa, Ya.middleCols(c0, oa.cols()), da, nn) + mse_loss(ob, Yb.middleCols(c0, ob.cols()), db, nn);
+          },
+          dp_a, dp_b, adam, st_a, st_b, threads);
+      const double ref_loss = train_step_parallel(ra, X, mse_fn(Ya), rdp_a, adam, rst_a, threads) +
+                              train_step_parallel(rb, X, mse_fn(Yb), rdp_b, adam, rst_b, threads);
+      EXPECT_NEAR(loss, ref_loss, 1e-6 * ref_loss);
+      EXPECT_EQ(a.params(), ra.params()) << threads << " threads, step " << step;
+      EXPECT_EQ(b.params(), rb.params()) << threads << " threads, step " << step;
+      EXPECT_EQ(st_b.v(), rst_b.v());
+    }
+    EXPECT_EQ(st_a.step_count(), 2);
+    EXPECT_EQ(st_b.step_count(), 2);
+  }
+}
+
+// A coupled loss, L = 1/(2n) sum (a(x) * b(x) - y)^2 elementwise: the pair step's gradients equal
+// the chain rule done by hand on full-batch forward passes (nn::forward / nn::backward), and are
+// bit-identical for any thread count.
+TEST(TrainStepParallelPair, CoupledLossGradientIsTheChainRule) {
+  const MlpShape shape_a{4, {33}, 3}, shape_b{4, {20, 18}, 3};
+  const int n = 200;
+  const MatrixXf X = random_matrix(4, n, 31), Y = random_matrix(3, n, 32);
+  auto coupled = [&](const MatrixXf& oa, const MatrixXf& ob, Eigen::Index c0, Eigen::Index nn, MatrixXf& da,
+                     MatrixXf& db) {
+    const MatrixXf r = oa.cwiseProduct(ob) - Y.middleCols(c0, oa.cols());
+    da = r.cwiseProduct(ob) / static_cast<float>(nn);
+    db = r.cwiseProduct(oa) / static_cast<float>(nn);
+    return 0.5 * static_cast<double>(r.squaredNorm()) / static_cast<double>(nn);
+  };
+  // Hand-made reference at the initial parameters.
+  const Mlp a0(shape_a, 5), b0(shape_b, 6);
+  MlpWorkspace wa, wb;
+  const MatrixXf oa = forward(a0, X, wa), ob = forward(b0, X, wb);
+  const MatrixXf r = oa.cwiseProduct(ob) - Y;
+  VectorXf ga(a0.num_params()), gb(b0.num_params());
+  backward(a0, r.cwiseProduct(ob) / static_cast<float>(n), wa, ga);
+  backward(b0, r.cwiseProduct(oa) / static_cast<float>(n), wb, gb);
+  const double ref_loss = 0.5 * static_cast<double>(r.squaredNorm()) / n;
+  VectorXf first_a, first_b;
+  for (int threads : {1, 2, 3}) {
+    Mlp a = a0, b = b0;
+    AdamState st_a(a), st_b(b);
+    DataParallelWorkspace dp_a, dp_b;
+    const double loss = train_step_parallel_pair(a, b, X, coupled, dp_a, dp_b, Adam(), st_a, st_b, threads);
+    EXPECT_NEAR(loss, ref_loss, 1e-5 * ref_loss);
+    EXPECT_TRUE(dp_a.grad.isApprox(ga, 1e-4f)) << threads << " threads";
+    EXPECT_TRUE(dp_b.grad.isApprox(gb, 1e-4f)) << threads << " threads";
+    EXPECT_NE(a.params(), a0.params());  // both networks were updated
+    EXPECT_NE(b.params(), b0.params());
+    if (threads == 1) {
+      first_a = a.params();
+      first_b = b.params();
+    } else {
+      EXPECT_EQ(a.params(), first_a);
+      EXPECT_EQ(b.params(), first_b);
+    }
+  }
+}
+
 TEST(TrainStepParallel, Errors) {
   Mlp net(MlpShape{3, {4}, 1}, 1);
   Mlp other(MlpShape{3, {5}, 1}, 1);

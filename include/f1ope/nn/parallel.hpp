@@ -13,6 +13,7 @@
 #include <omp.h>
 
 #include <algorithm>
+#include <array>
 #include <vector>
 
 #include "f1ope/core/error.hpp"
@@ -177,89 +178,165 @@ double forward_backward_parallel(const Mlp& net, const Eigen::Ref<const MatrixXf
   return detail::sum_losses(dp);
 }
 
+/// One network of a joint training step: the network, its workspace, its Adam state and an
+/// optional Polyak target.
+struct TrainSlot {
+  Mlp* net = nullptr;
+  DataParallelWorkspace* dp = nullptr;
+  AdamState* state = nullptr;
+  PolyakTarget target{};
+};
+
+namespace detail {
+inline void check_train_slot(const TrainSlot& s) {
+  Adam::check_layout(*s.net, *s.state);
+  if (s.target.net) {
+    if (s.target.net->shape() != s.net->shape())
+      F1OPE_THROW(ShapeError, "nn.E002", "soft_update: target ", s.target.net->shape().to_string(), " vs source ",
+                  s.net->shape().to_string());
+    if (!(s.target.tau >= 0.0f && s.target.tau <= 1.0f))
+      F1OPE_THROW(ConfigError, "nn.E003", "soft_update: tau must be in [0, 1], got ", s.target.tau);
+  }
+}
+
+/// The training step of N networks that see the same input X and one joint loss:
+/// loss_fn(outs, col_begin, n, d_outs) gets the N output chunks (std::array<const MatrixXf*, N>)
+/// and writes the N gradients dLoss/dOutput (std::array<MatrixXf*, N>). Each network is then
+/// updated as by its own train_step_parallel. The loss is recorded in slots[0].dp->losses.
+template <std::size_t N, class LossFn>
+double train_step_joint(const std::array<TrainSlot, N>& slots, const Eigen::Ref<const MatrixXf>& X, LossFn& loss_fn,
+                        const Adam& adam, int num_threads) {
+  ChunkPlan plan;
+  std::array<AdamStepScalars, N> sc;
+  for (std::size_t i = 0; i < N; ++i) {
+    check_train_slot(slots[i]);
+    plan = prepare_chunks(*slots[i].net, X, *slots[i].dp);
+    sc[i] = adam.begin_step(slots[i].net->num_params(), *slots[i].state);
+  }
+  const int nc = plan.num_chunks();
+  const int nt = num_threads > 0 ? num_threads : omp_get_max_threads();
+  Eigen::setNbThreads(1);
+  auto chunk_loss = [&](int c, const std::array<const MatrixXf*, N>& outs) {
+    std::array<MatrixXf*, N> d;
+    for (std::size_t i = 0; i < N; ++i) {
+      d[i] = &slots[i].dp->d_out[static_cast<size_t>(c)];
+      d[i]->resize(outs[i]->rows(), outs[i]->cols());
+    }
+    slots[0].dp->losses[static_cast<size_t>(c)] = loss_fn(outs, plan.begin(c), plan.n, d);
+  };
+#ifdef F1OPE_NN_FAST_GEMM
+  const int panel_chunks = static_cast<int>(std::max<Eigen::Index>(1, kPanelCols / plan.chunk_cols));
+  const int npanels = (nc + panel_chunks - 1) / panel_chunks;
+  std::array<FusedUpdate, N> fu;
+  for (std::size_t i = 0; i < N; ++i) {
+    size_fused_workspace(*slots[i].net, plan, panel_chunks, *slots[i].dp);
+    fu[i] = FusedUpdate{&sc[i], slots[i].state, slots[i].target};
+  }
+#pragma omp parallel num_threads(nt)
+  {
+    ScopedFlushDenormals ftz;
+    const int p = omp_get_thread_num(), P = omp_get_num_threads();
+    for (const TrainSlot& s : slots) fused_transpose_own(*s.net, *s.dp, p, P);
+    for (int q = 0; q < npanels; ++q) {
+      const int c0 = q * panel_chunks, c1 = std::min(nc, c0 + panel_chunks);
+      const Eigen::Index col0 = plan.begin(c0);
+      const auto Xp = X.middleCols(col0, plan.begin(c1 - 1) + plan.size(c1 - 1) - col0);
+      for (const TrainSlot& s : slots) fused_forward_hidden(*s.net, Xp, *s.dp, p, P);
+#pragma omp for schedule(static) nowait
+      for (int c = c0; c < c1; ++c) {
+        const auto uc = static_cast<size_t>(c);
+        const Eigen::Index cc = plan.begin(c) - col0;
+        std::array<const MatrixXf*, N> outs;
+        for (std::size_t i = 0; i < N; ++i) {
+          DataParallelWorkspace& dp = *slots[i].dp;
+          fused_forward_top(*slots[i].net, Xp, dp, cc, static_cast<int>(plan.size(c)), dp.outs[uc].data(),
+                            slots[i].net->output_dim());
+          outs[i] = &dp.outs[uc];
+        }
+        chunk_loss(c, outs);
+        for (const TrainSlot& s : slots)
+          s.dp->dz[static_cast<size_t>((s.net->num_layers() - 1) % 2)].block(0, cc, s.net->output_dim(), plan.size(c)) =
+              s.dp->d_out[uc];
+      }
+      for (std::size_t i = 0; i < N; ++i)
+        fused_backward_panel(*slots[i].net, Xp, *slots[i].dp, q == 0, q + 1 == npanels ? &fu[i] : nullptr, p, P);
+    }
+    if (npanels == 0)
+      for (std::size_t i = 0; i < N; ++i) fused_zero_step(*slots[i].net, *slots[i].dp, fu[i], p, P);
+  }
+#else
+#pragma omp parallel num_threads(nt)
+  {
+    ScopedFlushDenormals ftz;
+#pragma omp for schedule(static)
+    for (int c = 0; c < nc; ++c) {
+      const auto uc = static_cast<size_t>(c);
+      std::array<const MatrixXf*, N> outs;
+      for (std::size_t i = 0; i < N; ++i)
+        outs[i] = &forward(*slots[i].net, X.middleCols(plan.begin(c), plan.size(c)), slots[i].dp->ws[uc]);
+      chunk_loss(c, outs);
+      for (const TrainSlot& s : slots) {
+        s.dp->grads[uc].resize(s.net->num_params());
+        backward(*s.net, s.dp->d_out[uc], s.dp->ws[uc], s.dp->grads[uc]);
+      }
+    }
+    for (std::size_t i = 0; i < N; ++i) {
+      const TrainSlot& s = slots[i];
+      float* params = s.net->mutable_params().data();
+      const Eigen::Index np = s.net->num_params();
+      const Eigen::Index nblocks = (np + kFusedBlock - 1) / kFusedBlock;
+#pragma omp for schedule(static)
+      for (Eigen::Index b = 0; b < nblocks; ++b) {
+        const Eigen::Index off = b * kFusedBlock, len = std::min(kFusedBlock, np - off);
+        reduce_range(*s.dp, nc, off, len);
+        Adam::update_range(sc[i], params, s.dp->grad.data(), *s.state, off, len);
+        if (s.target.net) soft_update_range(*s.target.net, *s.net, s.target.tau, off, len);
+      }
+    }
+  }
+#endif
+  return sum_losses(*slots[0].dp);
+}
+}  // namespace detail
+
 /// One complete training step in one OpenMP region: forward + loss + backward of every chunk (as
 /// forward_backward_parallel), the gradient, the Adam update (adam.step) and, if given, the
 /// Polyak update of `target` (soft_update(*target.net, net, target.tau)). dp.grad holds the
 /// gradient afterwards. The loss function may read networks the step updates (e.g. the target
 /// network of a Bellman target): all chunks finish before any parameter changes.
 ///
-/// With the AVX-512 kernels (F1OPE_NN_FAST_GEMM) the step runs feature-parallel over the whole
-/// batch: thread p of P owns the features detail::feature_part(dim, P, p) of every layer, i.e.
+/// With the vector kernels (F1OPE_NN_FAST_GEMM: AVX-512, or AVX2 + FMA) the step runs
+/// feature-parallel over the whole batch: thread p of P owns the features
+/// detail::feature_part(dim, P, p) of every layer, i.e.
 /// the rows of the layer outputs it computes, the weight columns (inputs) whose gradient, Adam
 /// moments and Polyak update it forms, and the matching rows of W^T, so weights, moments and
 /// activations mostly stay in the thread's own cache; the threads meet at one barrier per layer
 /// and direction. Every output, delta and gradient element is one fixed-order FMA chain (the
 /// weight gradients over all batch columns in order), so the result is bit-identical for any
 /// thread count (it differs in the last bits from forward_backward_parallel's chunk-wise sums).
-/// The loss function still sees the output chunk by chunk. Without AVX-512 the step is
-/// forward_backward_parallel() followed by the reduction fused with Adam (+ Polyak).
+/// The loss function still sees the output chunk by chunk. Without the vector kernels the step
+/// is forward_backward_parallel() followed by the reduction fused with Adam (+ Polyak).
 /// Throws like the separate calls.
 template <class LossFn>
 double train_step_parallel(Mlp& net, const Eigen::Ref<const MatrixXf>& X, LossFn&& loss_fn, DataParallelWorkspace& dp,
                            const Adam& adam, AdamState& state, int num_threads = 0, PolyakTarget target = {}) {
-  Adam::check_layout(net, state);
-  if (target.net) {
-    if (target.net->shape() != net.shape())
-      F1OPE_THROW(ShapeError, "nn.E002", "soft_update: target ", target.net->shape().to_string(), " vs source ",
-                  net.shape().to_string());
-    if (!(target.tau >= 0.0f && target.tau <= 1.0f))
-      F1OPE_THROW(ConfigError, "nn.E003", "soft_update: tau must be in [0, 1], got ", target.tau);
-  }
-  const ChunkPlan plan = detail::prepare_chunks(net, X, dp);
-  const int nc = plan.num_chunks();
-  const AdamStepScalars sc = adam.begin_step(net.num_params(), state);
-  const int nt = num_threads > 0 ? num_threads : omp_get_max_threads();
-  Eigen::setNbThreads(1);
-#ifdef F1OPE_NN_FAST_GEMM
-  const int panel_chunks = static_cast<int>(std::max<Eigen::Index>(1, detail::kPanelCols / plan.chunk_cols));
-  const int npanels = (nc + panel_chunks - 1) / panel_chunks;
-  detail::size_fused_workspace(net, plan, panel_chunks, dp);
-  const detail::FusedUpdate fu{&sc, &state, target};
-  MatrixXf& dz_top = dp.dz[static_cast<size_t>((net.num_layers() - 1) % 2)];
-#pragma omp parallel num_threads(nt)
-  {
-    ScopedFlushDenormals ftz;
-    const int p = omp_get_thread_num(), P = omp_get_num_threads();
-    detail::fused_transpose_own(net, dp, p, P);
-    for (int q = 0; q < npanels; ++q) {
-      const int c0 = q * panel_chunks, c1 = std::min(nc, c0 + panel_chunks);
-      const Eigen::Index col0 = plan.begin(c0);
-      const auto Xp = X.middleCols(col0, plan.begin(c1 - 1) + plan.size(c1 - 1) - col0);
-      detail::fused_forward_hidden(net, Xp, dp, p, P);
-#pragma omp for schedule(static) nowait
-      for (int c = c0; c < c1; ++c) {
-        const auto uc = static_cast<size_t>(c);
-        detail::fused_forward_top(net, Xp, dp, plan.begin(c) - col0, static_cast<int>(plan.size(c)), dp.outs[uc].data(),
-                                  net.output_dim());
-        dp.losses[uc] = loss_fn(static_cast<const MatrixXf&>(dp.outs[uc]), plan.begin(c), plan.n, dp.d_out[uc]);
-        dz_top.block(0, plan.begin(c) - col0, net.output_dim(), plan.size(c)) = dp.d_out[uc];
-      }
-      detail::fused_backward_panel(net, Xp, dp, q == 0, q + 1 == npanels ? &fu : nullptr, p, P);
-    }
-    if (npanels == 0) detail::fused_zero_step(net, dp, fu, p, P);
-  }
-#else
-  float* params = net.mutable_params().data();
-  auto update = [&](Eigen::Index off, Eigen::Index len) {
-    Adam::update_range(sc, params, dp.grad.data(), state, off, len);
-    if (target.net) soft_update_range(*target.net, net, target.tau, off, len);
-  };
-  const Eigen::Index np = net.num_params();
-  const Eigen::Index nblocks = (np + kFusedBlock - 1) / kFusedBlock;
-#pragma omp parallel num_threads(nt)
-  {
-    ScopedFlushDenormals ftz;
-#pragma omp for schedule(static)
-    for (int c = 0; c < nc; ++c) detail::chunk_pass(net, X, loss_fn, dp, plan, c);
-#pragma omp for schedule(static)
-    for (Eigen::Index b = 0; b < nblocks; ++b) {
-      const Eigen::Index off = b * kFusedBlock, len = std::min(kFusedBlock, np - off);
-      detail::reduce_range(dp, nc, off, len);
-      update(off, len);
-    }
-  }
-#endif
-  return detail::sum_losses(dp);
+  auto joint = [&](const std::array<const MatrixXf*, 1>& o, Eigen::Index c0, Eigen::Index n,
+                   const std::array<MatrixXf*, 1>& d) { return loss_fn(*o[0], c0, n, *d[0]); };
+  return detail::train_step_joint<1>({TrainSlot{&net, &dp, &state, target}}, X, joint, adam, num_threads);
+}
+
+/// The training step of two networks a and b that read the same input X and meet in one loss
+/// (the Delta Models' A(s~, a) and B(s~, a) of Eq. 4.4): loss_fn(out_a, out_b, col_begin, n,
+/// d_out_a, d_out_b) for each chunk, then both networks are updated as by train_step_parallel
+/// (the same fused, feature-parallel step; bit-identical for any thread count).
+template <class LossFn>
+double train_step_parallel_pair(Mlp& a, Mlp& b, const Eigen::Ref<const MatrixXf>& X, LossFn&& loss_fn,
+                                DataParallelWorkspace& dp_a, DataParallelWorkspace& dp_b, const Adam& adam,
+                                AdamState& state_a, AdamState& state_b, int num_threads = 0) {
+  auto joint = [&](const std::array<const MatrixXf*, 2>& o, Eigen::Index c0, Eigen::Index n,
+                   const std::array<MatrixXf*, 2>& d) { return loss_fn(*o[0], *o[1], c0, n, *d[0], *d[1]); };
+  return detail::train_step_joint<2>({TrainSlot{&a, &dp_a, &state_a}, TrainSlot{&b, &dp_b, &state_b}}, X, joint,
+                                     adam, num_threads);
 }
 
 /// Inference of `net` on X (`input x n`) into out (`output x n`) on `num_threads` OpenMP threads
