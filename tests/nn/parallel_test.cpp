@@ -6,6 +6,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <utility>
 #include <vector>
 
 #include "f1ope/core/error.hpp"
@@ -172,8 +173,9 @@ TEST(TrainStepParallel, MatchesSeparateStepsAndIsThreadCountInvariant) {
 
 // Golden gradient by a naive second method: every output, delta and weight-gradient element as
 // one scalar std::fma chain in index order (what the step's kernels promise), bias gradients as
-// plain sums over the batch in column order. With the AVX-512 kernels the fused step must match
-// this bit for bit for 1, 2 and 3 threads; the layer sizes (9 -> 50 -> 37 -> 14, 300 columns in
+// plain sums over the batch in column order (per chunk, chunks added in order, when the step is
+// chunk-parallel). With the vector kernels the fused step must match this bit for bit for 1, 2
+// and 3 threads; the layer sizes (9 -> 50 -> 37 -> 14, 300 columns in
 // chunks of 128) are no multiples of the 16-feature blocks the threads split.
 TEST(TrainStepParallel, GradientIsTheFixedOrderFmaChain) {
   const MlpShape shape{9, {50, 37}, 14};
@@ -197,7 +199,14 @@ TEST(TrainStepParallel, GradientIsTheFixedOrderFmaChain) {
   }
   MatrixXf dz(14, n);
   const double loss_ref = mse_loss(act.back(), Y, dz);
-  // Naive backward.
+  // Naive backward. Weight and bias gradients: one chain over the batch columns of each span,
+  // spans added in order; the feature-parallel step has one span (the whole batch), the
+  // chunk-parallel step one per 128-column chunk.
+  std::vector<std::pair<int, int>> spans;
+  if (train_step_is_feature_parallel())
+    spans.emplace_back(0, n);
+  else
+    for (int j0 = 0; j0 < n; j0 += 128) spans.emplace_back(j0, std::min(n, j0 + 128));
   VectorXf g_ref(net0.num_params());
   for (int l = L - 1; l >= 0; --l) {
     const auto W = net0.weight(l);
@@ -206,14 +215,22 @@ TEST(TrainStepParallel, GradientIsTheFixedOrderFmaChain) {
     const MatrixXf& x = act[static_cast<size_t>(l)];
     for (int k = 0; k < W.cols(); ++k)
       for (int i = 0; i < W.rows(); ++i) {
-        float acc = 0.0f;
-        for (int j = 0; j < n; ++j) acc = std::fma(dz(i, j), x(k, j), acc);
-        g_ref(sw.offset + static_cast<Eigen::Index>(k) * sw.rows + i) = acc;
+        float sum = 0.0f;
+        for (size_t s = 0; s < spans.size(); ++s) {
+          float acc = 0.0f;
+          for (int j = spans[s].first; j < spans[s].second; ++j) acc = std::fma(dz(i, j), x(k, j), acc);
+          sum = s == 0 ? acc : sum + acc;
+        }
+        g_ref(sw.offset + static_cast<Eigen::Index>(k) * sw.rows + i) = sum;
       }
     for (int i = 0; i < W.rows(); ++i) {
-      float acc = 0.0f;
-      for (int j = 0; j < n; ++j) acc += dz(i, j);
-      g_ref(sb.offset + i) = acc;
+      float sum = 0.0f;
+      for (size_t s = 0; s < spans.size(); ++s) {
+        float acc = 0.0f;
+        for (int j = spans[s].first; j < spans[s].second; ++j) acc += dz(i, j);
+        sum = s == 0 ? acc : sum + acc;
+      }
+      g_ref(sb.offset + i) = sum;
     }
     if (l == 0) break;
     MatrixXf below(W.cols(), n);

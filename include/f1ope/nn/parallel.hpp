@@ -22,6 +22,21 @@
 #include "f1ope/nn/detail/gemm.hpp"
 #include "f1ope/nn/mlp.hpp"
 
+/// 1: train_step_parallel / predict_parallel run feature-parallel over the whole batch (the
+/// threads split each layer's features); 0: chunk-parallel (each thread runs whole chunks through
+/// the network, then a fixed-order reduction fused with Adam). Both are bit-identical for any
+/// thread count but differ from each other in the last bits. Feature-parallel is faster with
+/// AVX-512 (measured on a 2-core Xeon VM: 637-643 vs 565-630 steps/s), chunk-parallel with AVX2
+/// (2-core EPYC Zen 3 VM, 512 KB L2 per core, dynamics MLP: 389-452 vs 356-441 steps/s; see
+/// docs/nn_performance.md). Fixed per build, never by the machine at run time.
+#ifndef F1OPE_NN_FEATURE_PARALLEL
+#if defined(F1OPE_NN_FAST_GEMM) && defined(__AVX512F__)
+#define F1OPE_NN_FEATURE_PARALLEL 1
+#else
+#define F1OPE_NN_FEATURE_PARALLEL 0
+#endif
+#endif
+
 namespace f1ope::nn {
 
 /// Fixed partition of `n` batch columns into chunks of `chunk_cols` (the last may be shorter).
@@ -187,6 +202,10 @@ struct TrainSlot {
   PolyakTarget target{};
 };
 
+/// True when train_step_parallel runs feature-parallel (F1OPE_NN_FEATURE_PARALLEL), false when
+/// chunk-parallel: the weight gradients are then sums of per-chunk chains in chunk order.
+constexpr bool train_step_is_feature_parallel() { return F1OPE_NN_FEATURE_PARALLEL != 0; }
+
 namespace detail {
 inline void check_train_slot(const TrainSlot& s) {
   Adam::check_layout(*s.net, *s.state);
@@ -224,7 +243,7 @@ double train_step_joint(const std::array<TrainSlot, N>& slots, const Eigen::Ref<
     }
     slots[0].dp->losses[static_cast<size_t>(c)] = loss_fn(outs, plan.begin(c), plan.n, d);
   };
-#ifdef F1OPE_NN_FAST_GEMM
+#if F1OPE_NN_FEATURE_PARALLEL
   const int panel_chunks = static_cast<int>(std::max<Eigen::Index>(1, kPanelCols / plan.chunk_cols));
   const int npanels = (nc + panel_chunks - 1) / panel_chunks;
   std::array<FusedUpdate, N> fu;
@@ -305,8 +324,8 @@ double train_step_joint(const std::array<TrainSlot, N>& slots, const Eigen::Ref<
 /// gradient afterwards. The loss function may read networks the step updates (e.g. the target
 /// network of a Bellman target): all chunks finish before any parameter changes.
 ///
-/// With the vector kernels (F1OPE_NN_FAST_GEMM: AVX-512, or AVX2 + FMA) the step runs
-/// feature-parallel over the whole batch: thread p of P owns the features
+/// With F1OPE_NN_FEATURE_PARALLEL (the AVX-512 builds) the step runs feature-parallel over the
+/// whole batch: thread p of P owns the features
 /// detail::feature_part(dim, P, p) of every layer, i.e.
 /// the rows of the layer outputs it computes, the weight columns (inputs) whose gradient, Adam
 /// moments and Polyak update it forms, and the matching rows of W^T, so weights, moments and
@@ -314,8 +333,8 @@ double train_step_joint(const std::array<TrainSlot, N>& slots, const Eigen::Ref<
 /// and direction. Every output, delta and gradient element is one fixed-order FMA chain (the
 /// weight gradients over all batch columns in order), so the result is bit-identical for any
 /// thread count (it differs in the last bits from forward_backward_parallel's chunk-wise sums).
-/// The loss function still sees the output chunk by chunk. Without the vector kernels the step
-/// is forward_backward_parallel() followed by the reduction fused with Adam (+ Polyak).
+/// The loss function still sees the output chunk by chunk. Otherwise the step is
+/// forward_backward_parallel() followed by the reduction fused with Adam (+ Polyak).
 /// Throws like the separate calls.
 template <class LossFn>
 double train_step_parallel(Mlp& net, const Eigen::Ref<const MatrixXf>& X, LossFn&& loss_fn, DataParallelWorkspace& dp,
@@ -352,7 +371,7 @@ inline void predict_parallel(const Mlp& net, const Eigen::Ref<const MatrixXf>& X
   const int nc = plan.num_chunks();
   const int nt = num_threads > 0 ? num_threads : omp_get_max_threads();
   Eigen::setNbThreads(1);
-#ifdef F1OPE_NN_FAST_GEMM
+#if F1OPE_NN_FEATURE_PARALLEL
   const int panel_chunks = static_cast<int>(std::max<Eigen::Index>(1, detail::kPanelCols / plan.chunk_cols));
   const int npanels = (nc + panel_chunks - 1) / panel_chunks;
   detail::size_fused_workspace(net, plan, panel_chunks, dp, false);
