@@ -162,12 +162,8 @@ void gemm_simd(int M, int N, int K, const float* a, std::ptrdiff_t lda, const fl
                                                  : bk + j0;
         float* cj = ci + static_cast<std::ptrdiff_t>(j0) * ldc;
         const float* auxj = ep == GemmEpilogue::kReluMask ? auxi + static_cast<std::ptrdiff_t>(j0) * ldc : auxi;
-        if (rem == kW)
-          (mv == 2 ? f2 : f1)[static_cast<std::size_t>(cols - 1)](kn, ai, lda, bj, bsk, cj, ldc, ep, auxj, rem, load_c, final);
-        else if (mv == 2)
-          t2[static_cast<std::size_t>(cols - 1)](kn, ai, lda, bj, bsk, cj, ldc, ep, auxj, rem, load_c, final);
-        else
-          t1[static_cast<std::size_t>(cols - 1)](kn, ai, lda, bj, bsk, cj, ldc, ep, auxj, rem, load_c, final);
+        const auto& table = rem == kW ? (mv == 2 ? f2 : f1) : (mv == 2 ? t2 : t1);
+        table[static_cast<std::size_t>(cols - 1)](kn, ai, lda, bj, bsk, cj, ldc, ep, auxj, rem, load_c, final);
       }
     }
   }

@@ -103,10 +103,11 @@ struct DeltaChunk {
 /// One training step of a delta model: A and B read the same inputs X and meet in the delta head
 /// (Eq. 4.4: dx = A s + B a); the loss of every chunk and both Adam updates run in one fused step
 /// (nn::train_step_parallel_pair, bit-identical for any thread count).
-double delta_train_step(Mlp& net_a, Mlp& net_b, const MatrixXf& X, const MatrixXf& S, const MatrixXf& Act, const MatrixXf& Y,
-                        const MatrixXf& mask, bool ll, float dt, double batch_total, std::vector<DeltaChunk>& chunks,
-                        nn::DataParallelWorkspace& dp_a, nn::DataParallelWorkspace& dp_b, const nn::Adam& adam,
-                        nn::AdamState& state_a, nn::AdamState& state_b, int threads) {
+double delta_train_step(Mlp& net_a, Mlp& net_b, const MatrixXf& X, const MatrixXf& S, const MatrixXf& Act,
+                        const MatrixXf& Y, const MatrixXf& mask, bool ll, float dt, double batch_total,
+                        std::vector<DeltaChunk>& chunks, nn::DataParallelWorkspace& dp_a,
+                        nn::DataParallelWorkspace& dp_b, const nn::Adam& adam, nn::AdamState& state_a,
+                        nn::AdamState& state_b, int threads) {
   chunks.resize(static_cast<size_t>(nn::ChunkPlan{X.cols(), kChunkCols}.num_chunks()));
   dp_a.chunk_cols = dp_b.chunk_cols = kChunkCols;
   auto loss_fn = [&](const MatrixXf& oa, const MatrixXf& ob, Index c0, Index, MatrixXf& dA, MatrixXf& dB) {
@@ -324,8 +325,9 @@ DynamicsModel DynamicsModel::train(ModelType type, const Transitions& d, const D
           yrep = y;
           mask = MatrixXf::Ones(kStateDim, bs);
         }
-        loss = delta_train_step(mem.a, mem.b, x, srep, arep, yrep, mask, ll, o.dt, static_cast<double>(bs), chunks, dp, dp_b,
-                                adam, state_a[static_cast<size_t>(m)], state_b[static_cast<size_t>(m)], o.threads);
+        loss = delta_train_step(mem.a, mem.b, x, srep, arep, yrep, mask, ll, o.dt, static_cast<double>(bs), chunks,
+                                dp, dp_b, adam, state_a[static_cast<size_t>(m)], state_b[static_cast<size_t>(m)],
+                                o.threads);
       }
       loss_sum += loss;
     }

@@ -297,7 +297,8 @@ TEST(TrainStepParallelPair, SeparableLossEqualsTwoSingleStepsBitForBit) {
       const double loss = train_step_parallel_pair(
           a, b, X,
           [&](const MatrixXf& oa, const MatrixXf& ob, Eigen::Index c0, Eigen::Index nn, MatrixXf& da, MatrixXf& db) {
-            return mse_loss(oa, Ya.middleCols(c0, oa.cols()), da, nn) + mse_loss(ob, Yb.middleCols(c0, ob.cols()), db, nn);
+            return mse_loss(oa, Ya.middleCols(c0, oa.cols()), da, nn) +
+                   mse_loss(ob, Yb.middleCols(c0, ob.cols()), db, nn);
           },
           dp_a, dp_b, adam, st_a, st_b, threads);
       const double ref_loss = train_step_parallel(ra, X, mse_fn(Ya), rdp_a, adam, rst_a, threads) +

@@ -33,7 +33,9 @@ struct Simd {
   static V div(V a, V b) { return _mm512_div_ps(a, b); }
   static V sqrt(V a) { return _mm512_sqrt_ps(a); }
   static V max(V a, V b) { return _mm512_max_ps(a, b); }
-  static V keep_where_positive(V x, V y) { return _mm512_maskz_mov_ps(_mm512_cmp_ps_mask(x, zero(), _CMP_GT_OQ), y); }
+  static V keep_where_positive(V x, V y) {
+    return _mm512_maskz_mov_ps(_mm512_cmp_ps_mask(x, zero(), _CMP_GT_OQ), y);
+  }
 };
 #else
 struct Simd {
@@ -42,7 +44,9 @@ struct Simd {
   static constexpr int kWidth = 8;
   static constexpr int kNr = 6;  // 12 accumulators + 2 A + 1 B of 16 ymm registers
   static constexpr bool kPackRowMajorB = true;  // measured (Zen 3): weight gradients ~20 % faster
-  static Mask mask(int rem) { return _mm256_cmpgt_epi32(_mm256_set1_epi32(rem), _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7)); }
+  static Mask mask(int rem) {
+    return _mm256_cmpgt_epi32(_mm256_set1_epi32(rem), _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7));
+  }
   static V zero() { return _mm256_setzero_ps(); }
   static V load(const float* p) { return _mm256_loadu_ps(p); }
   static V load(const float* p, Mask m) { return _mm256_maskload_ps(p, m); }
@@ -56,7 +60,9 @@ struct Simd {
   static V div(V a, V b) { return _mm256_div_ps(a, b); }
   static V sqrt(V a) { return _mm256_sqrt_ps(a); }
   static V max(V a, V b) { return _mm256_max_ps(a, b); }
-  static V keep_where_positive(V x, V y) { return _mm256_and_ps(_mm256_cmp_ps(x, zero(), _CMP_GT_OQ), y); }
+  static V keep_where_positive(V x, V y) {
+    return _mm256_and_ps(_mm256_cmp_ps(x, zero(), _CMP_GT_OQ), y);
+  }
 };
 #endif
 
