@@ -64,9 +64,10 @@ AdamStepScalars Adam::begin_step(Eigen::Index num_params, AdamState& s) const {
 void Adam::update_range(const AdamStepScalars& c, float* params, const float* grad, AdamState& s, Eigen::Index off,
                         Eigen::Index len) {
 #ifdef F1OPE_NN_SIMD
-  // One masked instruction sequence for every entry (the tail shares it), so the result of an
-  // entry cannot depend on where a range starts or ends (the fused step's ranges depend on the
-  // thread count; Eigen's scalar peeling would be contracted differently from its packets).
+  // One arithmetic sequence (`lanes`) for every entry, full vectors and the masked tail alike, so
+  // the result of an entry cannot depend on where a range starts or ends (the fused step's ranges
+  // depend on the thread count; Eigen's scalar peeling would be contracted differently from its
+  // packets). Only the tail uses masked loads/stores (slow on AVX2).
   using detail::Simd;
   float* P = params + off;
   const float* G = grad + off;
@@ -76,10 +77,7 @@ void Adam::update_range(const AdamStepScalars& c, float* params, const float* gr
                 one_minus_b2 = Simd::broadcast(c.one_minus_b2), step_size = Simd::broadcast(c.step_size),
                 sqrt_bc2 = Simd::broadcast(c.sqrt_bc2), eps = Simd::broadcast(c.eps), wd = Simd::broadcast(c.wd),
                 decay = Simd::broadcast(c.decay);
-  for (Eigen::Index i = 0; i < len; i += Simd::kWidth) {
-    const Simd::Mask k = Simd::mask(static_cast<int>(std::min<Eigen::Index>(Simd::kWidth, len - i)));
-    Simd::V p = Simd::load(P + i, k), g = Simd::load(G + i, k);
-    Simd::V m = Simd::load(M + i, k), v = Simd::load(V + i, k);
+  auto lanes = [&](Simd::V& p, Simd::V g, Simd::V& m, Simd::V& v) {
     if (c.decoupled)
       p = Simd::mul(p, decay);  // AdamW: p *= 1 - lr * wd
     else
@@ -88,6 +86,19 @@ void Adam::update_range(const AdamStepScalars& c, float* params, const float* gr
     v = Simd::add(Simd::mul(b2, v), Simd::mul(one_minus_b2, Simd::mul(g, g)));
     const Simd::V denom = Simd::add(Simd::div(Simd::sqrt(v), sqrt_bc2), eps);
     p = Simd::sub(p, Simd::div(Simd::mul(step_size, m), denom));
+  };
+  Eigen::Index i = 0;
+  for (; i + Simd::kWidth <= len; i += Simd::kWidth) {
+    Simd::V p = Simd::load(P + i), m = Simd::load(M + i), v = Simd::load(V + i);
+    lanes(p, Simd::load(G + i), m, v);
+    Simd::store(P + i, p);
+    Simd::store(M + i, m);
+    Simd::store(V + i, v);
+  }
+  if (i < len) {
+    const Simd::Mask k = Simd::mask(static_cast<int>(len - i));
+    Simd::V p = Simd::load(P + i, k), m = Simd::load(M + i, k), v = Simd::load(V + i, k);
+    lanes(p, Simd::load(G + i, k), m, v);
     Simd::store(P + i, p, k);
     Simd::store(M + i, m, k);
     Simd::store(V + i, v, k);

@@ -261,14 +261,18 @@ void soft_update(Mlp& target, const Mlp& source, float tau) {
 void soft_update_range(Mlp& target, const Mlp& source, float tau, Eigen::Index offset, Eigen::Index len) {
   // theta' <- tau theta + (1 - tau) theta'
 #ifdef F1OPE_NN_SIMD
-  // One masked instruction sequence for every entry: results independent of the range split.
+  // One arithmetic sequence for every entry (full vectors and the masked tail): results
+  // independent of the range split.
   using detail::Simd;
   float* t = target.mutable_params().data() + offset;
   const float* src = source.params().data() + offset;
   const Simd::V a = Simd::broadcast(tau), b = Simd::broadcast(1.0f - tau);
-  for (Eigen::Index i = 0; i < len; i += Simd::kWidth) {
-    const Simd::Mask k = Simd::mask(static_cast<int>(std::min<Eigen::Index>(Simd::kWidth, len - i)));
-    Simd::store(t + i, Simd::add(Simd::mul(a, Simd::load(src + i, k)), Simd::mul(b, Simd::load(t + i, k))), k);
+  auto lanes = [&](Simd::V x, Simd::V y) { return Simd::add(Simd::mul(a, x), Simd::mul(b, y)); };
+  Eigen::Index i = 0;
+  for (; i + Simd::kWidth <= len; i += Simd::kWidth) Simd::store(t + i, lanes(Simd::load(src + i), Simd::load(t + i)));
+  if (i < len) {
+    const Simd::Mask k = Simd::mask(static_cast<int>(len - i));
+    Simd::store(t + i, lanes(Simd::load(src + i, k), Simd::load(t + i, k)), k);
   }
 #else
   auto t = target.mutable_params().segment(offset, len);
