@@ -373,5 +373,27 @@ TEST(TrainStepParallel, Errors) {
   EXPECT_EQ(state.step_count(), 0);  // nothing changed on error
 }
 
+TEST(TrainStepParallelPair, ErrorsLeaveBothNetworksUnchanged) {
+  Mlp a(MlpShape{3, {4}, 1}, 1), b(MlpShape{3, {5}, 2}, 2), other(MlpShape{3, {6}, 2}, 3);
+  const MatrixXf X = MatrixXf::Zero(3, 4);
+  auto loss = [](const MatrixXf& oa, const MatrixXf& ob, Eigen::Index, Eigen::Index, MatrixXf& da, MatrixXf& db) {
+    da.setZero(oa.rows(), oa.cols());
+    db.setZero(ob.rows(), ob.cols());
+    return 0.0;
+  };
+  const Adam adam;
+  AdamState sa(a), sb(b), wrong(other);
+  DataParallelWorkspace dp_a, dp_b;
+  const VectorXf a0 = a.params();
+  // b's Adam state belongs to another shape: a must not have stepped either.
+  EXPECT_THROW_MSG(train_step_parallel_pair(a, b, X, loss, dp_a, dp_b, adam, sa, wrong), ShapeError,
+                   "[f1ope.nn.E012]");
+  dp_b.chunk_cols = 64;
+  EXPECT_THROW_MSG(train_step_parallel_pair(a, b, X, loss, dp_a, dp_b, adam, sa, sb), ConfigError, "[f1ope.nn.E033]");
+  EXPECT_EQ(sa.step_count(), 0);
+  EXPECT_EQ(sb.step_count(), 0);
+  EXPECT_EQ(a.params(), a0);
+}
+
 }  // namespace
 }  // namespace f1ope::nn

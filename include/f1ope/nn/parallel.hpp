@@ -225,13 +225,17 @@ inline void check_train_slot(const TrainSlot& s) {
 template <std::size_t N, class LossFn>
 double train_step_joint(const std::array<TrainSlot, N>& slots, const Eigen::Ref<const MatrixXf>& X, LossFn& loss_fn,
                         const Adam& adam, int num_threads) {
-  ChunkPlan plan;
-  std::array<AdamStepScalars, N> sc;
+  // Every check before any state changes (begin_step advances the Adam step count).
   for (std::size_t i = 0; i < N; ++i) {
     check_train_slot(slots[i]);
-    plan = prepare_chunks(*slots[i].net, X, *slots[i].dp);
-    sc[i] = adam.begin_step(slots[i].net->num_params(), *slots[i].state);
+    if (slots[i].dp->chunk_cols != slots[0].dp->chunk_cols)
+      F1OPE_THROW(ConfigError, "nn.E033", "train_step_parallel_pair: the workspaces split the batch into ",
+                  slots[0].dp->chunk_cols, " and ", slots[i].dp->chunk_cols, " columns per chunk; they must agree");
   }
+  ChunkPlan plan;
+  std::array<AdamStepScalars, N> sc;
+  for (std::size_t i = 0; i < N; ++i) plan = prepare_chunks(*slots[i].net, X, *slots[i].dp);
+  for (std::size_t i = 0; i < N; ++i) sc[i] = adam.begin_step(slots[i].net->num_params(), *slots[i].state);
   const int nc = plan.num_chunks();
   const int nt = num_threads > 0 ? num_threads : omp_get_max_threads();
   Eigen::setNbThreads(1);
