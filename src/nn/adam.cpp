@@ -63,7 +63,7 @@ AdamStepScalars Adam::begin_step(Eigen::Index num_params, AdamState& s) const {
 
 void Adam::update_range(const AdamStepScalars& c, float* params, const float* grad, AdamState& s, Eigen::Index off,
                         Eigen::Index len) {
-#ifdef F1OPE_NN_SIMD
+#ifdef F1OPE_NN_FAST_GEMM
   // One arithmetic sequence (`lanes`) for every entry, full vectors and the masked tail alike, so
   // the result of an entry cannot depend on where a range starts or ends (the fused step's ranges
   // depend on the thread count; Eigen's scalar peeling would be contracted differently from its

@@ -11,7 +11,7 @@ namespace f1ope::nn::detail {
 
 namespace {
 
-#ifdef F1OPE_NN_SIMD
+#ifdef F1OPE_NN_FAST_GEMM
 
 using V = Simd::V;
 using Mask = Simd::Mask;
@@ -22,8 +22,8 @@ constexpr int kKc = 256;  // k-panel depth (measured: 256 beats 128 and 64 on th
 
 // One kMr x kNr (or smaller) block of C over the k range of `a`/`b`. MV = number of kW-row
 // vectors, the last one holding `rem` rows (masked loads and stores when Tail; AVX2's masked
-// loads cost 3-7 % of the kernel rate when used for full vectors). load_c: continue the partial sums stored in C;
-// final: apply the epilogue.
+// loads cost 3-7 % of the kernel rate when used for full vectors). load_c: continue the partial
+// sums stored in C; final: apply the epilogue.
 template <int MV, int NR, bool BColMajor, bool Tail>
 inline void block(int K, const float* a, std::ptrdiff_t lda, const float* b, std::ptrdiff_t bs, float* c,
                   std::ptrdiff_t ldc, GemmEpilogue ep, const float* aux, int rem, bool load_c, bool final) {
@@ -169,7 +169,7 @@ void gemm_simd(int M, int N, int K, const float* a, std::ptrdiff_t lda, const fl
   }
 }
 
-#endif  // F1OPE_NN_SIMD
+#endif  // F1OPE_NN_FAST_GEMM
 
 // Portable fallback with the same summation order (one sequential chain over k per element).
 [[maybe_unused]] void gemm_scalar(int M, int N, int K, const float* a, std::ptrdiff_t lda, const float* b, std::ptrdiff_t b_k,
@@ -194,7 +194,7 @@ void gemm_simd(int M, int N, int K, const float* a, std::ptrdiff_t lda, const fl
 void gemm(int M, int N, int K, const float* a, std::ptrdiff_t lda, const float* b, std::ptrdiff_t b_k,
           std::ptrdiff_t b_j, float* c, std::ptrdiff_t ldc, GemmEpilogue ep, const float* aux) {
   if (M <= 0 || N <= 0) return;
-#ifdef F1OPE_NN_SIMD
+#ifdef F1OPE_NN_FAST_GEMM
   if (b_k == 1)
     gemm_simd<true>(M, N, K, a, lda, b, b_j, c, ldc, ep, aux);
   else
@@ -206,7 +206,7 @@ void gemm(int M, int N, int K, const float* a, std::ptrdiff_t lda, const float* 
 
 void transpose(int rows, int cols, const float* in, float* out, std::ptrdiff_t ldo) {
   int j0 = 0;
-#ifdef F1OPE_NN_SIMD
+#ifdef F1OPE_NN_FAST_GEMM
   // 8 x 8 AVX register transposes (unpack / shuffle / lane permute).
   for (; j0 + 8 <= cols; j0 += 8) {
     int i0 = 0;
@@ -240,7 +240,7 @@ void transpose(int rows, int cols, const float* in, float* out, std::ptrdiff_t l
 }
 
 bool gemm_is_vectorized() {
-#ifdef F1OPE_NN_SIMD
+#ifdef F1OPE_NN_FAST_GEMM
   return true;
 #else
   return false;

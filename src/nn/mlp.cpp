@@ -260,7 +260,7 @@ void soft_update(Mlp& target, const Mlp& source, float tau) {
 
 void soft_update_range(Mlp& target, const Mlp& source, float tau, Eigen::Index offset, Eigen::Index len) {
   // theta' <- tau theta + (1 - tau) theta'
-#ifdef F1OPE_NN_SIMD
+#ifdef F1OPE_NN_FAST_GEMM
   // One arithmetic sequence for every entry (full vectors and the masked tail): results
   // independent of the range split.
   using detail::Simd;

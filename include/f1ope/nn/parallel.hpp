@@ -351,7 +351,7 @@ double train_step_parallel(Mlp& net, const Eigen::Ref<const MatrixXf>& X, LossFn
 /// The training step of two networks a and b that read the same input X and meet in one loss
 /// (the Delta Models' A(s~, a) and B(s~, a) of Eq. 4.4): loss_fn(out_a, out_b, col_begin, n,
 /// d_out_a, d_out_b) for each chunk, then both networks are updated as by train_step_parallel
-/// (the same fused, feature-parallel step; bit-identical for any thread count).
+/// (the same fused step, feature- or chunk-parallel as that; bit-identical for any thread count).
 template <class LossFn>
 double train_step_parallel_pair(Mlp& a, Mlp& b, const Eigen::Ref<const MatrixXf>& X, LossFn&& loss_fn,
                                 DataParallelWorkspace& dp_a, DataParallelWorkspace& dp_b, const Adam& adam,

@@ -1,14 +1,14 @@
 // Vector operations of the nn kernels (internal; included by src/nn/*.cpp only). One type, Simd,
-// over AVX-512 or AVX2 + FMA: the GEMM register blocks, Adam and the Polyak update are written once
-// against it. Every lane does the same IEEE operation whatever the vector width, and masked
-// loads/stores let a range's tail run the same instruction sequence as its body, so an entry's
-// result never depends on where a range (a thread's share) starts or ends.
+// over AVX-512 or AVX2 + FMA (exactly when F1OPE_NN_FAST_GEMM is defined): the GEMM register
+// blocks, Adam and the Polyak update are written once against it. Every lane does the same IEEE
+// operation whatever the vector width, and a range's masked tail runs the same arithmetic as its
+// body, so an entry's result never depends on where a range (a thread's share) starts or ends.
 #pragma once
 
-#if defined(__AVX512F__) || (defined(__AVX2__) && defined(__FMA__))
+#include "f1ope/nn/detail/gemm.hpp"
+
+#ifdef F1OPE_NN_FAST_GEMM
 #include <immintrin.h>
-/// Defined when Simd exists (AVX-512, or AVX2 + FMA).
-#define F1OPE_NN_SIMD 1
 
 namespace f1ope::nn::detail {
 
