@@ -155,7 +155,12 @@ void run_estimate(const EstimateArgs& a) {
   else
     F1OPE_THROW(ConfigError, "cli.E503", "--group-fallback '", a.group_fallback, "': must be error|nearest");
 
-  const data::Dataset train = data::read_dataset(a.data);
+  const bool uses_is_inputs = cli::estimate_methods_without_is_inputs().count(a.method) == 0;
+  if (uses_is_inputs && a.data.empty())
+    F1OPE_THROW(ConfigError, "cli.E511", "--method ", a.method,
+                " needs --data (the training dataset: start groups and target log-probs)");
+  // Methods without IS inputs (mb, simulation, fqe) read only --eval; --data is then not needed.
+  const data::Dataset train = uses_is_inputs ? data::read_dataset(a.data) : data::Dataset{};
   const data::Dataset eval = data::read_dataset(a.eval);
   std::vector<std::string> targets = a.targets;
   if (a.all_eval) {
@@ -163,7 +168,6 @@ void run_estimate(const EstimateArgs& a) {
     if (targets.empty())
       F1OPE_THROW(ConfigError, "cli.E504", "--all-eval: ", a.eval, " has no agent with role 'eval'");
   }
-  const bool uses_is_inputs = cli::estimate_methods_without_is_inputs().count(a.method) == 0;
   // Training starts, once.
   std::vector<Eigen::Index> all_train(static_cast<std::size_t>(train.num_trajectories()));
   for (std::size_t i = 0; i < all_train.size(); ++i) all_train[i] = static_cast<Eigen::Index>(i);
@@ -178,8 +182,9 @@ void run_estimate(const EstimateArgs& a) {
   };
 
   std::cout << "estimate: method " << a.method << " (variant " << a.variant << "), reward " << a.reward << ", gamma "
-            << a.gamma << ", " << train.num_trajectories() << " training trajectories, " << targets.size()
-            << " target agent(s)";
+            << a.gamma << ", ";
+  if (uses_is_inputs) std::cout << train.num_trajectories() << " training trajectories, ";
+  std::cout << targets.size() << " target agent(s)";
   if (a.bootstrap > 0) std::cout << ", bootstrap " << a.bootstrap << " (seed " << a.seed << ")";
   std::cout << "\n";
 
@@ -258,7 +263,8 @@ F1OPE_REGISTER_COMMANDS(50, [](CLI::App& root) {
   for (const auto& [k, v] : cli::estimate_method_registry()) names += (names.empty() ? "" : "|") + k;
   auto* c = root.add_subcommand("estimate", "Off-policy estimates of evaluation agents from training data (§4)");
   c->add_option("--method", args->method, "estimator: " + names)->required();
-  c->add_option("--data", args->data, "training (behaviour) dataset, train.h5")->required()->check(CLI::ExistingFile);
+  c->add_option("--data", args->data, "training (behaviour) dataset, train.h5 (IS and DR methods; not read by mb, simulation, fqe)")
+      ->check(CLI::ExistingFile);
   c->add_option("--eval", args->eval, "evaluation dataset, eval.h5 (target agents and their start states)")
       ->required()
       ->check(CLI::ExistingFile);

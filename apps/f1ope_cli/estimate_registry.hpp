@@ -76,7 +76,7 @@ struct EstimateMethodRegistrar {
 
 /// Methods that use neither the start groups nor the target log-probs on the training data
 /// (EstimateContext::groups / target_log_prob; e.g. mb, simulation, fqe). `estimate` skips
-/// building them for these methods, so a failing start grouping (cli.E508) or NaN training
+/// building them for these methods and does not need --data for them (ctx.train is empty), so a failing start grouping (cli.E508) or NaN training
 /// log-probs (cli.E509) cannot block them; both fields are empty in their context.
 inline std::set<std::string>& estimate_methods_without_is_inputs() {
   static std::set<std::string> names;

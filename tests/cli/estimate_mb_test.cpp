@@ -116,10 +116,10 @@ TEST(CliEstimateMb, ModelBasedEstimatesEveryEvalAgentDeterministically) {
   EXPECT_TRUE(differs);
 
   // One selected target gives the same value as in --all-eval (seed from its agent index), and
-  // equals the library's estimate with that seed.
+  // equals the library's estimate with that seed. The form: no --data (mb reads only --eval).
   const std::string name = fa.agents.back().agent;
   const fs::path one = f.dir / "mb_one.json";
-  r = test::run_cli("estimate --method mb --data " + (f.dir / "ds" / "train.h5").string() + " --eval " +
+  r = test::run_cli("estimate --method mb --eval " +
                     (f.dir / "ds" / "eval.h5").string() + " --target " + name + " --reward lifetime --map " +
                     f.map_yaml.string() + " --model " + f.model.string() + " --seed 3 --out " + one.string());
   ASSERT_EQ(r.exit_code, 0) << r.err;

@@ -245,6 +245,10 @@ TEST(CliEstimate, BadInputsFailWithIds) {
                     " --reward speed --method wis --all-eval");
   EXPECT_EQ(r.exit_code, 2);
   EXPECT_NE(r.err.find("[f1ope.data.E401]"), std::string::npos) << r.err;
+  // IS methods need the training dataset (start groups, target log-probs).
+  r = test::run_cli("estimate --eval " + f.eval.string() + " --reward progress --method tpdwis --all-eval");
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.err.find("[f1ope.cli.E511] --method tpdwis needs --data"), std::string::npos) << r.err;
 }
 
 }  // namespace
