@@ -139,11 +139,7 @@ AgentOutput run_mb(EstimateContext& ctx) {
   const ope::mb::DynamicsModel& model = dynamics_model(ctx);
   const auto track = rollout_track(ctx);
   ope::mb::RolloutOptions o = rollout_options(ctx);
-  if (!ctx.args.world.empty()) {
-    const sim::WorldConfig& w = world_config(ctx);
-    o.lidar = w.lidar;
-    o.cone = w.cone;
-  }
+  if (!ctx.args.world.empty()) o.use_world_sensors(world_config(ctx));
   return to_output(ctx, ope::mb::estimate_model_based(model, ctx.agent, ctx.eval, *track, o));
 }
 

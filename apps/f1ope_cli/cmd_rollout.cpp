@@ -13,15 +13,8 @@
 #include "f1ope/map/track_map.hpp"
 #include "f1ope/sim/world.hpp"
 #include "f1ope/sim/world_config.hpp"
+#include "model_rollout.hpp"
 
-namespace f1ope::cli {
-struct ModelRolloutArgs {  // cmd_rollout_model.cpp: `rollout --model` (model-based rollouts vs recorded paths)
-  std::string model, eval, map, agent, out, png;
-  unsigned long long seed = 0;
-  int horizon = 250;
-};
-void run_model_rollout(const ModelRolloutArgs& a);
-}  // namespace f1ope::cli
 
 namespace {
 
@@ -66,10 +59,10 @@ void run_summary(const RolloutArgs& a, const f1ope::sim::WorldConfig& cfg,
 void run_rollout(const RolloutArgs& a) {
   using namespace f1ope;
   if (!a.model.empty()) {
-    if (!a.world.empty() || a.start != 0 || a.car_instance >= 0)
-      F1OPE_THROW(ConfigError, "cli.E210", "rollout --model: --world/--start/--car-instance do not apply (starts come "
+    if (a.start != 0 || a.car_instance >= 0)
+      F1OPE_THROW(ConfigError, "cli.E210", "rollout --model: --start/--car-instance do not apply (starts come "
                                            "from --eval)");
-    cli::run_model_rollout({a.model, a.eval, a.map, a.agent, a.out, a.png, a.seed, 250});
+    cli::run_model_rollout({a.model, a.eval, a.map, a.agent, a.out, a.png, a.world, a.seed, 250});
     return;
   }
   if (a.world.empty() || a.map.empty() || (a.out.empty() && !a.summary))
@@ -130,7 +123,7 @@ void run_rollout(const RolloutArgs& a) {
 F1OPE_REGISTER_COMMANDS(20, [](CLI::App& root) {
   auto args = std::make_shared<RolloutArgs>();
   CLI::App* c = root.add_subcommand("rollout", "Run one collection episode (thesis §3.3) and write its trajectory");
-  c->add_option("--world", args->world, "world YAML (worlds/sim.yaml or worlds/real.yaml); required without --model");
+  c->add_option("--world", args->world, "world YAML (worlds/sim.yaml or worlds/real.yaml); required without --model; with --model: its lidar beams and Eq. 3.5 cone");
   c->add_option("--map", args->map, "map YAML (ROS map_server format, with centerline); required without --model");
   c->add_option("--agent", args->agent, "thesis agent name string or agent spec YAML")->required();
   c->add_option("--start", args->start, "start point 0..9 (thesis §3.3)")->capture_default_str();

@@ -25,15 +25,10 @@
 #include "f1ope/map/track_map.hpp"
 #include "f1ope/ope/mb/dynamics_model.hpp"
 #include "f1ope/ope/mb/rollout.hpp"
+#include "f1ope/sim/world_config.hpp"
+#include "model_rollout.hpp"
 
 namespace f1ope::cli {
-
-/// Flags of the model mode of `rollout` (set by cmd_rollout.cpp).
-struct ModelRolloutArgs {
-  std::string model, eval, map, agent, out, png;
-  unsigned long long seed = 0;
-  int horizon = 250;
-};
 
 void run_model_rollout(const ModelRolloutArgs& a) {
   if (a.eval.empty()) F1OPE_THROW(ConfigError, "cli.E211", "rollout --model: needs --eval FILE (the starts)");
@@ -46,6 +41,7 @@ void run_model_rollout(const ModelRolloutArgs& a) {
   ope::mb::RolloutOptions opt;
   opt.seed = a.seed;
   opt.horizon = a.horizon;
+  if (!a.world.empty()) opt.use_world_sensors(sim::load_world_config(a.world));
   std::string err;
   if (!opt.validate(&err)) F1OPE_THROW(ConfigError, "cli.E213", "rollout --model: ", err);
   const ope::mb::RolloutResult res = ope::mb::rollout_model(ope::mb::model_step(model), *agent, *tm, starts, opt);

@@ -312,9 +312,27 @@ TEST(CliEstimateMb, RolloutModelWritesPredictedVsRecordedPaths) {
   r = test::run_cli("rollout --model " + f.model.string() + " --agent " + name);
   EXPECT_EQ(r.exit_code, 2);
   EXPECT_NE(r.err.find("cli.E211"), std::string::npos) << r.err;
-  r = test::run_cli(base + " --world " + test::source_path("worlds/sim.yaml").string());
+  r = test::run_cli(base + " --start 3");
   EXPECT_EQ(r.exit_code, 2);
   EXPECT_NE(r.err.find("cli.E210"), std::string::npos) << r.err;
+
+  // --world: the rollouts use its lidar and Eq. 3.5 cone. sim.yaml holds the defaults (same
+  // paths); a 1.5 m threshold ends every rollout no later and changes the file.
+  const fs::path csv_sim = f.dir / "paths_sim.csv", csv_wide = f.dir / "paths_wide.csv";
+  const fs::path sim_yaml = test::source_path("worlds/sim.yaml"), wide_yaml = f.dir / "wide_cone.yaml";
+  r = test::run_cli(base + " --world " + sim_yaml.string() + " --out " + csv_sim.string());
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_EQ(read_file(csv_sim), read_file(csv));
+  std::string yaml = read_file(sim_yaml);
+  const std::size_t at = yaml.find("threshold_m: 0.3");
+  ASSERT_NE(at, std::string::npos);
+  yaml.replace(at, 16, "threshold_m: 1.5");
+  write_file_atomically(wide_yaml, yaml);
+  r = test::run_cli(base + " --world " + wide_yaml.string() + " --out " + csv_wide.string());
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const std::string wide = read_file(csv_wide);
+  EXPECT_NE(wide, read_file(csv));
+  EXPECT_LE(std::count(wide.begin(), wide.end(), '\n'), static_cast<std::ptrdiff_t>(rows + 1));
   r = test::run_cli("rollout --agent " + name + " --map " + f.map_yaml.string());
   EXPECT_EQ(r.exit_code, 2);
   EXPECT_NE(r.err.find("cli.E202"), std::string::npos) << r.err;

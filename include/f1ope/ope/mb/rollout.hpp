@@ -76,6 +76,11 @@ struct RolloutOptions {
   int threads = 0;               ///< OpenMP threads (0 = default); never changes results
   /// Range checks; on failure writes "RolloutOptions::<field> = <v>: <constraint>".
   [[nodiscard]] bool validate(std::string* error) const;
+  /// Takes the lidar beams and the Eq. 3.5 cone of a world (the car the rollouts stand for).
+  void use_world_sensors(const sim::WorldConfig& world) {
+    lidar = world.lidar;
+    cone = world.cone;
+  }
 };
 
 /// One rollout, L = T + 1 steps.
