@@ -1,7 +1,9 @@
 // `f1ope_cli train-fqe`: trains one FQE-L2 / FQE-DD model for a target agent and reward on a
 // training dataset (§4.2, THESIS_CODE_NOTES §8). Next actions come from the stochastic target
-// agent at the logged next state with lidar ray-cast from the map at that pose; checkpoints go
-// to <out>.ckpt every --checkpoint-every steps and an interrupted run resumes from it.
+// agent at the logged next state with lidar ray-cast from the map (--map, else the dataset's) at
+// that pose; checkpoints go to <out>.ckpt every --checkpoint-every steps and an interrupted run
+// resumes from it. A checkpoint of another target agent or map (the sampler id), or beyond
+// --steps, is refused (ope.E115).
 #include <cstdio>
 #include <memory>
 #include <string>
@@ -14,9 +16,7 @@
 #include "f1ope/data/dataset.hpp"
 #include "f1ope/data/dataset_map.hpp"
 #include "f1ope/data/hdf5_io.hpp"
-#include "f1ope/map/distance_field.hpp"
 #include "f1ope/map/lidar.hpp"
-#include "f1ope/map/map_io.hpp"
 #include "f1ope/map/track_map.hpp"
 #include "f1ope/ope/fqe/f1tenth.hpp"
 #include "f1ope/ope/fqe/fqe.hpp"
@@ -45,29 +45,29 @@ void run_train_fqe(const TrainFqeArgs& a) {
   if (!opt.validate(&err)) F1OPE_THROW(ConfigError, "cli.E450", "train-fqe: ", err);
   const data::Reward reward = data::parse_reward(a.reward);
   const data::Dataset ds = data::read_dataset(a.data);
+  // --map, else the dataset's map; its content hash must be the one the dataset recorded.
+  const std::shared_ptr<const map::TrackMap> tm = data::load_dataset_map(ds.meta, a.map, "train-fqe");
   const agents::AgentSpec spec = agents::resolve_agent_spec(a.target);
-  // Racelines (and hence the centerline CSV) are needed only by Pure Pursuit targets.
-  std::shared_ptr<const map::TrackMap> tm;
-  const auto agent = agents::make_agent(spec, [&](const std::string& n) -> const map::Raceline& {
-    if (!tm) tm = data::load_dataset_map(ds.meta, a.map, "train-fqe");
-    return tm->raceline(n);
-  });
-  auto grid = std::make_shared<const map::OccupancyGrid>(map::load_occupancy_grid(a.map));
-  auto dist = std::make_shared<const map::DistanceField>(map::compute_distance_field(*grid));
-  const map::Lidar lidar(map::LidarConfig{}, grid, dist);
+  const auto agent =
+      agents::make_agent(spec, [&](const std::string& n) -> const map::Raceline& { return tm->raceline(n); });
+  const map::Lidar lidar(map::LidarConfig{}, tm->grid, tm->dist);
+  // The checkpoint is tied to the next-action sampler: target agent and map (FqeOptions::sampler_id).
+  opt.sampler_id = ope::fqe::f1tenth_sampler_id(agent->name(), map::track_map_hash(*tm));
   const nn::Normalizer norm = ope::fqe::fit_state_normalizer(ope::fqe::raw_state_features(ds.obs));
   const ope::fqe::TransitionSet tr = ope::fqe::make_transitions(ds, reward, norm);
   const ope::fqe::ActionSampler sampler =
       ope::fqe::make_agent_sampler(*agent, ope::fqe::next_observations(ds), &lidar);  // §8: ray cast at s'
   const std::string ckpt = a.out + ".ckpt";
-  std::printf("train-fqe: %s, target %s, reward %s, gamma %g, seed %llu, %lld steps, %lld transitions\n",
+  std::printf("train-fqe: %s, target %s, reward %s, gamma %g, seed %llu, %lld steps, %lld transitions, map %s\n",
               ope::fqe::to_string(opt.variant).c_str(), agent->name().c_str(), data::reward_name(reward), opt.gamma,
-              static_cast<unsigned long long>(a.seed), a.steps, static_cast<long long>(tr.size()));
+              static_cast<unsigned long long>(a.seed), a.steps, static_cast<long long>(tr.size()),
+              tm->yaml.string().c_str());
   std::fflush(stdout);
   ProgressBar bar("train-fqe", a.steps, a.quiet);
-  long long shown = 0;
+  long long shown = -1;
   char buf[64];
   const ope::fqe::FqeModel model = ope::fqe::train_fqe(tr, sampler, opt, a.seed, ckpt, [&](long long step, double loss) {
+    if (shown < 0) bar.start_at(shown = step - 1);  // steps restored from the checkpoint: not in the ETA rate
     std::snprintf(buf, sizeof buf, "loss %.4g", loss);
     bar.tick(step - shown, buf);
     shown = step;
@@ -78,7 +78,7 @@ void run_train_fqe(const TrainFqeArgs& a) {
                              {{"seed", std::to_string(a.seed)},
                               {"steps", std::to_string(a.steps)},
                               {"data", a.data},
-                              {"map", a.map}});
+                              {"map", tm->yaml.string()}});
   std::printf("wrote:   %s (checkpoint %s)\n", a.out.c_str(), ckpt.c_str());
 }
 
@@ -100,7 +100,7 @@ F1OPE_REGISTER_COMMANDS(45, [](CLI::App& root) {
   c->add_option("--threads", args->threads, "OpenMP threads (0 = default; results do not depend on it)")
       ->default_val(0);
   c->add_option("--data", args->data, "training dataset (HDF5)")->required();
-  c->add_option("--map", args->map, "map YAML (lidar ray casting, racelines)")->required();
+  c->add_option("--map", args->map, "map YAML (lidar ray casting, racelines; default: the dataset's map)");
   c->add_option("--out", args->out, "output model file; <out>.ckpt holds the checkpoint")->required();
   c->add_flag("--quiet", args->quiet, "no progress bar");
   c->callback([args] { f1ope::cli::run_train_fqe(*args); });

@@ -9,6 +9,7 @@
 #include "f1ope/core/version.hpp"
 #include "f1ope/eval/methods.hpp"
 #include "f1ope/map/lidar.hpp"
+#include "f1ope/map/track_map.hpp"
 #include "f1ope/ope/dr/dr.hpp"
 #include "f1ope/ope/fqe/f1tenth.hpp"
 #include "f1ope/ope/trajectory_batch.hpp"
@@ -135,6 +136,7 @@ std::shared_ptr<const FqeArtifact> fqe_model_artifact(const BenchmarkInputs& in,
     const auto tr = fqe_transitions(in, reward);
     const auto track = detail::benchmark_track(in);
     const auto agent = detail::make_target_agent(target, track);
+    opt.sampler_id = ope::fqe::f1tenth_sampler_id(agent->name(), map::track_map_hash(*track));  // ties the checkpoint
     const ope::fqe::ActionSampler sampler = ope::fqe::make_agent_sampler(*agent, *cast_next_obs(in));
     const fs::path ckpt = path.empty() ? fs::path() : fs::path(path.string() + ".ckpt");
     auto a = std::make_shared<FqeArtifact>();

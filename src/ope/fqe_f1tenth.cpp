@@ -129,6 +129,10 @@ ActionSampler make_agent_sampler(const agents::StochasticAgent& agent, sim::Obse
   };
 }
 
+std::string f1tenth_sampler_id(const std::string& target, const std::string& map_hash) {
+  return "target=" + target + ";map=" + map_hash;
+}
+
 namespace {
 
 const char* const kReservedKeys[] = {"format", "target", "reward", "gamma", "variant"};

@@ -18,7 +18,7 @@ namespace f1ope::ope::fqe {
 namespace {
 
 constexpr Eigen::Index kPredictChunk = 512;
-constexpr const char* kCheckpointFormat = "1";
+constexpr const char* kCheckpointFormat = "2";  // 2: records the sampler id
 
 std::string fmt_double(double v) {
   std::ostringstream os;
@@ -406,6 +406,7 @@ void FqeTrainer::save_checkpoint(const std::filesystem::path& path) const {
   b.set_attribute("format", kCheckpointFormat);
   b.set_attribute("options", options_signature(opt_));
   b.set_attribute("seed", std::to_string(seed_));
+  b.set_attribute("sampler", opt_.sampler_id);
   b.set_attribute("step", std::to_string(step_));
   b.set_attribute("data.size", std::to_string(data_.size()));
   b.set_attribute("data.fingerprint", std::to_string(data_.fingerprint()));
@@ -424,7 +425,7 @@ void FqeTrainer::load_checkpoint(const std::filesystem::path& path) {
     F1OPE_THROW(IoError, "ope.E119", src, ": kind '", b.kind, "' is not an FQE checkpoint");
   if (b.attribute("format", src) != kCheckpointFormat)
     F1OPE_THROW(IoError, "ope.E119", src, ": checkpoint format ", b.attribute("format", src), ", expected ",
-                kCheckpointFormat);
+                kCheckpointFormat, " (format 1 did not record the sampler id): delete it to train from step 0");
   auto mismatch = [&](const char* what, const std::string& got, const std::string& want) {
     F1OPE_THROW(ConfigError, "ope.E115", src, ": checkpoint ", what, " '", got, "' differs from this run's '", want,
                 "'");
@@ -432,6 +433,7 @@ void FqeTrainer::load_checkpoint(const std::filesystem::path& path) {
   if (b.attribute("options", src) != options_signature(opt_))
     mismatch("options", b.attribute("options", src), options_signature(opt_));
   if (b.attribute("seed", src) != std::to_string(seed_)) mismatch("seed", b.attribute("seed", src), std::to_string(seed_));
+  if (b.attribute("sampler", src) != opt_.sampler_id) mismatch("sampler", b.attribute("sampler", src), opt_.sampler_id);
   if (b.attribute("data.size", src) != std::to_string(data_.size()))
     mismatch("data.size", b.attribute("data.size", src), std::to_string(data_.size()));
   if (b.attribute("data.fingerprint", src) != std::to_string(data_.fingerprint()))
@@ -442,6 +444,9 @@ void FqeTrainer::load_checkpoint(const std::filesystem::path& path) {
   const long long step = parse_ll(b.attribute("step", src), "step", src);
   const long long t = parse_ll(b.attribute("adam.t", src), "adam.t", src);
   if (step < 0) F1OPE_THROW(IoError, "ope.E119", src, ": negative step ", step);
+  if (step > opt_.num_steps)
+    F1OPE_THROW(ConfigError, "ope.E115", src, ": checkpoint step ", step, " is beyond this run's num_steps = ",
+                opt_.num_steps, "; ask for at least ", step, " steps or delete the checkpoint");
   nn::AdamState st(q);
   try {
     st.restore(b.vector("adam.m", src), b.vector("adam.v", src), t);

@@ -119,6 +119,41 @@ TEST(CliTrainFqe, ResumeAfterTwentyStepsEqualsFortyStepRunByteForByte) {
   EXPECT_EQ(read_file(out.string() + ".ckpt"), read_file(f.model.string() + ".ckpt"));
 }
 
+TEST(CliTrainFqe, RefusesACheckpointOfAnotherTargetOrBeyondTheSteps) {
+  F1OPE_FIXTURE(f);
+  const std::string ckpt = f.model.string() + ".ckpt";  // 40 steps for targets[0]
+  const fs::path other = f.dir / "other_target.model";
+  fs::copy_file(ckpt, other.string() + ".ckpt", fs::copy_options::overwrite_existing);
+  auto r = test::run_cli(train_args(f, f.targets[1], 40, other));
+  EXPECT_NE(r.exit_code, 0);
+  EXPECT_NE(r.err.find("[f1ope.ope.E115] " + other.string() + ".ckpt: checkpoint sampler 'target=" + f.targets[0] +
+                       ";map="),
+            std::string::npos)
+      << r.err;
+  EXPECT_NE(r.err.find("differs from this run's 'target=" + f.targets[1] + ";map="), std::string::npos) << r.err;
+  EXPECT_FALSE(fs::exists(other));
+  const fs::path shorter = f.dir / "shorter.model";
+  fs::copy_file(ckpt, shorter.string() + ".ckpt", fs::copy_options::overwrite_existing);
+  r = test::run_cli(train_args(f, f.targets[0], 5, shorter));
+  EXPECT_NE(r.exit_code, 0);
+  EXPECT_NE(r.err.find(shorter.string() + ".ckpt: checkpoint step 40 is beyond this run's num_steps = 5"),
+            std::string::npos)
+      << r.err;
+  EXPECT_FALSE(fs::exists(shorter));
+  EXPECT_EQ(read_file(shorter.string() + ".ckpt"), read_file(ckpt));
+}
+
+TEST(CliTrainFqe, MapDefaultsToTheDatasetsMap) {
+  F1OPE_FIXTURE(f);
+  const fs::path out = f.dir / "nomap.model";
+  std::string args = train_args(f, f.targets[0], 40, out);
+  args.replace(args.find(" --map "), 7 + f.map.string().size(), "");
+  ASSERT_EQ(args.find("--map"), std::string::npos);
+  const auto r = test::run_cli(args);
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_EQ(read_file(out), read_file(f.model));  // the dataset names the fixture's map
+}
+
 TEST(CliTrainFqe, EstimateFqeAndDrGiveFiniteValues) {
   F1OPE_FIXTURE(f);
   const std::string& target = f.targets[0];

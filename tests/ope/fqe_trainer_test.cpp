@@ -6,7 +6,10 @@
 
 #include <array>
 #include <filesystem>
+#include <fstream>
+#include <iterator>
 #include <stdexcept>
+#include <string>
 
 #include "f1ope/core/error.hpp"
 #include "f1ope/core/rng.hpp"
@@ -28,6 +31,11 @@ using f1ope::test::chain::p_target;
 using f1ope::test::chain::reward;
 using f1ope::test::chain::TrueQ;
 using f1ope::test::chain::value_iteration;
+
+std::string file_bytes(const std::filesystem::path& p) {
+  std::ifstream in(p, std::ios::binary);
+  return std::string(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
+}
 
 int decode_state(const MatrixXf& feats, Eigen::Index i) {
   Eigen::Index s;
@@ -203,6 +211,36 @@ TEST(FqeTrainer, InterruptedTrainingResumesBitExactly) {
     FqeTrainer other_data(data2, policy_sampler(data2.next_states), o, 21);
     EXPECT_THROW_MSG(other_data.load_checkpoint(full), f1ope::ConfigError, "data.fingerprint");
   }
+}
+
+TEST(FqeTrainer, CheckpointOfAnotherSamplerOrBeyondTheStepsIsRefused) {
+  const TransitionSet data = make_chain_data(600, 8);
+  const auto dir = f1ope::test::temp_dir("fqe_ckpt_identity");
+  FqeOptions o = small_options(Variant::kL2);
+  o.num_steps = 30;
+  o.checkpoint_every = 10;
+  o.sampler_id = "target=A;map=m1";
+  const auto ckpt = dir / "a.ckpt";
+  const FqeModel ref = train_fqe(data, policy_sampler(data.next_states), o, 4, ckpt);
+  const std::string bytes = file_bytes(ckpt);
+  // Same data, seed and options, another next-action sampler: neither resumed nor overwritten.
+  FqeOptions b = o;
+  b.sampler_id = "target=B;map=m1";
+  EXPECT_THROW_MSG(train_fqe(data, policy_sampler(data.next_states), b, 4, ckpt), f1ope::ConfigError,
+                   "[f1ope.ope.E115] " + ckpt.string() +
+                       ": checkpoint sampler 'target=A;map=m1' differs from this run's 'target=B;map=m1'");
+  b.sampler_id = "target=A;map=m2";
+  EXPECT_THROW_MSG(FqeTrainer(data, policy_sampler(data.next_states), b, 4).load_checkpoint(ckpt), f1ope::ConfigError,
+                   "checkpoint sampler 'target=A;map=m1' differs");
+  // A checkpoint at step 30 for a 20-step run: refused, not truncated.
+  FqeOptions shorter = o;
+  shorter.num_steps = 20;
+  EXPECT_THROW_MSG(train_fqe(data, policy_sampler(data.next_states), shorter, 4, ckpt), f1ope::ConfigError,
+                   ckpt.string() + ": checkpoint step 30 is beyond this run's num_steps = 20");
+  EXPECT_EQ(file_bytes(ckpt), bytes);
+  // The matching run resumes at its end and returns the same model.
+  const FqeModel again = train_fqe(data, policy_sampler(data.next_states), o, 4, ckpt);
+  EXPECT_TRUE(again.network().params() == ref.network().params());
 }
 
 TEST(FqeModel, SaveLoadRoundTrip) {

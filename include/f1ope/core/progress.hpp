@@ -26,6 +26,13 @@ class ProgressBar {
     last_draw_ = now;
     draw(done, extra);
   }
+  /// Counts `done` steps as done before this run (e.g. restored from a checkpoint): they fill the
+  /// bar but not the rate the ETA comes from. Call before the first tick().
+  void start_at(long long done) {
+    std::lock_guard<std::mutex> lock(mu_);
+    done_.store(done);
+    base_ = done;
+  }
   /// Prints the final state and a newline (once).
   void finish() {
     if (quiet_ || finished_.exchange(true)) return;
@@ -41,7 +48,8 @@ class ProgressBar {
     const int width = 30;
     const int filled = static_cast<int>(frac * width + 0.5);
     const double elapsed = std::chrono::duration<double>(Clock::now() - start_).count();
-    const double eta = frac > 0 ? elapsed * (1.0 - frac) / frac : 0.0;
+    const long long run = done - base_;  // done in this run
+    const double eta = run > 0 ? elapsed * static_cast<double>(total_ - done) / static_cast<double>(run) : 0.0;
     std::string bar(static_cast<size_t>(filled), '#');
     bar.append(static_cast<size_t>(width - filled), '.');
     std::fprintf(stderr, "\r%s [%s] %lld/%lld  %.0fs elapsed, ETA %.0fs  %s", label_.c_str(), bar.c_str(),
@@ -54,6 +62,7 @@ class ProgressBar {
   Clock::time_point start_;
   Clock::time_point last_draw_{};
   std::atomic<long long> done_{0};
+  long long base_ = 0;  // start_at()
   std::atomic<bool> finished_{false};
   std::mutex mu_;
 };

@@ -56,6 +56,10 @@ TransitionSet make_transitions(const data::Dataset& ds, data::Reward reward, con
 ActionSampler make_agent_sampler(const agents::StochasticAgent& agent, sim::ObservationBatch obs,
                                  const map::Lidar* lidar = nullptr);
 
+/// FqeOptions::sampler_id of an F1TENTH FQE training: "target=<agent name>;map=<map content
+/// hash>" (map::track_map_hash of the map the lidar is ray-cast on and the racelines come from).
+std::string f1tenth_sampler_id(const std::string& target, const std::string& map_hash);
+
 /// Format tag of an F1TENTH FQE model file (`f1ope_cli train-fqe` output), bundle attribute
 /// "format". Version 2 records what the model was trained for (F1tenthFqeInfo); files without it
 /// (older train-fqe) are rejected with a version error (ope.E122): retrain them.

@@ -19,7 +19,7 @@
 // Rng(derive_seed(seed, 0)), epoch e's permutation Rng(derive_seed(seed, 1, e)), epoch e's
 // next-action sampler seed derive_seed(seed, 2, e) — so the complete "RNG state" of a training
 // run is (seed, step). A checkpoint (network, target network, AdamW moments and step count,
-// seed, step, options, data fingerprint) therefore resumes bit-exactly. The batch split over
+// seed, step, options, sampler id, data fingerprint) therefore resumes bit-exactly. The batch split over
 // OpenMP threads uses a fixed chunking (nn/parallel.hpp): results are bit-identical for any
 // thread count.
 #pragma once
@@ -67,6 +67,10 @@ struct FqeOptions {
   int num_threads = 0;                 ///< OpenMP threads (0 = default); never changes results
   Eigen::Index chunk_cols = 128;       ///< batch chunk width of the data-parallel pass (part of the result)
   nn::InitScheme init = nn::InitScheme::kOrthogonal;  ///< §8: orthogonal weights
+  /// Identity of everything outside the TransitionSet that changes the numbers, i.e. the
+  /// next-action sampler (F1TENTH: f1tenth_sampler_id). Stored in checkpoints; a checkpoint of
+  /// another sampler id is refused.
+  std::string sampler_id;
 
   /// Ceres-style validation; on failure writes a message naming the field.
   [[nodiscard]] bool validate(std::string* error) const;
@@ -163,11 +167,13 @@ class FqeTrainer {
   /// The current Q estimate (target network, DECISIONS.md).
   FqeModel model() const;
 
-  /// Checkpoint = nn bundle (kind "fqe-checkpoint", version 1): q, q_target, AdamW m/v/t, step,
-  /// seed, options, data fingerprint. Atomic write.
+  /// Checkpoint = nn bundle (kind "fqe-checkpoint", format 2): q, q_target, AdamW m/v/t, step,
+  /// seed, options, sampler id, data fingerprint. Atomic write.
   void save_checkpoint(const std::filesystem::path& path) const;
-  /// Restores a checkpoint of the SAME run: throws IoError on unreadable files and ConfigError
-  /// (ope.E115) when variant, network shape, hyper-parameters, seed or data differ.
+  /// Restores a checkpoint of the SAME run: throws IoError on unreadable files or another format
+  /// (format 1 had no sampler id) and ConfigError (ope.E115, naming the file and the field) when
+  /// variant, network shape, hyper-parameters, seed, sampler id or data differ, or when the
+  /// checkpoint's step is beyond options().num_steps.
   void load_checkpoint(const std::filesystem::path& path);
 
  private:
