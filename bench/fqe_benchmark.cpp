@@ -217,6 +217,11 @@ const f1ope::sim::ObservationBatch& sampling_obs() {
   return obs;
 }
 
+// The default (table-4.2) action transform with identity statistics: the sampler's real work.
+f1ope::ope::fqe::F1tenthFeatures sampling_features() {
+  return {f1ope::ope::fqe::FeatureSet::kTable42, f1ope::nn::Normalizer::identity(8), f1ope::nn::Normalizer::identity(2)};
+}
+
 void BM_FqeNextActionSampling(benchmark::State& state) {
   const bool pp = state.range(0) == 1;
   const int path = static_cast<int>(state.range(1));
@@ -227,7 +232,7 @@ void BM_FqeNextActionSampling(benchmark::State& state) {
                f1ope::agents::parse_agent_name("StochasticContinousFTGAgent_0.5_2_0.7_0.03_0.1_5.0_0.3_0.5"));
   const f1ope::sim::ObservationBatch& obs = sampling_obs();
   const Eigen::Index n = obs.size();
-  const f1ope::ope::fqe::ActionSampler sampler = f1ope::ope::fqe::make_agent_sampler(*agent, obs);
+  const f1ope::ope::fqe::ActionSampler sampler = f1ope::ope::fqe::make_agent_sampler(*agent, obs, sampling_features());
   f1ope::agents::ActionDistribution dist;
   agent->action_distribution(obs, &dist);
   MatrixXf out(2, n);
@@ -245,7 +250,7 @@ void BM_FqeNextActionSampling(benchmark::State& state) {
     } else if (path == 1) {
       sampler(seed, out);
     } else if (path == 2) {
-      const f1ope::ope::fqe::ActionSampler s = f1ope::ope::fqe::make_agent_sampler(*agent, obs);
+      const f1ope::ope::fqe::ActionSampler s = f1ope::ope::fqe::make_agent_sampler(*agent, obs, sampling_features());
       benchmark::DoNotOptimize(&s);
     } else {
       std::vector<f1ope::Rng> rngs(static_cast<std::size_t>(n));
@@ -298,7 +303,7 @@ void BM_FqeTrainEpochs(benchmark::State& state) {
       }
     };
   } else if (which == 1) {
-    sampler = f1ope::ope::fqe::make_agent_sampler(*agent, obs);
+    sampler = f1ope::ope::fqe::make_agent_sampler(*agent, obs, sampling_features());
   } else {
     sampler = [&agent, &obs](std::uint64_t seed, Eigen::Ref<MatrixXf> out) {
       const Eigen::Index m = obs.size();

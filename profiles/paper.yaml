@@ -18,6 +18,8 @@
 #   sim_world: world of the Simulation baseline ("" = the built-in sim world = worlds/sim.yaml);
 #   fqe_steps / fqe_batch / fqe_lr / fqe_weight_decay / fqe_hidden / fqe_tau: FQE training, AdamW
 #     (§4.2: 200 000 steps, batch 256, lr 1e-4, wd 1e-5, 4 x 256, Polyak tau 0.005);
+#   fqe_features: Q-network input, table-4.2 (default: Table 4.2 state + t/250, normalised absolute
+#     action, §4.2.2) | thesis-code (the thesis code's 10-dim state and raw delta, docs/ope_mb_fqe.md);
 #   fqe_n_actions: actions per start in the estimate (Eq. 2.6, 20);
 #   fqe_checkpoint_every: FQE checkpoint period (runtime only; a killed training resumes from it);
 #   dr_n_next_actions / dr_n_initial_actions / dr_mask_next_value: DR (Eq. 4.25-4.26: 5, 20, true).

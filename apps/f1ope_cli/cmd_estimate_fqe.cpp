@@ -5,9 +5,9 @@
 // these fields are rejected: retrain).
 //
 //  - fqe: V = (1/M) sum_e (1/K) sum_k Q(s0_e, a_k), a_k ~ pi(s0_e), over the target's M evaluation
-//    starts (first rows of its eval trajectories), features normalised with the model's stored
-//    "state" normaliser, lidar at s0 ray-cast from the map (as the next actions in training, §8),
-//    K = 20 (§8; --param n_actions=K).
+//    starts (first rows of its eval trajectories), states and actions in the model file's feature
+//    set (ope::fqe::F1tenthFeatures: its stored normalisers), lidar at s0 ray-cast from the map
+//    (as the next actions in training, §8), K = 20 (§8; --param n_actions=K).
 //  - dr-*: the IS estimator of the suffix applied to r^_t = r_t + gamma m_t V(s_{t+1}) - Q(s_t, a_t)
 //    of the training trajectories plus the mean initial value of each start group (Eq. 4.26);
 //    next actions use the recorded next scans (THESIS_CODE_NOTES §10), initial actions the first
@@ -133,8 +133,8 @@ AgentOutput run_fqe(EstimateContext& ctx) {
   for (const Eigen::Index t : ctx.eval.agent_trajectories(ctx.target))
     rows.push_back(ctx.eval.trajectories[static_cast<std::size_t>(t)].start);
   const sim::ObservationBatch obs0 = ctx.eval.obs.select_rows(rows);
-  const ope::fqe::MatrixXf s0 = m.norm.normalize(ope::fqe::raw_state_features(obs0));
-  const ope::fqe::ActionSampler sampler = ope::fqe::make_agent_sampler(ctx.agent, obs0, &lidar);
+  const ope::fqe::MatrixXf s0 = m.features.states(obs0);
+  const ope::fqe::ActionSampler sampler = ope::fqe::make_agent_sampler(ctx.agent, obs0, m.features, &lidar);
   const ope::fqe::FqeEstimate est = ope::fqe::estimate_fqe(m.model, s0, sampler, p.n_actions, ctx.args.seed);  // Eq. 2.6
 
   AgentOutput out;
@@ -173,12 +173,12 @@ AgentOutput run_dr(const std::string& method, EstimateContext& ctx) {
   }
   const ope::TrajectoryBatch batch = ope::build_trajectory_batch(ctx.target_log_prob, train.log_probs,
                                                                  train.rewards[ctx.reward], lengths, ctx.args.gamma, clip);
-  const ope::fqe::TransitionSet tr = ope::fqe::make_transitions(train, ctx.reward, m.norm);
+  const ope::fqe::TransitionSet tr = ope::fqe::make_transitions(train, ctx.reward, m.features);
   // §10: next actions at the recorded next scans; initial actions at each trajectory's first row.
   const ope::fqe::ActionSampler next_sampler =
-      ope::fqe::make_agent_sampler(ctx.agent, ope::fqe::next_observations(train));
+      ope::fqe::make_agent_sampler(ctx.agent, ope::fqe::next_observations(train), m.features);
   const ope::fqe::ActionSampler init_sampler =
-      ope::fqe::make_agent_sampler(ctx.agent, train.obs.select_rows(first_rows));
+      ope::fqe::make_agent_sampler(ctx.agent, train.obs.select_rows(first_rows), m.features);
 
   ope::dr::DrOptions opt;
   opt.method = ope::dr::parse_dr_method(method);

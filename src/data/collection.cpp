@@ -160,8 +160,9 @@ EpisodeLog run_episode(sim::World& world, const agents::StochasticAgent& agent, 
     log.true_pose.row(t) << s[sim::kX], s[sim::kY], wrap_to_2pi(s[sim::kYaw]);
     log.t_state[t] = world.stamps().t_pose;
     agent.sample(one, rng, &delta, &lp);
-    const double steer = prev_steer + delta(0, 0);
-    const double speed = std::clamp(prev_speed + delta(0, 1), opt.speed_command_min, opt.speed_command_max);
+    const agents::AbsoluteCommand cmd = agents::absolute_command(prev_steer, prev_speed, delta(0, 0), delta(0, 1),
+                                                                 opt.speed_command_min, opt.speed_command_max);
+    const double steer = cmd.steer, speed = cmd.speed;
     log.delta_actions.row(t) = delta.row(0);
     log.abs_actions.row(t) << steer, speed;
     log.log_prob.row(t) = lp.row(0);

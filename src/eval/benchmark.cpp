@@ -23,6 +23,7 @@
 #include "f1ope/data/dataset_map.hpp"
 #include "f1ope/data/hdf5_io.hpp"
 #include "f1ope/eval/method_names.hpp"
+#include "f1ope/eval/methods.hpp"
 #include "f1ope/map/track_map.hpp"
 #include "f1ope/ope/is/estimators.hpp"
 #include "f1ope/ope/is/evaluation.hpp"
@@ -340,6 +341,7 @@ namespace {
 bool param_relevant(const std::string& family, const std::string& key) {
   static const std::vector<std::string> prefixes = {"mb_", "rollout_", "sim_", "fqe_", "dr_"};
   if (key == "fqe_checkpoint_every") return false;  // runtime only: resuming is bit-exact
+  if (key == "fqe_features") return false;          // keyed resolved (default included), method_config_text
   if (key.size() > 6 && key.compare(key.size() - 6, 6, "_seeds") == 0) return false;  // the job seed is keyed
   std::string prefix;
   for (const auto& p : prefixes)
@@ -382,6 +384,7 @@ std::string method_config_text(const BenchmarkConfig& c, const std::string& meth
   if (fam == "Model-based" || fam == "Simulation") os << ";world=" << c.world;
   for (const auto& [k, v] : c.params)  // std::map: sorted
     if (param_relevant(fam, k)) os << ";params." << k << "=" << v;
+  if (fam == "FQE" || fam == "DR") os << ";fqe_features=" << ope::fqe::to_string(fqe_feature_set(c));
   return os.str();
 }
 

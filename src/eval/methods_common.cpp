@@ -15,7 +15,7 @@ void validate_params(const BenchmarkConfig& cfg) {
       "mb_steps",   "mb_batch",          "mb_lr",          "mb_weight_decay",     "mb_hidden",
       "mb_seeds",   "rollout_horizon",   "rollout_batch",  "rollout_world",       "sim_world",
       "fqe_steps",  "fqe_batch",         "fqe_lr",         "fqe_weight_decay",    "fqe_hidden",
-      "fqe_tau",    "fqe_n_actions",     "fqe_seeds",      "fqe_checkpoint_every", "dr_n_next_actions",
+      "fqe_tau",    "fqe_n_actions",     "fqe_seeds",      "fqe_checkpoint_every", "fqe_features", "dr_n_next_actions",
       "dr_n_initial_actions", "dr_mask_next_value", "is_seeds"};
   for (const auto& [k, v] : cfg.params) {
     const bool prefixed = k.rfind("mb_", 0) == 0 || k.rfind("rollout_", 0) == 0 || k.rfind("sim_", 0) == 0 ||

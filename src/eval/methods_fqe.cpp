@@ -30,17 +30,26 @@ FqeSettings fqe_settings(const BenchmarkConfig& cfg) {
   s.tau = detail::param_double(cfg, "fqe_tau", s.tau);
   s.n_actions = static_cast<int>(detail::param_int(cfg, "fqe_n_actions", s.n_actions, 1));
   s.checkpoint_every = detail::param_int(cfg, "fqe_checkpoint_every", s.checkpoint_every, 0);
+  s.features = fqe_feature_set(cfg);
   return s;
+}
+
+ope::fqe::FeatureSet fqe_feature_set(const BenchmarkConfig& cfg) {
+  try {
+    return ope::fqe::parse_feature_set(detail::param_string(cfg, "fqe_features", "table-4.2"));
+  } catch (const ConfigError& e) {
+    F1OPE_THROW(ConfigError, "eval.E131", "benchmark config 'params.fqe_features': ", e.what());
+  }
 }
 
 std::string fqe_model_key(const BenchmarkInputs& in, const BenchmarkConfig& cfg, ope::fqe::Variant variant,
                           const std::string& reward, const std::string& target, std::uint64_t seed) {
   const FqeSettings s = fqe_settings(cfg);
   const std::string map = !in.map_path.empty() ? in.map_path : in.eval.meta.map_path;
-  return cache_key({"f1ope.benchmark.fqe-model.v1", version(), in.train_hash, map, ope::fqe::to_string(variant), reward,
+  return cache_key({"f1ope.benchmark.fqe-model.v2", version(), in.train_hash, map, ope::fqe::to_string(variant), reward,
                     target, std::to_string(seed), std::to_string(s.steps), std::to_string(s.batch), detail::fmt17(s.lr),
                     detail::fmt17(s.weight_decay), detail::join_ints(s.hidden), detail::fmt17(s.tau),
-                    detail::fmt17(cfg.gamma)});
+                    detail::fmt17(cfg.gamma), ope::fqe::to_string(s.features)});
 }
 
 std::string fqe_model_file(const BenchmarkInputs& in, const BenchmarkConfig& cfg, ope::fqe::Variant variant,
@@ -59,18 +68,19 @@ std::shared_ptr<const map::Lidar> lidar_artifact(const BenchmarkInputs& in) {
   });
 }
 
-std::shared_ptr<const nn::Normalizer> fqe_normalizer(const BenchmarkInputs& in) {
-  return store_of(in).get<nn::Normalizer>("fqe-norm:" + in.train_hash, [&] {
-    return std::make_shared<const nn::Normalizer>(
-        ope::fqe::fit_state_normalizer(ope::fqe::raw_state_features(in.train.obs)));
+std::shared_ptr<const ope::fqe::F1tenthFeatures> fqe_features(const BenchmarkInputs& in, ope::fqe::FeatureSet set) {
+  return store_of(in).get<ope::fqe::F1tenthFeatures>("fqe-features:" + in.train_hash + ":" + to_string(set), [&] {
+    return std::make_shared<const ope::fqe::F1tenthFeatures>(ope::fqe::fit_f1tenth_features(in.train, set));
   });
 }
 
-std::shared_ptr<const ope::fqe::TransitionSet> fqe_transitions(const BenchmarkInputs& in, const std::string& reward) {
-  const auto norm = fqe_normalizer(in);
-  return store_of(in).get<ope::fqe::TransitionSet>("fqe-transitions:" + in.train_hash + ":" + reward, [&] {
+std::shared_ptr<const ope::fqe::TransitionSet> fqe_transitions(const BenchmarkInputs& in, const std::string& reward,
+                                                               ope::fqe::FeatureSet set) {
+  const auto features = fqe_features(in, set);
+  const std::string key = "fqe-transitions:" + in.train_hash + ":" + reward + ":" + to_string(set);
+  return store_of(in).get<ope::fqe::TransitionSet>(key, [&] {
     return std::make_shared<const ope::fqe::TransitionSet>(
-        ope::fqe::make_transitions(in.train, data::parse_reward(reward), *norm));
+        ope::fqe::make_transitions(in.train, data::parse_reward(reward), *features));
   });
 }
 
@@ -81,7 +91,7 @@ std::shared_ptr<const sim::ObservationBatch> next_obs(const BenchmarkInputs& in)
 }
 
 // Next observations with their scans replaced by the noise-free ray cast at the logged pose (§8),
-// shared by every FQE training (what make_agent_sampler(agent, obs, &lidar) computes per call).
+// shared by every FQE training (what make_agent_sampler(agent, obs, features, &lidar) computes per call).
 std::shared_ptr<const sim::ObservationBatch> cast_next_obs(const BenchmarkInputs& in) {
   const auto lidar = lidar_artifact(in);
   const auto track = detail::benchmark_track(in);
@@ -112,7 +122,7 @@ std::shared_ptr<const FqeArtifact> fqe_model_artifact(const BenchmarkInputs& in,
         ope::fqe::F1tenthFqeFile file = ope::fqe::load_f1tenth_fqe(path);
         auto a = std::make_shared<FqeArtifact>();
         a->model = std::move(file.model);
-        a->norm = std::move(file.norm);
+        a->features = std::move(file.features);
         store.count("loaded:fqe");
         return std::shared_ptr<const FqeArtifact>(a);
       } catch (const IoError&) {
@@ -132,21 +142,21 @@ std::shared_ptr<const FqeArtifact> fqe_model_artifact(const BenchmarkInputs& in,
     opt.checkpoint_every = s.checkpoint_every;
     std::string err;
     if (!opt.validate(&err)) F1OPE_THROW(ConfigError, "eval.E134", "benchmark fqe-", ope::fqe::to_string(variant), ": ", err);
-    const auto norm = fqe_normalizer(in);
-    const auto tr = fqe_transitions(in, reward);
+    const auto features = fqe_features(in, s.features);
+    const auto tr = fqe_transitions(in, reward, s.features);
     const auto track = detail::benchmark_track(in);
     const auto agent = detail::make_target_agent(target, track);
-    opt.sampler_id = ope::fqe::f1tenth_sampler_id(agent->name(), map::track_map_hash(*track));  // ties the checkpoint
-    const ope::fqe::ActionSampler sampler = ope::fqe::make_agent_sampler(*agent, *cast_next_obs(in));
+    opt.sampler_id = ope::fqe::f1tenth_sampler_id(agent->name(), map::track_map_hash(*track), s.features);
+    const ope::fqe::ActionSampler sampler = ope::fqe::make_agent_sampler(*agent, *cast_next_obs(in), *features);
     const fs::path ckpt = path.empty() ? fs::path() : fs::path(path.string() + ".ckpt");
     auto a = std::make_shared<FqeArtifact>();
     a->model = ope::fqe::train_fqe(*tr, sampler, opt, seed, ckpt);  // resumes from ckpt if present
-    a->norm = *norm;
+    a->features = *features;
     store.count("trained:fqe");
     if (!path.empty()) {
       // The train-fqe file format, so a grid model also serves `estimate --method fqe --model`.
       const ope::fqe::F1tenthFqeInfo info{agent->name(), data::parse_reward(reward), cfg.gamma, variant};
-      ope::fqe::save_f1tenth_fqe(path, a->model, info, *norm,
+      ope::fqe::save_f1tenth_fqe(path, a->model, info, *features,
                                  {{"seed", std::to_string(seed)},
                                   {"steps", std::to_string(s.steps)},
                                   {"data", in.train_path.string()},
@@ -177,9 +187,10 @@ EstimatesFile run_fqe_job(ope::fqe::Variant variant, const BenchmarkInputs& in, 
     for (const Eigen::Index t : in.eval.agent_trajectories(name))
       rows.push_back(in.eval.trajectories[static_cast<std::size_t>(t)].start);
     const sim::ObservationBatch obs0 = in.eval.obs.select_rows(rows);
-    const ope::fqe::MatrixXf s0 = m->norm.normalize(ope::fqe::raw_state_features(obs0));
+    const ope::fqe::MatrixXf s0 = m->features.states(obs0);
     const auto agent = detail::make_target_agent(name, track);
-    const ope::fqe::ActionSampler sampler = ope::fqe::make_agent_sampler(*agent, obs0, lidar_artifact(in).get());
+    const ope::fqe::ActionSampler sampler =
+        ope::fqe::make_agent_sampler(*agent, obs0, m->features, lidar_artifact(in).get());
     const ope::fqe::FqeEstimate est = ope::fqe::estimate_fqe(m->model, s0, sampler, s.n_actions, job.seed);
     AgentEstimateEntry e;
     e.agent = name;
@@ -229,11 +240,11 @@ EstimatesFile run_dr_job(const BenchmarkInputs& in, const BenchmarkConfig& cfg, 
       auto d = std::make_shared<DrValues>();
       d->batch = ope::build_trajectory_batch(t.target_log_prob, train.log_probs, train.rewards[reward], lengths,
                                              cfg.gamma);
-      const ope::fqe::TransitionSet tr = ope::fqe::make_transitions(train, reward, m->norm);
+      const ope::fqe::TransitionSet tr = ope::fqe::make_transitions(train, reward, m->features);
       // §10: next actions at the recorded next scans; initial actions at each trajectory's first row.
-      const ope::fqe::ActionSampler next_sampler = ope::fqe::make_agent_sampler(*t.agent, *next_obs(in));
+      const ope::fqe::ActionSampler next_sampler = ope::fqe::make_agent_sampler(*t.agent, *next_obs(in), m->features);
       const ope::fqe::ActionSampler init_sampler =
-          ope::fqe::make_agent_sampler(*t.agent, train.obs.select_rows(first_rows));
+          ope::fqe::make_agent_sampler(*t.agent, train.obs.select_rows(first_rows), m->features);
       const ope::dr::DrEstimate est =
           ope::dr::estimate_dr(m->model, d->batch, tr, next_sampler, init_sampler, t.groups, opt);
       d->q = est.q;

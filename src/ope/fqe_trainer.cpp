@@ -204,7 +204,7 @@ VectorXf FqeModel::q_values(const Eigen::Ref<const MatrixXf>& states, const Eige
 
 void FqeModel::save(const std::filesystem::path& path,
                     const std::vector<std::pair<std::string, std::string>>& attributes,
-                    const nn::Normalizer* state_norm) const {
+                    const std::vector<std::pair<std::string, nn::Normalizer>>& normalizers) const {
   nn::ModelBundle b;
   b.kind = "fqe-" + to_string(variant_);
   for (const auto& [k, v] : attributes) b.set_attribute(k, v);
@@ -215,7 +215,7 @@ void FqeModel::save(const std::filesystem::path& path,
   b.set_attribute("fqe.v_min", fmt_float(support_.v_min));
   b.set_attribute("fqe.v_max", fmt_float(support_.v_max));
   b.set_attribute("fqe.num_atoms", std::to_string(support_.num_atoms));
-  if (state_norm) b.set_normalizer("state", *state_norm);
+  for (const auto& [name, n] : normalizers) b.set_normalizer(name, n);
   b.add_net("q", net_);
   nn::save_bundle(path, b);
 }

@@ -197,8 +197,9 @@ RolloutResult rollout_model(const StepFunction& step, const agents::StochasticAg
       for (Eigen::Index q = 0; q < k; ++q) {
         const Eigen::Index j = live[static_cast<size_t>(q)];
         rngs[static_cast<size_t>(j)] = live_rngs[static_cast<size_t>(q)];
-        const double steer = prev(0, j) + delta(q, 0);
-        const double speed = std::clamp(prev(1, j) + delta(q, 1), options.speed_min, options.speed_max);
+        const agents::AbsoluteCommand cmd =
+            agents::absolute_command(prev(0, j), prev(1, j), delta(q, 0), delta(q, 1), options.speed_min, options.speed_max);
+        const double steer = cmd.steer, speed = cmd.speed;
         auto& P = result.paths[static_cast<size_t>(c0 + j)];
         hs[static_cast<size_t>(j)].col(t) = state.col(j);
         hd[static_cast<size_t>(j)].row(t) = delta.row(q);

@@ -63,8 +63,9 @@ RolloutResult rollout_simulation(const sim::WorldConfig& world_cfg, std::shared_
           one.prev_steer[0] = prev_steer;
           one.prev_speed[0] = prev_speed;
           agent.sample(one, rng, &delta, nullptr);
-          const double steer = prev_steer + delta(0, 0);
-          const double speed = std::clamp(prev_speed + delta(0, 1), options.speed_min, options.speed_max);
+          const agents::AbsoluteCommand cmd = agents::absolute_command(prev_steer, prev_speed, delta(0, 0), delta(0, 1),
+                                                                       options.speed_min, options.speed_max);
+          const double steer = cmd.steer, speed = cmd.speed;
           float* st = P.states.col(t).data();
           st[kX] = static_cast<float>(one.x[0]);
           st[kY] = static_cast<float>(one.y[0]);

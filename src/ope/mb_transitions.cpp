@@ -7,16 +7,18 @@
 
 namespace f1ope::ope::mb {
 
-void dataset_state(const data::Dataset& ds, Eigen::Index row, float* out) {
-  const double th = ds.obs.theta[row];
-  out[kX] = static_cast<float>(ds.obs.x[row]);
-  out[kY] = static_cast<float>(ds.obs.y[row]);
+void observation_state(const sim::ObservationBatch& obs, Eigen::Index row, float* out) {
+  const double th = obs.theta[row];
+  out[kX] = static_cast<float>(obs.x[row]);
+  out[kY] = static_cast<float>(obs.y[row]);
   out[kSin] = static_cast<float>(std::sin(th));
   out[kCos] = static_cast<float>(std::cos(th));
-  out[kVx] = static_cast<float>(ds.obs.vx[row]);
-  out[kVy] = static_cast<float>(ds.obs.vy[row]);
-  out[kOmega] = static_cast<float>(ds.obs.omega[row]);
+  out[kVx] = static_cast<float>(obs.vx[row]);
+  out[kVy] = static_cast<float>(obs.vy[row]);
+  out[kOmega] = static_cast<float>(obs.omega[row]);
 }
+
+void dataset_state(const data::Dataset& ds, Eigen::Index row, float* out) { observation_state(ds.obs, row, out); }
 
 Transitions transitions_from_dataset(const data::Dataset& ds) {
   std::string err;

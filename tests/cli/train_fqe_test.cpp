@@ -227,13 +227,41 @@ TEST(CliTrainFqe, ModelFileRecordsGammaAndTrainFqeTakesIt) {
   EXPECT_EQ(r.exit_code, 0) << r.err;
   // A model file of the older train-fqe (no format / gamma fields) gives a version error.
   const fs::path old = f.dir / "old.model";
-  file.model.save(old, {{"target", f.targets[0]}, {"reward", "progress"}}, &file.norm);
+  file.model.save(old, {{"target", f.targets[0]}, {"reward", "progress"}}, {{"state", file.features.state}});
   args = estimate_args(f, "fqe", f.targets[0], o);
   args.replace(args.find(f.model.string()), f.model.string().size(), old.string());
   r = test::run_cli(args);
   EXPECT_NE(r.exit_code, 0);
   EXPECT_NE(r.err.find("ope.E122"), std::string::npos) << r.err;
   EXPECT_NE(r.err.find("older train-fqe"), std::string::npos) << r.err;
+}
+
+TEST(CliTrainFqe, FeatureSetIsRecordedAndEstimateUsesIt) {
+  F1OPE_FIXTURE(f);
+  const auto file = ope::fqe::load_f1tenth_fqe(f.model);
+  EXPECT_EQ(file.features.set, ope::fqe::FeatureSet::kTable42);  // the default
+  EXPECT_EQ(file.model.state_dim(), 8);
+  EXPECT_EQ(file.features.action.dim(), 2);
+  const fs::path code = f.dir / "code.model", o = f.dir / "code.json";
+  auto r = test::run_cli(train_args(f, f.targets[0], 5, code) + " --features thesis-code");
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const auto c = ope::fqe::load_f1tenth_fqe(code);
+  EXPECT_EQ(c.features.set, ope::fqe::FeatureSet::kThesisCode);
+  EXPECT_EQ(c.model.state_dim(), 10);
+  for (const std::string method : {"fqe", "dr-tpdwis"}) {
+    std::string args = estimate_args(f, method, f.targets[0], o);
+    args.replace(args.find(f.model.string()), f.model.string().size(), code.string());
+    r = test::run_cli(args);
+    ASSERT_EQ(r.exit_code, 0) << method << ": " << r.err;
+    EXPECT_TRUE(std::isfinite(estimate_mean(o, f.targets[0]))) << method;
+  }
+  // Its checkpoint does not resume a table-4.2 run (the sampler id names the feature set).
+  r = test::run_cli(train_args(f, f.targets[0], 5, code));
+  EXPECT_NE(r.exit_code, 0);
+  EXPECT_NE(r.err.find(";features=thesis-code' differs from this run's"), std::string::npos) << r.err;
+  r = test::run_cli(train_args(f, f.targets[0], 5, f.dir / "bad_features.model") + " --features raw");
+  EXPECT_NE(r.exit_code, 0);
+  EXPECT_NE(r.err.find("ope.E124"), std::string::npos) << r.err;
 }
 
 eval::AgentEstimateEntry read_entry(const fs::path& json, const std::string& target) {

@@ -200,6 +200,15 @@ TEST(Benchmark, CacheKeysFollowTheMethodFamily) {
   EXPECT_EQ(k1[3], k0[3]);
   c.params["fqe_checkpoint_every"] = "5";  // runtime only
   EXPECT_EQ(keys(), k1);
+  c.params["fqe_features"] = "table-4.2";  // the default: same keys
+  EXPECT_EQ(keys(), k1);
+  c.params["fqe_features"] = "thesis-code";
+  const auto kf = keys();
+  EXPECT_NE(kf[1], k1[1]);
+  EXPECT_NE(kf[2], k1[2]);
+  EXPECT_EQ(kf[0], k1[0]);
+  EXPECT_EQ(kf[3], k1[3]);
+  c.params.erase("fqe_features");
   c.params["mb_seeds"] = "0,1,2";  // seed lists never enter keys (the job seed does)
   c.params["fqe_seeds"] = "4";
   c.params["is_seeds"] = "0";

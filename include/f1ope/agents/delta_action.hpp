@@ -42,6 +42,24 @@ inline void speed_delta_bounds(double v, const DeltaLimits& lim, double* lo, dou
   *hi = std::min(lim.max_delta, lim.v_max - v);
 }
 
+/// [m/s] speed-command range of the car wrapper (THESIS_CODE_NOTES §1.6).
+inline constexpr double kSpeedCommandMin = 0.5;
+inline constexpr double kSpeedCommandMax = 7.0;
+
+/// An absolute command [steer rad, speed m/s].
+struct AbsoluteCommand {
+  double steer = 0.0;
+  double speed = 0.0;
+};
+
+/// The command a delta produces (THESIS_CODE_NOTES §1.6; §4.1.3 "previous action plus the delta
+/// action"): steer = prev + delta (not clipped), speed = clip(prev + delta, speed_min, speed_max).
+/// Used by the data collection, the MB rollouts and the FQE features.
+inline AbsoluteCommand absolute_command(double prev_steer, double prev_speed, double d_steer, double d_speed,
+                                        double speed_min = kSpeedCommandMin, double speed_max = kSpeedCommandMax) {
+  return {prev_steer + d_steer, std::clamp(prev_speed + d_speed, speed_min, speed_max)};
+}
+
 /// numpy.clip semantics (lo > hi yields hi).
 inline double np_clip(double x, double lo, double hi) { return std::min(std::max(x, lo), hi); }
 

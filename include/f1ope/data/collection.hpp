@@ -19,6 +19,7 @@
 #include <string>
 #include <vector>
 
+#include "f1ope/agents/delta_action.hpp"
 #include "f1ope/agents/stochastic_agent.hpp"
 #include "f1ope/data/episode.hpp"
 #include "f1ope/map/track.hpp"
@@ -36,8 +37,8 @@ struct CollectionOptions {
   int hold_steps = 20;              ///< 1 s at 0.5 m/s, neutral steering
   double hold_speed = 0.5;          ///< [m/s]
   int max_steps = 0;                ///< recorded steps before truncation; 0 = the world's max_steps
-  double speed_command_min = 0.5;   ///< the car wrapper clips the speed command to [0.5, 7.0]
-  double speed_command_max = 7.0;
+  double speed_command_min = agents::kSpeedCommandMin;  ///< the car wrapper clips the speed command to [0.5, 7.0]
+  double speed_command_max = agents::kSpeedCommandMax;
   /// Range checks; on failure writes "CollectionOptions::<field> = <v>: <constraint>".
   [[nodiscard]] bool validate(std::string* error) const;
 };

@@ -75,8 +75,9 @@ void apply_override(BenchmarkConfig& cfg, const std::string& key_value);
 /// Canonical text of the method-relevant settings (enters the cache key and the report).
 /// Only the params.* keys relevant to the method enter: unprefixed keys for every method,
 /// prefixed ones for their family (mb_/rollout_ for MB, sim_/rollout_ for simulation, fqe_ for FQE
-/// and DR, dr_ for DR); the world path for MB/simulation. Runtime-only keys
-/// (fqe_checkpoint_every) and the *_seeds lists never enter.
+/// and DR, dr_ for DR); the world path for MB/simulation; for FQE and DR the resolved
+/// fqe_features (default included). Runtime-only keys (fqe_checkpoint_every) and the *_seeds
+/// lists never enter.
 std::string method_config_text(const BenchmarkConfig& cfg, const std::string& method);
 
 /// Thesis family of a registry name (§5.3): "Simulation", "Model-based", "FQE", "IS", "DR", or

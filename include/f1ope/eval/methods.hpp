@@ -6,7 +6,7 @@
 //    (the `train-dynamics --seed S` model), shared by every reward and target;
 //  - rollout returns per (model, target, rollout settings, gamma, seed) in memory (all four
 //    rewards come from one rollout set, §4.1.6);
-//  - FQE model per (variant, reward, target, seed, fqe_* settings, gamma, train.h5 hash, map):
+//  - FQE model per (variant, reward, target, seed, fqe_* settings incl. fqe_features, gamma, train.h5 hash, map):
 //    models/fqe-<variant>-<reward>-seed<S>-<key>.bin (the `train-fqe --seed S` model, with its
 //    attributes, so `estimate --method fqe --model FILE` reads it), checkpointed to <file>.ckpt
 //    every fqe_checkpoint_every steps, so a killed run resumes inside the training;
@@ -24,6 +24,7 @@
 
 #include "f1ope/eval/benchmark.hpp"
 #include "f1ope/nn/serialize.hpp"
+#include "f1ope/ope/fqe/f1tenth.hpp"
 #include "f1ope/ope/fqe/fqe.hpp"
 #include "f1ope/ope/mb/dynamics_model.hpp"
 
@@ -70,14 +71,17 @@ struct FqeSettings {
   std::vector<int> hidden{256, 256, 256, 256};  ///< fqe_hidden
   double tau = 0.005;                           ///< fqe_tau (Polyak)
   int n_actions = 20;                           ///< fqe_n_actions: actions per start (Eq. 2.6)
+  ope::fqe::FeatureSet features = ope::fqe::FeatureSet::kTable42;  ///< fqe_features: table-4.2 | thesis-code
   long long checkpoint_every = 10000;           ///< fqe_checkpoint_every (runtime only)
 };
 FqeSettings fqe_settings(const BenchmarkConfig& cfg);
+/// params.fqe_features (default table-4.2); ConfigError (eval.E131) on another value.
+ope::fqe::FeatureSet fqe_feature_set(const BenchmarkConfig& cfg);
 
-/// A trained FQE model with the feature normaliser of its training set.
+/// A trained FQE model with the feature transform (set and training-set statistics) of its input.
 struct FqeArtifact {
   ope::fqe::FqeModel model;
-  nn::Normalizer norm;
+  ope::fqe::F1tenthFeatures features;
 };
 std::string fqe_model_key(const BenchmarkInputs& in, const BenchmarkConfig& cfg, ope::fqe::Variant variant,
                           const std::string& reward, const std::string& target, std::uint64_t seed);

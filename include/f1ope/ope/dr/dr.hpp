@@ -69,7 +69,9 @@ struct DrEstimate {
 ///  - transitions: their N = sum_i (T(i) + 1) transitions stored back to back in trajectory order
 ///    (trajectory i covers rows [sum_{k<i} (T(k)+1), ...)); transitions.rewards must equal the
 ///    batch's rewards at t <= T (checked, ope.E204); mask = 1 - d.
-///  - next_sampler(seed, out Da x N): target actions at the N next states (recorded next scans, §10);
+///  - next_sampler(seed, out Da x N): target actions at the N next states (recorded next scans, §10),
+///    like initial_sampler in the model's action space (F1TENTH: fqe::make_agent_sampler with the
+///    model file's features);
 ///  - initial_sampler(seed, out Da x n): target actions at the n trajectories' first states
 ///    (transitions.states at each trajectory's first row).
 ///  - groups: start groups (ope::group_by_start); empty = one group of all trajectories.

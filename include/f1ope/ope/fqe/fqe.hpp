@@ -1,9 +1,9 @@
 // Fitted Q-Evaluation (§2.4.2, §4.2, Alg. 2.1; THESIS_CODE_NOTES §8, DECISIONS.md) over a generic
 // transition set, so it runs on small synthetic MDPs as well as on F1TENTH datasets.
 //
-//  - Q(s, a) is an MLP over concat(state features, action features) (F1TENTH: 10 normalised
-//    state dims incl. the time obs t/250, plus the 2 raw delta-action dims) -> 4 x 256 ReLU ->
-//    1 output (FQE-L2) or K logits (FQE-DD).
+//  - Q(s, a) is an MLP over concat(state features, action features) (F1TENTH: f1tenth.hpp
+//    FeatureSet, by default the 8 normalised Table 4.2 + t/250 dims and the 2 normalised
+//    absolute-action dims) -> 4 x 256 ReLU -> 1 output (FQE-L2) or K logits (FQE-DD).
 //  - FQE-L2 (Eq. 4.5): Q = value_scale * net (value_scale = 1/(1 - gamma) = 100), target
 //    y = clamp(r + gamma m Q'(s', a'), v_min, v_max), loss = sum over the batch of (y - Q)^2.
 //  - FQE-DD (Eq. 4.6-4.8): softmax over K atoms on [v_min, v_max], the C51 projection of
@@ -98,7 +98,8 @@ struct TransitionSet {
 /// Target-policy action sampler: fills `out` (Da x M) with one action per state of the set the
 /// sampler was built for (e.g. all next states s'_i of a TransitionSet, or the initial states).
 /// Item i must draw only from Rng(derive_seed(seed, i)) so results do not depend on threads.
-/// F1TENTH: the stochastic target agent at the logged pose with lidar ray-cast from the map.
+/// Actions are in the model's action space. F1TENTH: the stochastic target agent at the logged
+/// pose with lidar ray-cast from the map, through fqe::F1tenthFeatures::actions (f1tenth.hpp).
 using ActionSampler = std::function<void(std::uint64_t seed, Eigen::Ref<MatrixXf> out)>;
 
 /// A trained Q function (the target network of an FQE run): immutable, thread-safe queries.
@@ -121,12 +122,12 @@ class FqeModel {
   VectorXf q_values(const Eigen::Ref<const MatrixXf>& states, const Eigen::Ref<const MatrixXf>& actions) const;
 
   /// Model file (nn bundle, kind "fqe-l2" | "fqe-dd"); `attributes` are stored alongside (e.g.
-  /// target agent, reward, normalisation). Atomic write; load throws IoError naming the file.
-  /// `state_norm`, if given, is stored as the bundle normaliser "state" (the feature statistics
-  /// the states were normalised with; read back with bundle->normalizer("state")).
+  /// target agent, reward) and `normalizers` as named bundle normalisers (e.g. the feature
+  /// statistics "state"; read back with bundle->normalizer(name)). Atomic write; load throws
+  /// IoError naming the file.
   void save(const std::filesystem::path& path,
             const std::vector<std::pair<std::string, std::string>>& attributes = {},
-            const nn::Normalizer* state_norm = nullptr) const;
+            const std::vector<std::pair<std::string, nn::Normalizer>>& normalizers = {}) const;
   static FqeModel load(const std::filesystem::path& path, nn::ModelBundle* bundle = nullptr);
 
  private:

@@ -29,6 +29,7 @@
 #include <string>
 #include <vector>
 
+#include "f1ope/agents/delta_action.hpp"
 #include "f1ope/agents/stochastic_agent.hpp"
 #include "f1ope/data/dataset.hpp"
 #include "f1ope/data/rewards.hpp"
@@ -68,8 +69,8 @@ struct RolloutOptions {
   int batch_size = 256;          ///< rollouts per chunk (THESIS_CODE_NOTES §7.6)
   std::uint64_t seed = 0;        ///< rollout i: Rng(derive_seed(seed, i))
   double gamma = data::kDefaultGamma;
-  double speed_min = 0.5;        ///< [m/s] clamp of the absolute speed command (car wrapper)
-  double speed_max = 7.0;        ///< [m/s]
+  double speed_min = agents::kSpeedCommandMin;  ///< [m/s] clamp of the absolute speed command (car wrapper)
+  double speed_max = agents::kSpeedCommandMax;  ///< [m/s]
   sim::ConeConfig cone{};        ///< Eq. 3.5
   map::LidarConfig lidar = sim::WorldConfig::default_lidar();  ///< beams the 54 rays come from
   data::RewardOptions reward{};

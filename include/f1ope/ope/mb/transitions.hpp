@@ -3,11 +3,14 @@
 
 #include "f1ope/data/dataset.hpp"
 #include "f1ope/ope/mb/dynamics_model.hpp"
+#include "f1ope/sim/observation.hpp"
 
 namespace f1ope::ope::mb {
 
-/// Writes the state (Table 4.2 order) of dataset row `row` into `out` (7 entries): [x, y,
+/// Writes the state (Table 4.2 order) of observation `row` into `out` (7 entries): [x, y,
 /// sin theta, cos theta, vx, vy, omega].
+void observation_state(const sim::ObservationBatch& obs, Eigen::Index row, float* out);
+/// observation_state of dataset row `row`.
 void dataset_state(const data::Dataset& ds, Eigen::Index row, float* out);
 
 /// One transition per pair of consecutive rows (t, t+1) of every trajectory, in row order:
