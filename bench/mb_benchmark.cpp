@@ -2,7 +2,8 @@
 // the centerline, FTG target agent, horizon 250. Two step functions: a kinematic unicycle (the
 // rollout machinery alone: observation, 54-ray casting, agent sampling, Eq. 3.5, rewards) and an
 // ADM(5) 4 x 256 DynamicsModel (one ensemble predict call per step). Counter "steps/s" = rollout
-// steps (states visited, all rollouts) per second.
+// steps (states visited, all rollouts) per second. The 50-start ADM(5) variant switches Eq. 3.5 off
+// (cone threshold 0) so every rollout runs the full 250 steps; its argument is the thread count.
 // Run: build/<you>/bench/mb_benchmark --benchmark_repetitions=3
 #pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
 #include <benchmark/benchmark.h>
@@ -77,14 +78,13 @@ const DynamicsModel& adm5() {
   return m;
 }
 
-void run(benchmark::State& state, const StepFunction& step) {
+void run(benchmark::State& state, const StepFunction& step, int n = 64, const RolloutOptions& opt = {}) {
   if (!std::filesystem::exists(kMap)) {
     state.SkipWithError("lab map absent");
     return;
   }
   const auto agent = agents::make_agent(agents::parse_agent_name("StochasticContinousFTGAgent_0.5_2_0.7_0.03_0.1_5.0_0.3_0.5"));
-  const RolloutStarts st = starts(64);
-  RolloutOptions opt;
+  const RolloutStarts st = starts(n);
   double steps = 0;
   for (auto _ : state) {
     const RolloutResult r = rollout_model(step, *agent, *lab(), st, opt);
@@ -92,7 +92,7 @@ void run(benchmark::State& state, const StepFunction& step) {
     benchmark::DoNotOptimize(r.returns.data());
   }
   state.counters["steps/s"] = benchmark::Counter(steps, benchmark::Counter::kIsRate);
-  state.counters["mean_len"] = steps / static_cast<double>(state.iterations()) / 64.0;
+  state.counters["mean_len"] = steps / static_cast<double>(state.iterations()) / static_cast<double>(n);
 }
 
 void BM_RolloutUnicycle64(benchmark::State& state) { run(state, unicycle); }
@@ -102,6 +102,16 @@ void BM_RolloutAdm5_64(benchmark::State& state) {
     return;
   }
   run(state, model_step(adm5()));
+}
+void BM_RolloutAdm5_50x250(benchmark::State& state) {
+  if (!std::filesystem::exists(kMap)) {
+    state.SkipWithError("lab map absent");
+    return;
+  }
+  RolloutOptions opt;
+  opt.cone.threshold_m = 0.0;  // never terminates: 250 predict calls of 50 columns per iteration
+  opt.threads = static_cast<int>(state.range(0));
+  run(state, model_step(adm5()), 50, opt);
 }
 void BM_SimulationBaseline64(benchmark::State& state) {
   if (!std::filesystem::exists(kMap)) {
@@ -123,6 +133,7 @@ void BM_SimulationBaseline64(benchmark::State& state) {
 
 BENCHMARK(BM_RolloutUnicycle64)->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK(BM_RolloutAdm5_64)->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK(BM_RolloutAdm5_50x250)->Arg(1)->Arg(2)->Unit(benchmark::kSecond)->UseRealTime();
 BENCHMARK(BM_SimulationBaseline64)->Unit(benchmark::kMillisecond)->UseRealTime();
 
 }  // namespace

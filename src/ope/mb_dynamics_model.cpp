@@ -26,6 +26,7 @@ namespace {
 
 constexpr int kArInput = 3 * kStateDim + kActionDim;  // [s, s', one-hot, a] = 23
 constexpr Index kChunkCols = 128;
+constexpr Index kPredictCols = 32;  // columns per predict work item; independent of the thread count
 constexpr const char* kKind = "mb-dynamics";
 
 bool is_ll(ModelType t) { return t != ModelType::kNmMse && t != ModelType::kDmMse; }
@@ -54,19 +55,14 @@ nn::Normalizer fit_normalizer(const MatrixXf& X, bool cyclic_rows) {
   return n;
 }
 
-/// [s~; a] for the Delta Model: s with x, y, sin, cos zeroed (Eq. 4.4 s~; THESIS_CODE_NOTES §7.3).
-MatrixXf delta_input(const MatrixXf& s, const MatrixXf& a) {
-  MatrixXf x(kStateDim + kActionDim, s.cols());
+/// [s; a] (Naive Model) into x; for the Delta Model (`delta`) s~ with x, y, sin, cos zeroed
+/// (Eq. 4.4 s~; THESIS_CODE_NOTES §7.3).
+void fill_state_action_input(const Eigen::Ref<const MatrixXf>& s, const Eigen::Ref<const MatrixXf>& a, bool delta,
+                             MatrixXf& x) {
+  x.resize(kStateDim + kActionDim, s.cols());
   x.topRows(kStateDim) = s;
-  x.topRows(4).setZero();
+  if (delta) x.topRows(4).setZero();
   x.bottomRows(kActionDim) = a;
-  return x;
-}
-
-MatrixXf naive_input(const MatrixXf& s, const MatrixXf& a) {
-  MatrixXf x(kStateDim + kActionDim, s.cols());
-  x << s, a;
-  return x;
 }
 
 /// Masked diagonal-Gaussian NLL (log-variance clamped to [-10, 10], zero gradient outside)
@@ -182,10 +178,11 @@ bool DynamicsTrainOptions::validate(std::string* error) const {
   return true;
 }
 
-MatrixXf DynamicsModel::autoregressive_input(const Eigen::Ref<const MatrixXf>& s, const Eigen::Ref<const MatrixXf>& s_next,
-                                             const Eigen::Ref<const MatrixXf>& a, int dim, bool delta) {
-  const Index n = s.cols();
-  MatrixXf x = MatrixXf::Zero(kArInput, n);
+namespace {
+/// autoregressive_input() into x (resized; no allocation when the size is unchanged).
+void fill_autoregressive_input(const Eigen::Ref<const MatrixXf>& s, const Eigen::Ref<const MatrixXf>& s_next,
+                               const Eigen::Ref<const MatrixXf>& a, int dim, bool delta, MatrixXf& x) {
+  x.setZero(kArInput, s.cols());
   x.topRows(kStateDim) = s;
   if (delta) x.topRows(4).setZero();  // ADM: the A/B inputs drop the current x, y, sin, cos
   // Alg. 4.2 line 5: s' with elements from `dim` onwards set to 0.
@@ -193,6 +190,13 @@ MatrixXf DynamicsModel::autoregressive_input(const Eigen::Ref<const MatrixXf>& s
   x.row(2 * kStateDim + dim).setOnes();
   if (delta && dim == kSin) x.row(2 * kStateDim + kCos).setOnes();  // sin and cos jointly
   x.bottomRows(kActionDim) = a;
+}
+}  // namespace
+
+MatrixXf DynamicsModel::autoregressive_input(const Eigen::Ref<const MatrixXf>& s, const Eigen::Ref<const MatrixXf>& s_next,
+                                             const Eigen::Ref<const MatrixXf>& a, int dim, bool delta) {
+  MatrixXf x;
+  fill_autoregressive_input(s, s_next, a, dim, delta, x);
   return x;
 }
 
@@ -282,7 +286,8 @@ DynamicsModel DynamicsModel::train(ModelType type, const Transitions& d, const D
       const MatrixXf s = gather(S, idx), a = gather(A, idx), y = gather(Sn, idx);
       double loss = 0.0;
       if (!ar && !delta) {
-        const MatrixXf x = naive_input(s, a);
+        MatrixXf x;
+        fill_state_action_input(s, a, false, x);
         loss = nn::train_step_parallel(
             mem.a, x,
             [&](const MatrixXf& out, Index c0, Index n, MatrixXf& dout) {
@@ -319,7 +324,7 @@ DynamicsModel DynamicsModel::train(ModelType type, const Transitions& d, const D
             if (i == kSin) mask.block(kCos, p * bs, 1, bs).setOnes();
           }
         } else {
-          x = delta_input(s, a);
+          fill_state_action_input(s, a, true, x);
           srep = s;
           arep = a;
           yrep = y;
@@ -336,52 +341,68 @@ DynamicsModel DynamicsModel::train(ModelType type, const Transitions& d, const D
   return model;
 }
 
-MatrixXf DynamicsModel::predict_member_normalized(const Member& mem, const MatrixXf& s, const MatrixXf& a) const {
-  const Index n = s.cols();
+/// Per-thread scratch of predict(): inputs, network caches and delta head of one column chunk.
+struct DynamicsModel::PredictWorkspace {
   nn::MlpWorkspace wa, wb;
-  MatrixXf out;
-  switch (type_) {
-    case ModelType::kNmMse:
-    case ModelType::kNmLl: {
-      out = nn::forward(mem.a, naive_input(s, a), wa).topRows(kStateDim);
-      break;
+  DeltaHead head;
+  MatrixXf x;    ///< network input
+  MatrixXf out;  ///< the chunk's clamped normalised prediction, 7 x w
+};
+
+void DynamicsModel::predict_chunk(const Member& mem, const Eigen::Ref<const MatrixXf>& s,
+                                  const Eigen::Ref<const MatrixXf>& a, PredictWorkspace& ws) const {
+  MatrixXf& out = ws.out;
+  const bool delta = is_delta(type_);
+  ws.head.h = is_ll(type_) ? 2 : 1;
+  ws.head.dt = dt_;
+  if (!is_autoregressive(type_)) {
+    fill_state_action_input(s, a, delta, ws.x);
+    const MatrixXf& oa = nn::forward(mem.a, ws.x, ws.wa);
+    if (delta) {
+      ws.head.forward(oa, nn::forward(mem.b, ws.x, ws.wb), s, a);  // Eq. 4.4
+      out = ws.head.mean;
+    } else {
+      out = oa.topRows(kStateDim);
     }
-    case ModelType::kDmMse:
-    case ModelType::kDmLl: {
-      const MatrixXf x = delta_input(s, a);
-      DeltaHead head;
-      head.h = type_ == ModelType::kDmLl ? 2 : 1;
-      head.dt = dt_;
-      const MatrixXf oa = nn::forward(mem.a, x, wa);
-      head.forward(oa, nn::forward(mem.b, x, wb), s, a);
-      out = head.mean;
-      break;
-    }
-    case ModelType::kAm: {
-      // Alg. 4.1: fill s' one dimension at a time, each conditioned on the dims already predicted.
-      out = MatrixXf::Zero(kStateDim, n);
-      for (int i = 0; i < kStateDim; ++i) {
-        const MatrixXf& y = nn::forward(mem.a, autoregressive_input(s, out, a, i, false), wa);
-        out.row(i) = y.row(0).cwiseMax(clamp_lo_(i)).cwiseMin(clamp_hi_(i));
+  } else {
+    // Alg. 4.1: fill s' one dimension at a time, each conditioned on the dims already predicted
+    // (ADM: sin and cos jointly, §4.1.5).
+    out.setZero(kStateDim, s.cols());
+    for (int i : passes(type_)) {
+      fill_autoregressive_input(s, out, a, i, delta, ws.x);
+      const MatrixXf& oa = nn::forward(mem.a, ws.x, ws.wa);
+      if (!delta) {
+        out.row(i) = oa.row(0).cwiseMax(clamp_lo_(i)).cwiseMin(clamp_hi_(i));
+        continue;
       }
-      break;
-    }
-    case ModelType::kAdm: {
-      out = MatrixXf::Zero(kStateDim, n);
-      DeltaHead head;
-      head.h = 2;
-      head.dt = dt_;
-      for (int i : passes(type_)) {
-        const MatrixXf x = autoregressive_input(s, out, a, i, true);
-        const MatrixXf oa = nn::forward(mem.a, x, wa);
-        head.forward(oa, nn::forward(mem.b, x, wb), s, a);
-        out.row(i) = head.mean.row(i).cwiseMax(clamp_lo_(i)).cwiseMin(clamp_hi_(i));
-        if (i == kSin) out.row(kCos) = head.mean.row(kCos).cwiseMax(clamp_lo_(kCos)).cwiseMin(clamp_hi_(kCos));
-      }
-      break;
+      ws.head.forward(oa, nn::forward(mem.b, ws.x, ws.wb), s, a);
+      const int last = i == kSin ? int{kCos} : i;
+      for (int r = i; r <= last; ++r) out.row(r) = ws.head.mean.row(r).cwiseMax(clamp_lo_(r)).cwiseMin(clamp_hi_(r));
     }
   }
   clamp_rows(out, clamp_lo_, clamp_hi_);
+}
+
+std::vector<MatrixXf> DynamicsModel::predict_normalized(int m0, int m1, const MatrixXf& s, const MatrixXf& a) const {
+  // Work items (member, chunk of kPredictCols columns): a fixed width, so the result does not depend
+  // on the thread count; with the project's GEMM kernels (nn/detail/gemm.hpp: one k-ordered FMA
+  // chain per element) it equals the unchunked result bit for bit. Nothing inside throws (network
+  // shapes are checked on train/load).
+  const nn::ChunkPlan plan{s.cols(), kPredictCols};
+  const int nc = plan.num_chunks(), items = (m1 - m0) * nc;
+  std::vector<MatrixXf> out(static_cast<size_t>(m1 - m0), MatrixXf(kStateDim, s.cols()));
+#pragma omp parallel if (items > 1 && !omp_in_parallel())
+  {
+    nn::ScopedFlushDenormals ftz;  // per thread
+    PredictWorkspace ws;
+#pragma omp for schedule(dynamic)
+    for (int it = 0; it < items; ++it) {
+      const int m = it / nc, c = it % nc;
+      const Index c0 = plan.begin(c), w = plan.size(c);
+      predict_chunk(members_[static_cast<size_t>(m0 + m)], s.middleCols(c0, w), a.middleCols(c0, w), ws);
+      out[static_cast<size_t>(m)].middleCols(c0, w) = ws.out;
+    }
+  }
   return out;
 }
 
@@ -400,7 +421,7 @@ MatrixXf DynamicsModel::predict_member(int member, const Eigen::Ref<const Matrix
     F1OPE_THROW(ShapeError, "ope.E106", "DynamicsModel::predict_member: member ", member, " of ", ensemble_size());
   nn::ScopedFlushDenormals ftz;
   const MatrixXf s = state_norm_.normalize(states), a = action_norm_.normalize(actions);
-  return state_norm_.denormalize(predict_member_normalized(members_[static_cast<size_t>(member)], s, a));
+  return state_norm_.denormalize(predict_normalized(member, member + 1, s, a)[0]);
 }
 
 MatrixXf DynamicsModel::predict(const Eigen::Ref<const MatrixXf>& states, const Eigen::Ref<const MatrixXf>& actions) const {
@@ -408,7 +429,7 @@ MatrixXf DynamicsModel::predict(const Eigen::Ref<const MatrixXf>& states, const 
   nn::ScopedFlushDenormals ftz;
   const MatrixXf s = state_norm_.normalize(states), a = action_norm_.normalize(actions);
   MatrixXf sum = MatrixXf::Zero(kStateDim, states.cols());
-  for (const Member& m : members_) sum += predict_member_normalized(m, s, a);  // fixed member order
+  for (const MatrixXf& p : predict_normalized(0, ensemble_size(), s, a)) sum += p;  // fixed member order
   return state_norm_.denormalize(sum / static_cast<float>(members_.size()));
 }
 

@@ -1,13 +1,17 @@
 // Model-based dynamics models: a Delta Model recovers a known linear system; the autoregressive
-// input masking of Alg. 4.2; ensembles; determinism across thread counts; save/load; errors.
+// input masking of Alg. 4.2; ensembles; determinism across thread counts (training and the
+// parallel predict); save/load; errors.
 #include "f1ope/ope/mb/dynamics_model.hpp"
 
 #include <gtest/gtest.h>
+#include <omp.h>
 
 #include <cmath>
 
 #include "f1ope/core/error.hpp"
 #include "f1ope/core/rng.hpp"
+#include "f1ope/nn/detail/gemm.hpp"
+#include "f1ope/ope/mb/delta_head.hpp"
 #include "support/test_util.hpp"
 
 namespace f1ope::ope::mb {
@@ -205,6 +209,92 @@ TEST(DynamicsModel, EnsembleMembersDifferAndAverageIsDeterministic) {
   o.seed = 6;
   const DynamicsModel c = DynamicsModel::train(ModelType::kDmLl, train, o);
   EXPECT_NE(avg, c.predict(test.states, test.actions));
+}
+
+// Naive second method for predict(): every member over all columns at once (no chunks, no
+// threads), Alg. 4.1 pass by pass for AM/ADM, clamped, summed in member order and averaged.
+MatrixXf naive_member(const DynamicsModel& m, const DynamicsModel::Member& mem, const MatrixXf& s, const MatrixXf& a) {
+  const ModelType t = m.type();
+  const bool delta = t == ModelType::kDmMse || t == ModelType::kDmLl || t == ModelType::kAdm;
+  nn::MlpWorkspace wa, wb;
+  DeltaHead head;
+  head.h = t == ModelType::kDmMse ? 1 : 2;
+  head.dt = m.dt();
+  auto clamp = [&](MatrixXf& out, int r, const MatrixXf& v) {
+    out.row(r) = v.cwiseMax(m.clamp_lo()(r)).cwiseMin(m.clamp_hi()(r));
+  };
+  MatrixXf out = MatrixXf::Zero(7, s.cols());
+  if (t == ModelType::kAm || t == ModelType::kAdm) {
+    for (int i = 0; i < 7; ++i) {
+      if (t == ModelType::kAdm && i == kCos) continue;  // predicted with sin
+      const MatrixXf x = DynamicsModel::autoregressive_input(s, out, a, i, delta);
+      if (t == ModelType::kAm) {
+        clamp(out, i, nn::forward(mem.a, x, wa).row(0));
+        continue;
+      }
+      head.forward(nn::forward(mem.a, x, wa), nn::forward(mem.b, x, wb), s, a);
+      clamp(out, i, head.mean.row(i));
+      if (i == kSin) clamp(out, kCos, head.mean.row(kCos));
+    }
+  } else {
+    MatrixXf x(9, s.cols());
+    x << s, a;
+    if (delta) x.topRows(4).setZero();  // Eq. 4.4 s~
+    if (delta) {
+      head.forward(nn::forward(mem.a, x, wa), nn::forward(mem.b, x, wb), s, a);
+      out = head.mean;
+    } else {
+      out = nn::forward(mem.a, x, wa).topRows(7);
+    }
+  }
+  for (int r = 0; r < 7; ++r) clamp(out, r, out.row(r));
+  return out;
+}
+
+MatrixXf naive_predict(const DynamicsModel& m, const MatrixXf& states, const MatrixXf& actions) {
+  const MatrixXf s = m.state_normalizer().normalize(states), a = m.action_normalizer().normalize(actions);
+  MatrixXf sum = MatrixXf::Zero(7, s.cols());
+  for (int k = 0; k < m.ensemble_size(); ++k) sum += naive_member(m, m.member(k), s, a);
+  return m.state_normalizer().denormalize(sum / static_cast<float>(m.ensemble_size()));
+}
+
+void expect_same_as_unchunked(const MatrixXf& got, const MatrixXf& naive, const std::string& what) {
+#ifdef F1OPE_NN_FAST_GEMM
+  // The project's GEMM sums every output element in one k-ordered FMA chain, independent of the
+  // column count, so the chunked result equals the unchunked one exactly.
+  EXPECT_EQ(got, naive) << what;
+#else
+  EXPECT_TRUE(got.isApprox(naive, 1e-5f)) << what;  // Eigen's products may depend on the column count
+#endif
+}
+
+TEST(DynamicsModel, ParallelPredictIsBitIdenticalForAnyThreadCountAndMatchesNaiveAverage) {
+  // 75 columns = predict chunks of 32, 32 and 11; 3 members: 9 work items.
+  const Transitions train = linear_system(300, 10), test = linear_system(75, 11);
+  const int saved = omp_get_max_threads();
+  for (ModelType t : {ModelType::kNmMse, ModelType::kNmLl, ModelType::kDmMse, ModelType::kDmLl, ModelType::kAm,
+                      ModelType::kAdm}) {
+    DynamicsTrainOptions o = small_options(5);
+    o.ensemble = 3;
+    const DynamicsModel m = DynamicsModel::train(t, train, o);
+    omp_set_num_threads(1);
+    const MatrixXf p1 = m.predict(test.states, test.actions), q1 = m.predict_member(2, test.states, test.actions);
+    for (int threads : {2, 3}) {
+      omp_set_num_threads(threads);
+      EXPECT_EQ(m.predict(test.states, test.actions), p1) << to_string(t) << ", " << threads << " threads";
+      EXPECT_EQ(m.predict_member(2, test.states, test.actions), q1) << to_string(t) << ", " << threads << " threads";
+    }
+    // Called from inside a parallel region (the benchmark runner's jobs): serial, same bits.
+    std::vector<MatrixXf> inner(2);
+#pragma omp parallel for num_threads(2)
+    for (int k = 0; k < 2; ++k) inner[static_cast<size_t>(k)] = m.predict(test.states, test.actions);
+    EXPECT_EQ(inner[0], p1) << to_string(t);
+    EXPECT_EQ(inner[1], p1) << to_string(t);
+    const MatrixXf sn = m.state_normalizer().normalize(test.states), an = m.action_normalizer().normalize(test.actions);
+    expect_same_as_unchunked(p1, naive_predict(m, test.states, test.actions), to_string(t));
+    expect_same_as_unchunked(q1, m.state_normalizer().denormalize(naive_member(m, m.member(2), sn, an)), to_string(t));
+  }
+  omp_set_num_threads(saved);
 }
 
 TEST(DynamicsModel, SaveLoadReproducesPredictions) {

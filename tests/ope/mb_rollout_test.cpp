@@ -259,9 +259,15 @@ TEST(MbRollout, BitIdenticalForAnyThreadCount) {
   RolloutOptions o1, o2;
   o1.horizon = o2.horizon = 40;
   o1.threads = 1;
-  o2.threads = 2;
-  expect_identical(rollout_model(model_step(tiny_model()), *agent, *track, model_starts(), o1),
-                   rollout_model(model_step(tiny_model()), *agent, *track, model_starts(), o2));
+  // 40 starts x 2 members: several (member, 32-column chunk) items of the parallel predict per step.
+  std::vector<Eigen::VectorXf> s;
+  for (int i = 0; i < 40; ++i)
+    s.push_back(east_state(1.0f + 0.1f * static_cast<float>(i % 10), 1.2f + 0.7f * static_cast<float>(i / 10), 1.5f));
+  const RolloutResult r1 = rollout_model(model_step(tiny_model()), *agent, *track, starts_of(s), o1);
+  for (int threads : {2, 3}) {
+    o2.threads = threads;
+    expect_identical(r1, rollout_model(model_step(tiny_model()), *agent, *track, starts_of(s), o2));
+  }
   o2.seed = 1;  // and the seed matters
   const RolloutResult c = rollout_model(model_step(tiny_model()), *agent, *track, model_starts(), o2);
   const RolloutResult d = rollout_model(model_step(tiny_model()), *agent, *track, model_starts(), o1);

@@ -77,6 +77,8 @@ class DynamicsModel {
 
   /// Next states (7 x n, world units) for states (7 x n) and absolute actions (2 x n): the mean
   /// over members of each member's clamped mean prediction. Throws ShapeError (ope.E104).
+  /// OpenMP-parallel over (member, 32-column chunk) items with the default thread count (serial
+  /// inside an enclosing parallel region); bit-identical for any thread count.
   Eigen::MatrixXf predict(const Eigen::Ref<const Eigen::MatrixXf>& states,
                           const Eigen::Ref<const Eigen::MatrixXf>& actions) const;
   /// One member's prediction (world units).
@@ -112,8 +114,14 @@ class DynamicsModel {
   const Member& member(int m) const { return members_[static_cast<size_t>(m)]; }
 
  private:
-  Eigen::MatrixXf predict_member_normalized(const Member& m, const Eigen::MatrixXf& sn,
-                                            const Eigen::MatrixXf& an) const;
+  struct PredictWorkspace;
+  /// One member's clamped normalised prediction of one column chunk into ws.out.
+  void predict_chunk(const Member& m, const Eigen::Ref<const Eigen::MatrixXf>& sn,
+                     const Eigen::Ref<const Eigen::MatrixXf>& an, PredictWorkspace& ws) const;
+  /// Clamped normalised predictions of members [m0, m1), OpenMP-parallel over (member, column
+  /// chunk) items; bit-identical for any thread count.
+  std::vector<Eigen::MatrixXf> predict_normalized(int m0, int m1, const Eigen::MatrixXf& sn,
+                                                  const Eigen::MatrixXf& an) const;
   ModelType type_ = ModelType::kNmMse;
   float dt_ = 0.05f;
   nn::Normalizer state_norm_, action_norm_;
