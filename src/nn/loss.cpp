@@ -19,6 +19,34 @@ double resolve_batch(const char* fn, Eigen::Index batch_total, Eigen::Index cols
   return static_cast<double>(n);
 }
 constexpr double kLog2Pi = 1.8378770664093454836;
+
+void check_clamp(const char* fn, const LogVarClamp& clamp) {
+  if (clamp.enabled && !(clamp.lo <= clamp.hi))
+    F1OPE_THROW(ConfigError, "nn.E022", fn, ": LogVarClamp lo ", clamp.lo, " > hi ", clamp.hi);
+}
+
+/// One entry of Eq. 4.3: adds 0.5 [lv~ + (y - mu)^2 exp(-lv~) + log 2 pi] to *sum and writes
+/// dL/dmu = (mu - y) / var / N and dL/dlv = (1 - e^2/var) / 2N (0 where the clamp is active).
+inline void gaussian_nll_entry(float mu, float lv, float y, const LogVarClamp& clamp, float inv_n, double* sum,
+                               float* d_mu, float* d_lv) {
+  float lvc = lv;
+  bool inside = true;
+  if (clamp.enabled) {
+    if (lv < clamp.lo) {
+      lvc = clamp.lo;
+      inside = false;
+    } else if (lv > clamp.hi) {
+      lvc = clamp.hi;
+      inside = false;
+    }
+  }
+  const float e = y - mu;
+  const float prec = std::exp(-lvc);
+  const float e2p = e * e * prec;
+  *sum += 0.5 * (static_cast<double>(lvc) + static_cast<double>(e2p) + kLog2Pi);
+  *d_mu = -e * prec * inv_n;
+  *d_lv = inside ? 0.5f * (1.0f - e2p) * inv_n : 0.0f;
+}
 }  // namespace
 
 double mse_loss(const Eigen::Ref<const Eigen::MatrixXf>& pred, const Eigen::Ref<const Eigen::MatrixXf>& target,
@@ -58,31 +86,40 @@ double gaussian_nll_loss(const Eigen::Ref<const Eigen::MatrixXf>& pred,
   check_same("gaussian_nll_loss", "pred", pred.rows(), pred.cols(), "[mean; logvar] of target", 2 * d,
              target.cols());
   check_same("gaussian_nll_loss", "d_pred", d_pred.rows(), d_pred.cols(), "pred", pred.rows(), pred.cols());
-  if (clamp.enabled && !(clamp.lo <= clamp.hi))
-    F1OPE_THROW(ConfigError, "nn.E022", "gaussian_nll_loss: LogVarClamp lo ", clamp.lo, " > hi ", clamp.hi);
+  check_clamp("gaussian_nll_loss", clamp);
   const double n = resolve_batch("gaussian_nll_loss", batch_total, pred.cols());
   const float inv_n = static_cast<float>(1.0 / n);
   double sum = 0.0;
   for (Eigen::Index j = 0; j < pred.cols(); ++j)
+    for (Eigen::Index i = 0; i < d; ++i)
+      gaussian_nll_entry(pred(i, j), pred(d + i, j), target(i, j), clamp, inv_n, &sum, &d_pred(i, j),
+                         &d_pred(d + i, j));
+  return sum / n;
+}
+
+double masked_gaussian_nll_loss(const Eigen::Ref<const Eigen::MatrixXf>& mean,
+                                const Eigen::Ref<const Eigen::MatrixXf>& logvar,
+                                const Eigen::Ref<const Eigen::MatrixXf>& target,
+                                const Eigen::Ref<const Eigen::MatrixXf>& mask, Eigen::Ref<Eigen::MatrixXf> d_mean,
+                                Eigen::Ref<Eigen::MatrixXf> d_logvar, Eigen::Index batch_total, LogVarClamp clamp) {
+  const char* fn = "masked_gaussian_nll_loss";
+  const Eigen::Index d = mean.rows(), cols = mean.cols();
+  check_same(fn, "logvar", logvar.rows(), logvar.cols(), "mean", d, cols);
+  check_same(fn, "target", target.rows(), target.cols(), "mean", d, cols);
+  check_same(fn, "mask", mask.rows(), mask.cols(), "mean", d, cols);
+  check_same(fn, "d_mean", d_mean.rows(), d_mean.cols(), "mean", d, cols);
+  check_same(fn, "d_logvar", d_logvar.rows(), d_logvar.cols(), "mean", d, cols);
+  check_clamp(fn, clamp);
+  const double n = resolve_batch(fn, batch_total, cols);
+  const float inv_n = static_cast<float>(1.0 / n);
+  double sum = 0.0;
+  for (Eigen::Index j = 0; j < cols; ++j)
     for (Eigen::Index i = 0; i < d; ++i) {
-      const float mu = pred(i, j), lv = pred(d + i, j);
-      float lvc = lv;
-      bool inside = true;
-      if (clamp.enabled) {
-        if (lv < clamp.lo) {
-          lvc = clamp.lo;
-          inside = false;
-        } else if (lv > clamp.hi) {
-          lvc = clamp.hi;
-          inside = false;
-        }
+      if (mask(i, j) == 0.0f) {
+        d_mean(i, j) = d_logvar(i, j) = 0.0f;
+        continue;
       }
-      const float e = target(i, j) - mu;
-      const float prec = std::exp(-lvc);
-      const float e2p = e * e * prec;
-      sum += 0.5 * (static_cast<double>(lvc) + static_cast<double>(e2p) + kLog2Pi);
-      d_pred(i, j) = -e * prec * inv_n;                                   // dL/dmu = (mu - y) / var / N
-      d_pred(d + i, j) = inside ? 0.5f * (1.0f - e2p) * inv_n : 0.0f;  // dL/dlv = (1 - e^2/var) / 2N
+      gaussian_nll_entry(mean(i, j), logvar(i, j), target(i, j), clamp, inv_n, &sum, &d_mean(i, j), &d_logvar(i, j));
     }
   return sum / n;
 }

@@ -65,31 +65,6 @@ void fill_state_action_input(const Eigen::Ref<const MatrixXf>& s, const Eigen::R
   x.bottomRows(kActionDim) = a;
 }
 
-/// Masked diagonal-Gaussian NLL (log-variance clamped to [-10, 10], zero gradient outside)
-/// summed over the selected dims, divided by batch_total.
-double masked_gauss_nll(const MatrixXf& mean, const MatrixXf& logvar, const Eigen::Ref<const MatrixXf>& y,
-                        const Eigen::Ref<const MatrixXf>& mask, double batch_total, MatrixXf& d_mean,
-                        MatrixXf& d_logvar) {
-  constexpr double kLog2Pi = 1.8378770664093454836;
-  d_mean.setZero(mean.rows(), mean.cols());
-  d_logvar.setZero(mean.rows(), mean.cols());
-  const float inv_n = static_cast<float>(1.0 / batch_total);
-  double sum = 0.0;
-  for (Index c = 0; c < mean.cols(); ++c)
-    for (Index i = 0; i < mean.rows(); ++i) {
-      if (mask(i, c) == 0.0f) continue;
-      const float lv = logvar(i, c);
-      const float lvc = std::min(10.0f, std::max(-10.0f, lv));
-      const float e = y(i, c) - mean(i, c);
-      const float prec = std::exp(-lvc);
-      const float e2p = e * e * prec;
-      sum += 0.5 * (static_cast<double>(lvc) + e2p + kLog2Pi);
-      d_mean(i, c) = -e * prec * inv_n;
-      d_logvar(i, c) = (lv >= -10.0f && lv <= 10.0f) ? 0.5f * (1.0f - e2p) * inv_n : 0.0f;
-    }
-  return sum / batch_total;
-}
-
 /// Per-chunk scratch of the two-network (A, B) delta models' loss.
 struct DeltaChunk {
   MatrixXf d_mean, d_logvar;
@@ -100,7 +75,7 @@ struct DeltaChunk {
 /// (Eq. 4.4: dx = A s + B a); the loss of every chunk and both Adam updates run in one fused step
 /// (nn::train_step_parallel_pair, bit-identical for any thread count).
 double delta_train_step(Mlp& net_a, Mlp& net_b, const MatrixXf& X, const MatrixXf& S, const MatrixXf& Act,
-                        const MatrixXf& Y, const MatrixXf& mask, bool ll, float dt, double batch_total,
+                        const MatrixXf& Y, const MatrixXf& mask, bool ll, float dt, Index batch_total,
                         std::vector<DeltaChunk>& chunks, nn::DataParallelWorkspace& dp_a,
                         nn::DataParallelWorkspace& dp_b, const nn::Adam& adam, nn::AdamState& state_a,
                         nn::AdamState& state_b, int threads) {
@@ -115,15 +90,18 @@ double delta_train_step(Mlp& net_a, Mlp& net_b, const MatrixXf& X, const MatrixX
     const auto a = Act.middleCols(c0, cn);
     ch.head.forward(oa, ob, s, a);
     if (ll) {
-      const MatrixXf logvar = ch.head.dx.bottomRows(kStateDim);
-      const double loss = masked_gauss_nll(ch.head.mean, logvar, Y.middleCols(c0, cn), mask.middleCols(c0, cn),
-                                           batch_total, ch.d_mean, ch.d_logvar);
+      // Eq. 4.3 on the dims in `mask` (all for DM-LL; the pass's dims for ADM, Alg. 4.2).
+      ch.d_mean.resize(kStateDim, cn);
+      ch.d_logvar.resize(kStateDim, cn);
+      const double loss =
+          nn::masked_gaussian_nll_loss(ch.head.mean, ch.head.dx.bottomRows(kStateDim), Y.middleCols(c0, cn),
+                                       mask.middleCols(c0, cn), ch.d_mean, ch.d_logvar, batch_total);
       ch.head.backward(ch.d_mean, &ch.d_logvar, s, a, dA, dB);
       return loss;
     }
     // MSE, mean over batch and the 7 dims (Eq. 4.1; torch MSELoss).
     ch.d_mean.resize(kStateDim, cn);
-    const double loss = nn::mse_loss(ch.head.mean, Y.middleCols(c0, cn), ch.d_mean, static_cast<Index>(batch_total));
+    const double loss = nn::mse_loss(ch.head.mean, Y.middleCols(c0, cn), ch.d_mean, batch_total);
     ch.head.backward(ch.d_mean, nullptr, s, a, dA, dB);
     return loss;
   };
@@ -200,6 +178,33 @@ MatrixXf DynamicsModel::autoregressive_input(const Eigen::Ref<const MatrixXf>& s
   return x;
 }
 
+namespace {
+/// Training inputs of AM/ADM for a batch of n normalised transitions (Alg. 4.2): the batch once
+/// per pass, pass p in columns [p n, (p + 1) n), its input built from the TRUE next states.
+struct AutoregressiveBatch {
+  MatrixXf x;             ///< 23 x passes*n
+  MatrixXf mask;          ///< 7 x passes*n: 1 on the dims the pass predicts (its loss rows)
+  std::vector<int> dims;  ///< dimension predicted by each pass
+};
+
+AutoregressiveBatch autoregressive_batch(ModelType type, const MatrixXf& s, const MatrixXf& s_next, const MatrixXf& a) {
+  const bool delta = type == ModelType::kAdm;
+  const Index n = s.cols();
+  AutoregressiveBatch b;
+  b.dims = passes(type);
+  const Index np = static_cast<Index>(b.dims.size());
+  b.x.resize(kArInput, np * n);
+  b.mask.setZero(kStateDim, np * n);
+  for (Index p = 0; p < np; ++p) {
+    const int i = b.dims[static_cast<size_t>(p)];
+    b.x.middleCols(p * n, n) = DynamicsModel::autoregressive_input(s, s_next, a, i, delta);
+    b.mask.block(i, p * n, 1, n).setOnes();
+    if (delta && i == kSin) b.mask.block(kCos, p * n, 1, n).setOnes();  // sin and cos jointly
+  }
+  return b;
+}
+}  // namespace
+
 DynamicsModel DynamicsModel::train(ModelType type, const Transitions& d, const DynamicsTrainOptions& o) {
   std::string err;
   if (!o.validate(&err)) F1OPE_THROW(ConfigError, "ope.E103", err);
@@ -265,8 +270,7 @@ DynamicsModel DynamicsModel::train(ModelType type, const Transitions& d, const D
   dp.chunk_cols = kChunkCols;
   nn::DataParallelWorkspace dp_b;
   std::vector<DeltaChunk> chunks;
-  const std::vector<int> ps = passes(type);
-  const Index np = static_cast<Index>(ps.size());
+  const Index np = static_cast<Index>(passes(type).size());
 
   for (int step = 0; step < o.steps; ++step) {
     for (Index k = 0; k < bs; ++k) {
@@ -297,14 +301,11 @@ DynamicsModel DynamicsModel::train(ModelType type, const Transitions& d, const D
             dp, adam, state_a[static_cast<size_t>(m)], o.threads);
       } else if (type == ModelType::kAm) {
         // Alg. 4.2: all 7 passes stacked along the batch; loss = sum over dims of the batch-mean NLL.
-        MatrixXf x(kArInput, np * bs), yt(1, np * bs);
-        for (Index p = 0; p < np; ++p) {
-          const int i = ps[static_cast<size_t>(p)];
-          x.middleCols(p * bs, bs) = autoregressive_input(s, y, a, i, false);
-          yt.middleCols(p * bs, bs) = y.row(i);
-        }
+        const AutoregressiveBatch ab = autoregressive_batch(type, s, y, a);
+        MatrixXf yt(1, np * bs);
+        for (Index p = 0; p < np; ++p) yt.middleCols(p * bs, bs) = y.row(ab.dims[static_cast<size_t>(p)]);
         loss = nn::train_step_parallel(
-            mem.a, x,
+            mem.a, ab.x,
             [&](const MatrixXf& out, Index c0, Index, MatrixXf& dout) {
               return nn::gaussian_nll_loss(out, yt.middleCols(c0, out.cols()), dout, bs);
             },
@@ -312,17 +313,12 @@ DynamicsModel DynamicsModel::train(ModelType type, const Transitions& d, const D
       } else {
         MatrixXf x, srep, arep, yrep, mask;
         if (type == ModelType::kAdm) {
-          x.resize(kArInput, np * bs);
+          AutoregressiveBatch ab = autoregressive_batch(type, s, y, a);
+          x = std::move(ab.x);
+          mask = std::move(ab.mask);
           srep = s.replicate(1, np);
           arep = a.replicate(1, np);
           yrep = y.replicate(1, np);
-          mask = MatrixXf::Zero(kStateDim, np * bs);
-          for (Index p = 0; p < np; ++p) {
-            const int i = ps[static_cast<size_t>(p)];
-            x.middleCols(p * bs, bs) = autoregressive_input(s, y, a, i, true);
-            mask.block(i, p * bs, 1, bs).setOnes();
-            if (i == kSin) mask.block(kCos, p * bs, 1, bs).setOnes();
-          }
         } else {
           fill_state_action_input(s, a, true, x);
           srep = s;
@@ -330,7 +326,7 @@ DynamicsModel DynamicsModel::train(ModelType type, const Transitions& d, const D
           yrep = y;
           mask = MatrixXf::Ones(kStateDim, bs);
         }
-        loss = delta_train_step(mem.a, mem.b, x, srep, arep, yrep, mask, ll, o.dt, static_cast<double>(bs), chunks,
+        loss = delta_train_step(mem.a, mem.b, x, srep, arep, yrep, mask, ll, o.dt, bs, chunks,
                                 dp, dp_b, adam, state_a[static_cast<size_t>(m)], state_b[static_cast<size_t>(m)],
                                 o.threads);
       }

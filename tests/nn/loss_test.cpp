@@ -1,11 +1,14 @@
 // Losses: values against naive double formulas, gradients against central differences of those
-// formulas, chunk shares adding up to the full batch, clamp behaviour, stability, shape errors.
+// formulas, chunk shares adding up to the full batch, clamp and mask behaviour, stability, shape
+// errors.
 #include "f1ope/nn/loss.hpp"
 
 #include <gtest/gtest.h>
 
 #include <cmath>
 #include <functional>
+#include <limits>
+#include <utility>
 
 #include "f1ope/core/error.hpp"
 #include "f1ope/core/rng.hpp"
@@ -144,6 +147,64 @@ TEST(GaussianNllLoss, Errors) {
   EXPECT_THROW_MSG(gaussian_nll_loss(p4, y, d4, -1, LogVarClamp{1.0f, -1.0f, true}), ConfigError, "[f1ope.nn.E022]");
   MatrixXf dbad(4, 3);
   EXPECT_THROW_MSG(gaussian_nll_loss(p4, y, dbad), ShapeError, "d_pred is 4x3");
+}
+
+// Naive Eq. 4.3 over the entries with mask != 0 (log-variance clamped to [-10, 10]).
+double naive_masked_gauss_nll(const MatrixXd& mean, const MatrixXd& logvar, const MatrixXd& y, const MatrixXf& mask,
+                              double n) {
+  double s = 0.0;
+  for (Eigen::Index j = 0; j < y.cols(); ++j)
+    for (Eigen::Index i = 0; i < y.rows(); ++i) {
+      if (mask(i, j) == 0.0f) continue;
+      const double var = std::exp(std::min(std::max(logvar(i, j), -10.0), 10.0));
+      s += 0.5 * std::log(2.0 * M_PI * var) + (y(i, j) - mean(i, j)) * (y(i, j) - mean(i, j)) / (2.0 * var);
+    }
+  return s / n;
+}
+
+TEST(MaskedGaussianNllLoss, GradientRespectsMaskAndClamp) {
+  MatrixXf mean = random_matrix(3, 6, 11), logvar = random_matrix(3, 6, 12, 2.0);
+  const MatrixXf y = random_matrix(3, 6, 13);
+  logvar(0, 1) = -12.0f;  // masked in, below the clamp
+  logvar(2, 4) = 11.0f;   // masked in, above the clamp
+  MatrixXf mask = MatrixXf::Ones(3, 6);
+  mask(1, 0) = mask(0, 2) = mask(2, 2) = mask(1, 5) = 0.0f;
+  mean(1, 0) = logvar(0, 2) = std::numeric_limits<float>::quiet_NaN();  // masked out: never read
+  MatrixXf dm(3, 6), dl(3, 6);
+  const double l = masked_gaussian_nll_loss(mean, logvar, y, mask, dm, dl, 8);
+  const MatrixXd md = mean.cast<double>(), ld = logvar.cast<double>(), yd = y.cast<double>();
+  EXPECT_NEAR(l, naive_masked_gauss_nll(md, ld, yd, mask, 8), 1e-6 * std::abs(l));
+  expect_grad_matches(mean, dm, [&](const MatrixXd& q) { return naive_masked_gauss_nll(q, ld, yd, mask, 8); });
+  expect_grad_matches(logvar, dl, [&](const MatrixXd& q) { return naive_masked_gauss_nll(md, q, yd, mask, 8); });
+  for (auto [i, j] : {std::pair{1, 0}, {0, 2}, {2, 2}, {1, 5}}) {
+    EXPECT_EQ(dm(i, j), 0.0f);
+    EXPECT_EQ(dl(i, j), 0.0f);
+  }
+  EXPECT_EQ(dl(0, 1), 0.0f);  // clamp active: no log-variance gradient
+  EXPECT_EQ(dl(2, 4), 0.0f);
+  EXPECT_NE(dm(0, 1), 0.0f);
+}
+
+TEST(MaskedGaussianNllLoss, AllOnesMaskGivesTheUnmaskedBits) {
+  const MatrixXf mean = random_matrix(3, 5, 14), logvar = random_matrix(3, 5, 15, 6.0), y = random_matrix(3, 5, 16);
+  MatrixXf pred(6, 5), d(6, 5), dm(3, 5), dl(3, 5);
+  pred << mean, logvar;
+  const double l = gaussian_nll_loss(pred, y, d, 9);
+  EXPECT_EQ(masked_gaussian_nll_loss(mean, logvar, y, MatrixXf::Ones(3, 5), dm, dl, 9), l);
+  EXPECT_EQ(dm, d.topRows(3));
+  EXPECT_EQ(dl, d.bottomRows(3));
+}
+
+TEST(MaskedGaussianNllLoss, Errors) {
+  const MatrixXf m = MatrixXf::Zero(2, 3);
+  MatrixXf d(2, 3), d2(2, 3);
+  EXPECT_THROW_MSG(masked_gaussian_nll_loss(m, m, m, MatrixXf::Ones(2, 2), d, d2), ShapeError,
+                   "[f1ope.nn.E020] masked_gaussian_nll_loss: mask is 2x2 but mean is 2x3");
+  MatrixXf dbad(3, 3);
+  EXPECT_THROW_MSG(masked_gaussian_nll_loss(m, m, m, m, d, dbad), ShapeError, "d_logvar is 3x3 but mean is 2x3");
+  EXPECT_THROW_MSG(masked_gaussian_nll_loss(m, m, m, m, d, d2, 0), ShapeError, "[f1ope.nn.E021]");
+  EXPECT_THROW_MSG(masked_gaussian_nll_loss(m, m, m, m, d, d2, -1, LogVarClamp{1.0f, -1.0f, true}), ConfigError,
+                   "[f1ope.nn.E022] masked_gaussian_nll_loss");
 }
 
 double naive_ce(const MatrixXd& z, const MatrixXd& t) {

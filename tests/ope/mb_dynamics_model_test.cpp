@@ -1,6 +1,6 @@
 // Model-based dynamics models: a Delta Model recovers a known linear system; the autoregressive
-// input masking of Alg. 4.2; ensembles; determinism across thread counts (training and the
-// parallel predict); save/load; errors.
+// input masking and training loss of Alg. 4.2; ensembles and their per-batch bootstrap;
+// determinism across thread counts (training and the parallel predict); save/load; errors.
 #include "f1ope/ope/mb/dynamics_model.hpp"
 
 #include <gtest/gtest.h>
@@ -67,10 +67,11 @@ DynamicsTrainOptions small_options(int steps) {
 }
 
 TEST(DynamicsModel, DeltaModelRecoversLinearSystem) {
-  const Transitions train = linear_system(4000, 1), test = linear_system(300, 2);
-  DynamicsTrainOptions o = small_options(3000);
+  const Transitions train = linear_system(8000, 1), test = linear_system(300, 2);
+  DynamicsTrainOptions o = small_options(6000);
   o.hidden = {64, 64};
   o.adam.weight_decay = 0.0;
+  o.threads = 1;  // same bits for any count; one thread is ~1 s, two stall on a loaded machine
   double first = 0, last = 0;
   o.on_step = [&](int step, double loss) {
     if (step == 0) first = loss;
@@ -87,25 +88,24 @@ TEST(DynamicsModel, DeltaModelRecoversLinearSystem) {
     EXPECT_LT(rms_err, 0.1 * rms_delta) << "row " << r;
   }
   EXPECT_NEAR(pred.row(kSin).cwiseAbs().maxCoeff(), 0.6f, 1e-4f);  // renormalised, unchanged heading
-  // The learnt dynamics: central-difference Jacobian of predict at a test state vs I + dt M, dt N.
-  const Eigen::Matrix<float, 7, 7> J_true = Eigen::Matrix<float, 7, 7>::Identity() + kDt * system_m();
-  const Eigen::Matrix<float, 7, 2> Ja_true = kDt * system_n();
-  MatrixXf s0 = test.states.col(0), a0 = test.actions.col(0);
+  // The learnt dynamics: central-difference Jacobian [dF/ds, dF/da] of predict, averaged over 10
+  // test states, vs [I + dt M, dt N]. Tolerance 0.0075 = half the smallest effect of the system
+  // (omega -> v_y coupling dt 0.3 = 0.015; v_x damping 1 - dt 0.5 = 0.975 vs 1): a model without
+  // the coupling or the damping fails. Measured error with this seed: 0.0019 (seeds 5-8: <= 0.005).
+  Eigen::Matrix<float, 7, 9> J_true;
+  J_true << Eigen::Matrix<float, 7, 7>::Identity() + kDt * system_m(), kDt * system_n();
+  Eigen::Matrix<float, 7, 9> J = Eigen::Matrix<float, 7, 9>::Zero();
   const float h = 0.05f;
-  for (int j : {kX, kY, kVx, kVy, kOmega}) {
-    MatrixXf sp = s0, sm = s0;
-    sp(j, 0) += h;
-    sm(j, 0) -= h;
-    const MatrixXf col = (m.predict(sp, a0) - m.predict(sm, a0)) / (2 * h);
-    for (int i : {kX, kY, kVx, kVy, kOmega}) EXPECT_NEAR(col(i, 0), J_true(i, j), 0.03) << "dF_" << i << "/ds_" << j;
-  }
-  for (int j = 0; j < 2; ++j) {
-    MatrixXf ap = a0, am = a0;
-    ap(j, 0) += h;
-    am(j, 0) -= h;
-    const MatrixXf col = (m.predict(s0, ap) - m.predict(s0, am)) / (2 * h);
-    for (int i : {kX, kY, kVx, kVy, kOmega}) EXPECT_NEAR(col(i, 0), Ja_true(i, j), 0.03) << "dF_" << i << "/da_" << j;
-  }
+  const int inputs[] = {kX, kY, kVx, kVy, kOmega, 7, 8};  // 7, 8: steer, speed
+  for (int k = 0; k < 10; ++k)
+    for (int j : inputs) {
+      MatrixXf sp = test.states.col(k), sm = sp, ap = test.actions.col(k), am = ap;
+      (j < 7 ? sp(j, 0) : ap(j - 7, 0)) += h;
+      (j < 7 ? sm(j, 0) : am(j - 7, 0)) -= h;
+      J.col(j) += (m.predict(sp, ap) - m.predict(sm, am)) / (2 * h * 10);
+    }
+  for (int j : inputs)
+    for (int i : {kX, kY, kVx, kVy, kOmega}) EXPECT_NEAR(J(i, j), J_true(i, j), 0.0075) << "dF_" << i << "/d_" << j;
 }
 
 TEST(DynamicsModel, AutoregressiveInputMasksLaterDimensions) {
@@ -140,6 +140,69 @@ TEST(DynamicsModel, AutoregressiveInputMasksLaterDimensions) {
   EXPECT_EQ(x(14 + kSin, 0), 1.0f);
   EXPECT_EQ(x(14 + kCos, 0), 1.0f);
   EXPECT_EQ(x.block(14, 0, 7, 1).sum(), 2.0f);
+}
+
+// Alg. 4.2 training loss of member 0 at its initial parameters, computed naively: pass i sees s
+// (ADM: x, y, sin, cos zeroed), the TRUE next-state dims < i and zeros for the later ones,
+// one-hot(i) and a, and is scored by the Gaussian NLL (Eq. 4.3) of dim i only (ADM: sin and cos
+// jointly at i = 2, no pass for cos; the delta head of Eq. 4.4). Mean over the transitions.
+double naive_autoregressive_loss(const DynamicsModel& m, const Transitions& d) {
+  const bool adm = m.type() == ModelType::kAdm;
+  const MatrixXf s = m.state_normalizer().normalize(d.states), sn = m.state_normalizer().normalize(d.next_states);
+  const MatrixXf a = m.action_normalizer().normalize(d.actions);
+  const Eigen::Index n = s.cols();
+  nn::MlpWorkspace wa, wb;
+  DeltaHead head;
+  head.h = 2;
+  head.dt = m.dt();
+  double loss = 0.0;
+  for (int i = 0; i < 7; ++i) {
+    if (adm && i == kCos) continue;
+    MatrixXf x = MatrixXf::Zero(23, n);
+    for (Eigen::Index j = 0; j < n; ++j) {
+      for (int r = 0; r < 7; ++r) {
+        x(r, j) = adm && r < 4 ? 0.0f : s(r, j);
+        x(7 + r, j) = r < i ? sn(r, j) : 0.0f;
+      }
+      x(14 + i, j) = 1.0f;
+      if (adm && i == kSin) x(14 + kCos, j) = 1.0f;
+      x(21, j) = a(0, j);
+      x(22, j) = a(1, j);
+    }
+    MatrixXf mean = MatrixXf::Zero(7, n), logvar = MatrixXf::Zero(7, n);
+    if (adm) {
+      head.forward(nn::forward(m.member(0).a, x, wa), nn::forward(m.member(0).b, x, wb), s, a);
+      mean = head.mean;
+      logvar = head.dx.bottomRows(7);
+    } else {
+      const MatrixXf& out = nn::forward(m.member(0).a, x, wa);  // [mean; log-variance] of dim i
+      mean.row(i) = out.row(0);
+      logvar.row(i) = out.row(1);
+    }
+    const int last = adm && i == kSin ? int{kCos} : i;
+    for (int r = i; r <= last; ++r)
+      for (Eigen::Index j = 0; j < n; ++j) {
+        const double lv = std::min(10.0, std::max(-10.0, static_cast<double>(logvar(r, j))));
+        const double e = static_cast<double>(sn(r, j)) - mean(r, j);
+        loss += 0.5 * (lv + e * e * std::exp(-lv) + std::log(2.0 * M_PI));
+      }
+  }
+  return loss / static_cast<double>(n);
+}
+
+TEST(DynamicsModel, AutoregressiveTrainingUsesTrueNextStatesAndScoresOnlyThePassDims) {
+  const Transitions d = linear_system(64, 14);
+  for (ModelType t : {ModelType::kAm, ModelType::kAdm}) {
+    DynamicsTrainOptions o = small_options(0);
+    o.batch_size = 64;  // the first batch is a permutation of all transitions; the loss is a mean
+    const DynamicsModel init = DynamicsModel::train(t, d, o);
+    double first = -1.0;
+    o.steps = 1;
+    o.on_step = [&](int, double loss) { first = loss; };
+    (void)DynamicsModel::train(t, d, o);
+    const double ref = naive_autoregressive_loss(init, d);
+    EXPECT_NEAR(first, ref, 1e-5 * std::abs(ref)) << to_string(t);
+  }
 }
 
 TEST(DynamicsModel, EveryModelTrainsAndPredictsInsideTheClamp) {
@@ -295,6 +358,28 @@ TEST(DynamicsModel, ParallelPredictIsBitIdenticalForAnyThreadCountAndMatchesNaiv
     expect_same_as_unchunked(q1, m.state_normalizer().denormalize(naive_member(m, m.member(2), sn, an)), to_string(t));
   }
   omp_set_num_threads(saved);
+}
+
+TEST(DynamicsModel, EnsembleMembersTrainOnBootstrapResamplesOfEachBatch) {
+  // Member 0 of an ensemble has the initialisation and the batch sequence of a single model; only
+  // the per-batch bootstrap resample (§7.4) of its batches differs.
+  const Transitions train = linear_system(400, 12), test = linear_system(50, 13);
+  for (ModelType t : {ModelType::kNmMse, ModelType::kDmLl}) {
+    DynamicsTrainOptions o = small_options(0);
+    auto member0 = [&](int ensemble, int steps) {
+      o.ensemble = ensemble;
+      o.steps = steps;
+      return DynamicsModel::train(t, train, o);
+    };
+    EXPECT_EQ(member0(1, 0).member(0).a.params(), member0(2, 0).member(0).a.params()) << to_string(t);
+    const DynamicsModel single = member0(1, 20), ens = member0(2, 20);
+    const nn::Normalizer& norm = single.state_normalizer();
+    const MatrixXf diff = norm.normalize(single.predict_member(0, test.states, test.actions)) -
+                          norm.normalize(ens.predict_member(0, test.states, test.actions));
+    // Measured: 8e-3 (DM-LL) and 4e-2 (NM-MSE) with the with-replacement resample, 0 without it and
+    // 2e-7 (rounding) if each member only reordered the shared batch (plain shuffling).
+    EXPECT_GT(diff.cwiseAbs().maxCoeff(), 1e-4f) << to_string(t);
+  }
 }
 
 TEST(DynamicsModel, SaveLoadReproducesPredictions) {

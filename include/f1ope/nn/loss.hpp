@@ -39,6 +39,17 @@ double gaussian_nll_loss(const Eigen::Ref<const Eigen::MatrixXf>& pred,
                          const Eigen::Ref<const Eigen::MatrixXf>& target, Eigen::Ref<Eigen::MatrixXf> d_pred,
                          Eigen::Index batch_total = -1, LogVarClamp clamp = {});
 
+/// gaussian_nll_loss() with the means and log-variances as separate `d x n` matrices and a mask
+/// (`d x n`): only entries with mask != 0 add to the loss and get a gradient; d_mean and d_logvar
+/// are 0 elsewhere. For heads that predict a subset of the dims per column (ADM, Alg. 4.2). Every
+/// entry uses gaussian_nll_loss's arithmetic, so an all-ones mask gives its bits.
+double masked_gaussian_nll_loss(const Eigen::Ref<const Eigen::MatrixXf>& mean,
+                                const Eigen::Ref<const Eigen::MatrixXf>& logvar,
+                                const Eigen::Ref<const Eigen::MatrixXf>& target,
+                                const Eigen::Ref<const Eigen::MatrixXf>& mask, Eigen::Ref<Eigen::MatrixXf> d_mean,
+                                Eigen::Ref<Eigen::MatrixXf> d_logvar, Eigen::Index batch_total = -1,
+                                LogVarClamp clamp = {});
+
 /// Categorical cross-entropy of logits against a target pmf (FQE-DD, Eq. 4.8), mean over the
 /// batch: L = -(1/batch_total) sum_n sum_k t_kn log softmax(z_n)_k, with a numerically stable
 /// log-softmax (max subtracted). Gradient: softmax(z_n) * sum_k t_kn - t_n (the target need not
