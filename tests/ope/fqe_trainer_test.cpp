@@ -167,6 +167,50 @@ TEST(FqeTrainer, ResultsDoNotDependOnTheThreadCount) {
   }
 }
 
+TEST(FqeOptions, DefaultsAreThePaperSettings) {
+  // §4.2 / THESIS_CODE_NOTES §8 (issue #7): AdamW lr 1e-4, wd 1e-5, batch 256, 4 x 256, Polyak
+  // tau 0.005 after every step, 200 000 steps, FQE-L2 scale 100, C51 101 atoms on [0, 100].
+  const FqeOptions o;
+  EXPECT_EQ(o.lr, 1e-4);
+  EXPECT_EQ(o.weight_decay, 1e-5);
+  EXPECT_EQ(o.batch_size, 256);
+  EXPECT_EQ(o.hidden, std::vector<int>({256, 256, 256, 256}));
+  EXPECT_EQ(o.tau, 0.005);
+  EXPECT_EQ(o.num_steps, 200000);
+  EXPECT_EQ(o.gamma, 0.99);
+  EXPECT_EQ(o.value_scale, 100.0f);
+  EXPECT_EQ(o.support.v_min, 0.0f);
+  EXPECT_EQ(o.support.v_max, 100.0f);
+  EXPECT_EQ(o.support.num_atoms, 101);
+  EXPECT_EQ(o.variant, Variant::kDistributional);
+}
+
+TEST(FqeTrainer, ValueIsReadFromTheTargetNetwork) {
+  const TransitionSet data = make_chain_data(512, 11);
+  const int ds = static_cast<int>(data.state_dim()), da = static_cast<int>(data.action_dim());
+  for (Variant v : {Variant::kL2, Variant::kDistributional}) {
+    FqeOptions o = small_options(v);
+    o.num_steps = 60;
+    FqeTrainer tr(data, policy_sampler(data.next_states), o, 3);
+    tr.train(o.num_steps);
+    const VectorXf q = tr.model().q_values(data.states, data.actions);
+    const FqeModel target(v, tr.target_network(), ds, da, o.value_scale, o.support);
+    const FqeModel online(v, tr.network(), ds, da, o.value_scale, o.support);
+    EXPECT_TRUE(q == target.q_values(data.states, data.actions)) << to_string(v);
+    EXPECT_FALSE(q == online.q_values(data.states, data.actions)) << to_string(v);
+
+    // tau = 0: the target network never moves, so the model's values stay those of the start
+    // while the online network trains.
+    o.tau = 0.0;
+    FqeTrainer frozen(data, policy_sampler(data.next_states), o, 3);
+    const VectorXf before = frozen.model().q_values(data.states, data.actions);
+    const Eigen::VectorXf online0 = frozen.network().params();
+    frozen.train(o.num_steps);
+    EXPECT_TRUE(frozen.model().q_values(data.states, data.actions) == before) << to_string(v);
+    EXPECT_FALSE(frozen.network().params() == online0) << to_string(v);
+  }
+}
+
 TEST(FqeTrainer, InterruptedTrainingResumesBitExactly) {
   const TransitionSet data = make_chain_data(1000, 5);  // 8 steps per epoch: checkpoints mid-epoch
   const auto dir = f1ope::test::temp_dir("fqe_resume");
