@@ -1,6 +1,6 @@
 // FQE training speed: full training steps per second (mini-batch gather, target-network forward,
 // Bellman target / C51 projection, forward + loss + backward, AdamW, Polyak update) for FQE-L2
-// and FQE-DD with the paper network (12 -> 4 x 256 -> 1 | 101, batch 256), and the achieved
+// and FQE-DD with the paper network (10 -> 4 x 256 -> 1 | 101, batch 256; the table-4.2 input), and the achieved
 // FLOP rate as a fraction of plain Eigen GEMMs of exactly the same shapes measured in the same run.
 //
 // FLOPs per step (2 m n k per GEMM): online network forward (5 GEMMs), weight gradients (5),
@@ -39,7 +39,9 @@ double process_cpu_seconds() {
   return static_cast<double>(t.tv_sec) + 1e-9 * static_cast<double>(t.tv_nsec);
 }
 
-constexpr int kStateDim = 10, kActionDim = 2, kBatch = 256, kChunkCols = 128, kN = 20000;
+// The default Q input (feature set table-4.2): 8 state features + 2 action features.
+const int kStateDim = f1ope::ope::fqe::state_dim(f1ope::ope::fqe::FeatureSet::kTable42);
+constexpr int kActionDim = 2, kBatch = 256, kChunkCols = 128, kN = 20000;
 
 MlpShape shape_of(Variant v) { return MlpShape{kStateDim + kActionDim, {256, 256, 256, 256}, v == Variant::kL2 ? 1 : 101}; }
 
