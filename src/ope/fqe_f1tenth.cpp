@@ -110,6 +110,11 @@ MatrixXf F1tenthFeatures::actions(const Eigen::Ref<const Eigen::VectorXd>& prev_
   return action.normalize(absolute_actions(prev_steer, prev_speed, delta));   // §4.1.3
 }
 
+MatrixXf F1tenthFeatures::logged_actions(const data::Dataset& ds) const {
+  if (set == FeatureSet::kThesisCode) return ds.actions.transpose().cast<float>();  // §8: raw delta
+  return action.normalize(ds.actions_absolute.transpose().cast<float>());          // §4.1.3
+}
+
 void F1tenthFeatures::validate(const std::string& what) const {
   const Eigen::Index want_action = set == FeatureSet::kTable42 ? 2 : 0;
   if (state.dim() != state_dim(set) || state.std.size() != state.dim() || action.dim() != want_action ||
@@ -124,7 +129,7 @@ F1tenthFeatures fit_f1tenth_features(const data::Dataset& train, FeatureSet set)
   f.set = set;
   f.state = fit_state_normalizer(raw_state_features(train.obs, set));
   if (set == FeatureSet::kTable42)
-    f.action = fit_rows(absolute_actions(train.obs.prev_steer, train.obs.prev_speed, train.actions));
+    f.action = fit_rows(train.actions_absolute.transpose().cast<float>());
   return f;
 }
 
@@ -157,7 +162,7 @@ TransitionSet make_transitions(const data::Dataset& ds, data::Reward reward, con
   TransitionSet t;
   t.states = features.states(ds.obs);
   t.next_states = features.states(next_observations(ds));
-  t.actions = features.actions(ds.obs.prev_steer, ds.obs.prev_speed, ds.actions);  // the logged a_t
+  t.actions = features.logged_actions(ds);  // the logged a_t
   t.rewards = ds.rewards[reward].cast<float>();
   if (t.rewards.size() != n)
     F1OPE_THROW(ConfigError, "ope.E121", "make_transitions: reward '", data::reward_name(reward), "' has ",

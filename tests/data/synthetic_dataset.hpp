@@ -4,6 +4,7 @@
 #include <string>
 #include <vector>
 
+#include "f1ope/agents/delta_action.hpp"
 #include "f1ope/core/rng.hpp"
 #include "f1ope/data/dataset.hpp"
 #include "f1ope/data/episode.hpp"
@@ -36,8 +37,10 @@ inline data::EpisodeLog random_episode(Rng& rng, int len, const std::string& age
   for (int t = 0; t < len; ++t) {
     ep.delta_actions(t, 0) = rng.uniform(-0.3, 0.3);
     ep.delta_actions(t, 1) = rng.uniform(-0.3, 0.3);
-    ep.abs_actions(t, 0) = ep.obs.prev_steer(t) + ep.delta_actions(t, 0);
-    ep.abs_actions(t, 1) = ep.obs.prev_speed(t) + ep.delta_actions(t, 1);
+    const agents::AbsoluteCommand cmd = agents::absolute_command(ep.obs.prev_steer(t), ep.obs.prev_speed(t),
+                                                                 ep.delta_actions(t, 0), ep.delta_actions(t, 1));
+    ep.abs_actions(t, 0) = cmd.steer;  // what the car wrapper sends (speed clipped)
+    ep.abs_actions(t, 1) = cmd.speed;
     ep.log_prob(t, 0) = rng.normal(1, 1);
     ep.log_prob(t, 1) = rng.normal(0, 1);
     ep.t_state(t) = 0.05 * t + rng.uniform(0, 0.01);

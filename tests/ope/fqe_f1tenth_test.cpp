@@ -98,6 +98,8 @@ f1ope::data::Dataset two_row_dataset() {
     ds.actions(r, 0) = ds_[r];
     ds.actions(r, 1) = dv[r];
   }
+  // The commands the car was sent: prev + delta, speed clipped to [0.5, 7] (row 1: 7.2 -> 7).
+  ds.actions_absolute << 0.15, 1.2, 0.05, 7.0;
   return ds;
 }
 

@@ -67,13 +67,16 @@ struct F1tenthFeatures {
   /// kTable42 the normalised absolute_actions, kThesisCode the raw deltas.
   MatrixXf actions(const Eigen::Ref<const Eigen::VectorXd>& prev_steer,
                    const Eigen::Ref<const Eigen::VectorXd>& prev_speed, const sim::ActionsX& delta) const;
+  /// Network actions of the logged rows of `ds`: kTable42 the normalised recorded absolute commands
+  /// (Dataset::actions_absolute, what the car was sent), kThesisCode the raw logged deltas.
+  MatrixXf logged_actions(const data::Dataset& ds) const;
   /// Throws ShapeError (ope.E120) naming `what` when a normaliser does not fit the set.
   void validate(const std::string& what) const;
 };
 
 /// Fits `set`'s statistics on a training set (all rows): the state normaliser on
-/// raw_state_features, for kTable42 the action normaliser (§2.3, no cyclic dims) on the absolute
-/// actions of the logged deltas. Throws fit_state_normalizer's errors.
+/// raw_state_features, for kTable42 the action normaliser (§2.3, no cyclic dims) on the recorded
+/// absolute commands (Dataset::actions_absolute). Throws fit_state_normalizer's errors.
 F1tenthFeatures fit_f1tenth_features(const data::Dataset& train, FeatureSet set);
 
 /// Observations of the next rows: row r -> row r + 1 of the same trajectory, the last row of each
@@ -81,7 +84,7 @@ F1tenthFeatures fit_f1tenth_features(const data::Dataset& train, FeatureSet set)
 sim::ObservationBatch next_observations(const data::Dataset& ds);
 
 /// All transitions of `ds` (rows in dataset order): states = features.states(ds.obs), actions =
-/// features.actions of the logged deltas at the logged previous commands, rewards =
+/// features.logged_actions(ds), rewards =
 /// ds.rewards[reward], mask = 0 on the last row of every trajectory (crash or truncation, §8) and 1
 /// elsewhere, next_states = features.states(next_observations). Throws ShapeError (ope.E120) when
 /// the features are inconsistent, ConfigError (ope.E121) on an invalid dataset.
