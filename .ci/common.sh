@@ -22,7 +22,13 @@ f1ope_install_packages() {
 
 # f1ope_build [TARGET...]: configure, then build the given targets (default: everything).
 f1ope_build() {
-  cmake -S "$F1OPE_ROOT" -B "$F1OPE_BUILD" -G Ninja -DCMAKE_BUILD_TYPE=Release ${F1OPE_CMAKE_ARGS:-}
+  local launcher=()
+  # A compiler cache, when installed, makes rebuilds of unchanged sources (other clones too) free.
+  if command -v ccache >/dev/null 2>&1; then
+    export CCACHE_BASEDIR="${CCACHE_BASEDIR:-$F1OPE_ROOT}"
+    launcher=(-DCMAKE_CXX_COMPILER_LAUNCHER=ccache -DCMAKE_C_COMPILER_LAUNCHER=ccache)
+  fi
+  cmake -S "$F1OPE_ROOT" -B "$F1OPE_BUILD" -G Ninja -DCMAKE_BUILD_TYPE=Release "${launcher[@]}" ${F1OPE_CMAKE_ARGS:-}
   if [ $# -gt 0 ]; then
     cmake --build "$F1OPE_BUILD" -j "$(nproc)" --target "$@"
   else
