@@ -5,7 +5,7 @@ F1OPE_ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 F1OPE_BUILD="${F1OPE_BUILD:-$F1OPE_ROOT/build}"
 F1OPE_PACKAGES=(cmake ninja-build g++ pkg-config libeigen3-dev libopencv-dev
   libyaml-cpp-dev libgtest-dev libgmock-dev libbenchmark-dev libcli11-dev
-  nlohmann-json3-dev libhdf5-dev)
+  nlohmann-json3-dev libhdf5-dev ccache)
 
 f1ope_install_packages() {
   local missing=()
