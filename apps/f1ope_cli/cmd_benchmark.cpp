@@ -189,8 +189,11 @@ void run_benchmark(const BenchmarkArgs& a) {
             << grid.size() << " jobs, " << a.jobs << " worker(s), cache " << cache.dir().string() << "\n"
             << std::flush;
   const auto t0 = std::chrono::steady_clock::now();
+  std::vector<double> costs;
+  for (const auto& j : jobs) costs.push_back(eval::estimate_job_cost(j, cfg));
   const eval::RunStats st = eval::run_jobs(
-      jobs, keys, cache, [&](const eval::Job& j) { return eval::run_method(inputs, cfg, j); }, a.jobs, !a.quiet);
+      jobs, keys, cache, [&](const eval::Job& j) { return eval::run_method(inputs, cfg, j); }, a.jobs, !a.quiet,
+      costs);
   const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   std::cout << "benchmark: " << st.executed << " executed, " << st.cached << " cached (of " << st.total << ") in "
             << std::setprecision(3) << secs << " s\n";

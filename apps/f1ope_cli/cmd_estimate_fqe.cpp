@@ -83,7 +83,7 @@ FqeParams parse_params(const EstimateContext& ctx, bool dr) {
         F1OPE_THROW(ConfigError, "cli.E546", "--param mask_next_value=", v, ": expected true|false");
       p.mask_next_value = v == "true";
     } else {
-      F1OPE_THROW(ConfigError, "cli.E545", "--param '", k, "': not a setting of --method ", ctx.args.method,
+      F1OPE_THROW(ConfigError, "cli.E1603", "--param '", k, "': not a setting of --method ", ctx.args.method,
                   " (valid: ", dr ? "n_next_actions, n_initial_actions, mask_next_value" : "n_actions", ")");
     }
   }
@@ -124,7 +124,7 @@ AgentOutput run_fqe(EstimateContext& ctx) {
   if (map_path.empty() && m.bundle.has_attribute("map")) map_path = m.bundle.attribute("map");
   if (map_path.empty()) map_path = ctx.eval.meta.map_path;
   if (map_path.empty())
-    F1OPE_THROW(ConfigError, "cli.E544", "--method fqe: no map for the lidar ray cast at the start states: pass --map");
+    F1OPE_THROW(ConfigError, "cli.E1602", "--method fqe: no map for the lidar ray cast at the start states: pass --map");
   auto grid = std::make_shared<const map::OccupancyGrid>(map::load_occupancy_grid(map_path));
   auto dist = std::make_shared<const map::DistanceField>(map::compute_distance_field(*grid));
   const map::Lidar lidar(map::LidarConfig{}, grid, dist);

@@ -42,7 +42,7 @@ void run_scan(const ScanArgs& a) {
     pose = f1ope::cli::parse_pose(a.pose, "--pose");
   } else {
     if (a.start < 0 || a.start >= kNumStarts)
-      F1OPE_THROW(ConfigError, "cli.E101", "--start ", a.start, ": must be in 0..", kNumStarts - 1);
+      F1OPE_THROW(ConfigError, "cli.E1601", "--start ", a.start, ": must be in 0..", kNumStarts - 1);
     const auto csv = fm::find_centerline_csv(a.map);
     if (csv.empty())
       F1OPE_THROW(ConfigError, "cli.E102", "--start needs a centerline CSV next to ", a.map,

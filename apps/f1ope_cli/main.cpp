@@ -17,7 +17,12 @@ int main(int argc, char** argv) {
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
-    return app.exit(e);
+    // --help / --version: CLI11 prints them and reports success. Any other parse error is a usage
+    // error: exit code 2 like every configuration error (CLI11's own codes 101-127 stay inside).
+    if (e.get_exit_code() == static_cast<int>(CLI::ExitCodes::Success)) return app.exit(e);
+    std::cerr << "f1ope_cli: error: " << f1ope::error_message("cli.E1612", "usage: ", e.what())
+              << "\nRun with --help for more information.\n";
+    return 2;
   } catch (const f1ope::ConfigError& e) {
     std::cerr << "f1ope_cli: error: " << e.what() << "\n";
     return 2;

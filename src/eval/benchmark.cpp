@@ -4,6 +4,8 @@
 #include <yaml-cpp/yaml.h>
 
 #include <algorithm>
+#include <cmath>
+#include <cstdlib>
 #include <atomic>
 #include <deque>
 #include <exception>
@@ -185,16 +187,7 @@ Eigen::MatrixXd trajectory_starts(const data::Dataset& ds, const std::vector<Eig
 }  // namespace
 
 std::vector<TargetInputs> prepare_targets(const BenchmarkInputs& in, const BenchmarkConfig& cfg, const Job& job) {
-  std::vector<std::string> targets;
-  if (job.target == "all") {
-    targets = in.eval.agent_names(data::AgentRole::kEval);
-    if (targets.empty())
-      F1OPE_THROW(ConfigError, "eval.E120", in.eval_path.string(), " has no agent with role 'eval'");
-  } else {
-    if (in.eval.agent_index(job.target) < 0)
-      F1OPE_THROW(ConfigError, "eval.E121", "target '", job.target, "': not an agent of ", in.eval_path.string());
-    targets = {job.target};
-  }
+  const std::vector<std::string> targets = detail::job_targets(in, job);
   ope::StartGroupOptions gopt;
   gopt.radius = cfg.radius;
   gopt.min_size = cfg.min_group;
@@ -506,10 +499,36 @@ EstimatesFile run_method(const BenchmarkInputs& in, const BenchmarkConfig& cfg, 
   return fn(in, cfg, job);
 }
 
+double estimate_job_cost(const Job& job, const BenchmarkConfig& cfg) {
+  auto param = [&](const char* key, double def) {
+    const auto it = cfg.params.find(key);
+    if (it == cfg.params.end()) return def;
+    char* end = nullptr;
+    const double v = std::strtod(it->second.c_str(), &end);
+    return end != it->second.c_str() && std::isfinite(v) && v > 0.0 ? v : def;
+  };
+  // Seconds per job of one core at the quick profile's settings (measured, see docs/benchmark.md).
+  switch (family_of(job.method)) {
+    case Family::kSimulation: return 6.0;
+    case Family::kModelBased: {
+      const bool ensemble = !job.method.empty() && job.method.back() == '5';
+      return 5.0 * param("mb_steps", 1000.0) / 1000.0 * (ensemble ? 5.0 : 1.0);
+    }
+    case Family::kFqe: return 50.0 * param("fqe_steps", 2000.0) / 2000.0;
+    case Family::kDr: return 4.0 * param("fqe_steps", 2000.0) / 2000.0;
+    case Family::kIs: return 0.4;
+    case Family::kOther: break;
+  }
+  return 1.0;
+}
+
 RunStats run_jobs(const std::vector<Job>& jobs, const std::vector<std::string>& keys, const JobCache& cache,
-                  const std::function<EstimatesFile(const Job&)>& run, int n_threads, bool progress) {
+                  const std::function<EstimatesFile(const Job&)>& run, int n_threads, bool progress,
+                  const std::vector<double>& job_costs) {
   if (keys.size() != jobs.size())
     F1OPE_THROW(ShapeError, "eval.E116", "run_jobs: ", jobs.size(), " jobs but ", keys.size(), " keys");
+  if (!job_costs.empty() && job_costs.size() != jobs.size())
+    F1OPE_THROW(ShapeError, "eval.E116", "run_jobs: ", jobs.size(), " jobs but ", job_costs.size(), " job costs");
   if (n_threads < 1) F1OPE_THROW(ConfigError, "eval.E117", "--jobs ", n_threads, ": must be >= 1");
   RunStats st;
   st.total = static_cast<int>(jobs.size());
@@ -520,7 +539,13 @@ RunStats run_jobs(const std::vector<Job>& jobs, const std::vector<std::string>& 
     else
       todo.push_back(i);
   }
-  ProgressBar bar("benchmark", static_cast<long long>(todo.size()), !progress);
+  std::vector<double> todo_costs(todo.size(), 1.0);
+  std::vector<std::size_t> bar_index(jobs.size(), 0);  // job -> its entry in todo_costs
+  for (std::size_t k = 0; k < todo.size(); ++k) {
+    if (!job_costs.empty()) todo_costs[k] = job_costs[todo[k]];
+    bar_index[todo[k]] = k;
+  }
+  ProgressBar bar("benchmark", todo_costs, !progress);
   // Queue of fresh jobs, then of jobs deferred because a shared artifact was busy (these wait).
   std::deque<std::size_t> fresh(todo.begin(), todo.end()), deferred;
   std::mutex q_mu;
@@ -553,7 +578,7 @@ RunStats run_jobs(const std::vector<Job>& jobs, const std::vector<std::string>& 
         defer_busy_artifacts(prev);
         cache.store(keys[i], r);
         ++executed;
-        bar.tick(1, jobs[i].id());
+        bar.job_done(bar_index[i], jobs[i].id());
       } catch (const ArtifactBusy&) {
         defer_busy_artifacts(prev);
         std::lock_guard<std::mutex> lock(q_mu);

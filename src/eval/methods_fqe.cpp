@@ -38,7 +38,7 @@ ope::fqe::FeatureSet fqe_feature_set(const BenchmarkConfig& cfg) {
   try {
     return ope::fqe::parse_feature_set(detail::param_string(cfg, "fqe_features", "table-4.2"));
   } catch (const ConfigError& e) {
-    F1OPE_THROW(ConfigError, "eval.E131", "benchmark config 'params.fqe_features': ", e.what());
+    F1OPE_THROW(ConfigError, "eval.E1606", "benchmark config 'params.fqe_features': ", e.what());
   }
 }
 

@@ -22,7 +22,7 @@ void validate_params(const BenchmarkConfig& cfg);
 
 /// in.artifacts, else a process-wide memory-only store.
 ArtifactStore& store_of(const BenchmarkInputs& in);
-/// Target names of a job (ConfigError eval.E120 / E121 as prepare_targets).
+/// Target names of a job (ConfigError eval.E120 without eval agents, eval.E121 for an unknown target).
 std::vector<std::string> job_targets(const BenchmarkInputs& in, const Job& job);
 /// The map of the rollouts / ray casts (in.map_path, else the eval file's), loaded once per path.
 std::shared_ptr<const map::TrackMap> benchmark_track(const BenchmarkInputs& in);

@@ -76,11 +76,11 @@ std::vector<double> defined_means(const BarChart& c) {
 void write_png(const std::filesystem::path& png, const Image8& image) {
   if (image.width < 1 || image.height < 1 ||
       image.bgr.size() != static_cast<std::size_t>(image.width) * static_cast<std::size_t>(image.height) * 3)
-    F1OPE_THROW(IoError, "eval.E130", "cannot encode ", png.string(), ": ", image.width, " x ", image.height,
+    F1OPE_THROW(IoError, "eval.E1604", "cannot encode ", png.string(), ": ", image.width, " x ", image.height,
                 " image with ", image.bgr.size(), " bytes");
   const cv::Mat img(image.height, image.width, CV_8UC3, const_cast<unsigned char*>(image.bgr.data()));
   std::vector<uchar> buf;
-  if (!cv::imencode(".png", img, buf)) F1OPE_THROW(IoError, "eval.E130", "cannot encode the chart ", png.string());
+  if (!cv::imencode(".png", img, buf)) F1OPE_THROW(IoError, "eval.E1604", "cannot encode the chart ", png.string());
   write_file_atomically(png, std::string(buf.begin(), buf.end()));
 }
 

@@ -470,7 +470,7 @@ ReportFiles write_report(const std::filesystem::path& dir, const std::vector<Cel
   {
     const std::string map_path = !in.map_path.empty() ? in.map_path : in.eval.meta.map_path;
     try {
-      if (map_path.empty()) F1OPE_THROW(ConfigError, "eval.E131", "no map: the eval dataset names none");
+      if (map_path.empty()) F1OPE_THROW(ConfigError, "eval.E1605", "no map: the eval dataset names none");
       const auto track = data::load_dataset_map(in.eval.meta, map_path, "report (trajectories plot)");
       const map::TrackMap& tm = *track;
       data::TrajectoryRenderOptions opt;

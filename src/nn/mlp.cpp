@@ -246,12 +246,16 @@ void predict(const Mlp& net, const Eigen::Ref<const MatrixXf>& X, MlpWorkspace& 
   out = y;
 }
 
-void soft_update(Mlp& target, const Mlp& source, float tau) {
+void check_soft_update(const Mlp& target, const Mlp& source, float tau) {
   if (target.shape() != source.shape())
     F1OPE_THROW(ShapeError, "nn.E002", "soft_update: target ", target.shape().to_string(), " vs source ",
                 source.shape().to_string());
   if (!(tau >= 0.0f && tau <= 1.0f))
     F1OPE_THROW(ConfigError, "nn.E003", "soft_update: tau must be in [0, 1], got ", tau);
+}
+
+void soft_update(Mlp& target, const Mlp& source, float tau) {
+  check_soft_update(target, source, tau);
   // Same 4096-entry ranges as the fused step (train_step_parallel), so both give identical bits.
   constexpr Eigen::Index kBlock = 4096;
   const Eigen::Index n = target.num_params();

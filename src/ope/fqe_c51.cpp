@@ -31,11 +31,11 @@ void c51_project(const Eigen::Ref<const Eigen::MatrixXf>& probs, const Eigen::Re
                  const Eigen::Ref<const Eigen::VectorXf>& discount, const Support& support,
                  Eigen::Ref<Eigen::MatrixXf> out) {
   std::string err;
-  if (!support.validate(&err)) F1OPE_THROW(ConfigError, "ope.E102", "c51_project: ", err);
+  if (!support.validate(&err)) F1OPE_THROW(ConfigError, "ope.E1609", "c51_project: ", err);
   const int K = support.num_atoms;
   const Eigen::Index n = probs.cols();
   if (probs.rows() != K || rewards.size() != n || discount.size() != n || out.rows() != K || out.cols() != n)
-    F1OPE_THROW(ShapeError, "ope.E101", "c51_project: probs ", probs.rows(), "x", probs.cols(), ", rewards ",
+    F1OPE_THROW(ShapeError, "ope.E1608", "c51_project: probs ", probs.rows(), "x", probs.cols(), ", rewards ",
                 rewards.size(), ", discount ", discount.size(), ", out ", out.rows(), "x", out.cols(),
                 "; expected probs/out ", K, " x n and rewards/discount n");
   const float vmin = support.v_min, vmax = support.v_max, dz = support.delta();
@@ -62,7 +62,7 @@ void c51_project(const Eigen::Ref<const Eigen::MatrixXf>& probs, const Eigen::Re
 
 void softmax_columns(const Eigen::Ref<const Eigen::MatrixXf>& logits, Eigen::Ref<Eigen::MatrixXf> out) {
   if (out.rows() != logits.rows() || out.cols() != logits.cols())
-    F1OPE_THROW(ShapeError, "ope.E101", "softmax_columns: logits ", logits.rows(), "x", logits.cols(), ", out ",
+    F1OPE_THROW(ShapeError, "ope.E1608", "softmax_columns: logits ", logits.rows(), "x", logits.cols(), ", out ",
                 out.rows(), "x", out.cols());
   for (Eigen::Index c = 0; c < logits.cols(); ++c) {
     const float m = logits.col(c).maxCoeff();

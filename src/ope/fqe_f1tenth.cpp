@@ -248,23 +248,23 @@ void save_f1tenth_fqe(const std::filesystem::path& path, const FqeModel& model, 
                       const std::vector<std::pair<std::string, std::string>>& extra) {
   const std::string src = path.string();
   if (info.variant != model.variant())
-    F1OPE_THROW(ConfigError, "ope.E122", src, ": info.variant = ", to_string(info.variant), " but the model is ",
+    F1OPE_THROW(ConfigError, "ope.E1611", src, ": info.variant = ", to_string(info.variant), " but the model is ",
                 to_string(model.variant()));
   if (!(info.gamma > 0.0 && info.gamma <= 1.0))
-    F1OPE_THROW(ConfigError, "ope.E122", src, ": gamma = ", info.gamma, ": must be in (0, 1]");
+    F1OPE_THROW(ConfigError, "ope.E1611", src, ": gamma = ", info.gamma, ": must be in (0, 1]");
   try {
     features.validate(src);
   } catch (const ShapeError& e) {
-    F1OPE_THROW(ConfigError, "ope.E122", e.what());
+    F1OPE_THROW(ConfigError, "ope.E1611", e.what());
   }
   if (model.state_dim() != state_dim(features.set) || model.action_dim() != 2)
-    F1OPE_THROW(ConfigError, "ope.E122", src, ": the model's state/action dims ", model.state_dim(), "/",
+    F1OPE_THROW(ConfigError, "ope.E1611", src, ": the model's state/action dims ", model.state_dim(), "/",
                 model.action_dim(), " do not fit the feature set ", to_string(features.set), " (",
                 state_dim(features.set), "/2)");
   std::vector<std::pair<std::string, std::string>> attrs;
   for (const auto& kv : extra) {
     for (const char* k : kReservedKeys)
-      if (kv.first == k) F1OPE_THROW(ConfigError, "ope.E122", src, ": extra attribute '", k, "' is reserved");
+      if (kv.first == k) F1OPE_THROW(ConfigError, "ope.E1611", src, ": extra attribute '", k, "' is reserved");
     attrs.push_back(kv);
   }
   attrs.emplace_back("format", kF1tenthFqeFormat);

@@ -125,19 +125,26 @@ void score_paths(const map::TrackMap& track, const RolloutOptions& options, Roll
     if (e) std::rethrow_exception(e);
 }
 
-RolloutResult rollout_model(const StepFunction& step, const agents::StochasticAgent& agent,
-                            const map::TrackMap& track, const RolloutStarts& starts, const RolloutOptions& options) {
+void check_rollout_inputs(const char* fn, const RolloutOptions& options, const RolloutStarts& starts,
+                          const map::TrackMap* track) {
   std::string err;
-  if (!options.validate(&err)) F1OPE_THROW(ConfigError, "ope.E133", "rollout_model: ", err);
+  if (!options.validate(&err)) F1OPE_THROW(ConfigError, "ope.E133", fn, ": ", err);
   const Eigen::Index n = starts.size();
   if (starts.states.rows() != kStateDim || starts.prev_actions.rows() != 2 || starts.prev_actions.cols() != n)
-    F1OPE_THROW(ShapeError, "ope.E134", "rollout_model: starts must be 7 x n states and 2 x n previous actions, got ",
+    F1OPE_THROW(ShapeError, "ope.E134", fn, ": starts must be 7 x n states and 2 x n previous actions, got ",
                 starts.states.rows(), " x ", n, " and ", starts.prev_actions.rows(), " x ", starts.prev_actions.cols());
   if (!starts.states.allFinite() || !starts.prev_actions.allFinite())
-    F1OPE_THROW(ShapeError, "ope.E134", "rollout_model: starts contain non-finite values");
-  if (!track.grid || !track.dist)
-    F1OPE_THROW(ConfigError, "ope.E136", "rollout_model: map '", track.yaml.string(),
+    F1OPE_THROW(ShapeError, "ope.E134", fn, ": starts contain non-finite values");
+  if (!track) F1OPE_THROW(ConfigError, "ope.E136", fn, ": no track map");
+  if (!track->grid || !track->dist)
+    F1OPE_THROW(ConfigError, "ope.E136", fn, ": map '", track->yaml.string(),
                 "' has no occupancy grid / distance field for ray casting");
+}
+
+RolloutResult rollout_model(const StepFunction& step, const agents::StochasticAgent& agent,
+                            const map::TrackMap& track, const RolloutStarts& starts, const RolloutOptions& options) {
+  check_rollout_inputs("rollout_model", options, starts, &track);
+  const Eigen::Index n = starts.size();
   const ThreadScope threads(options.threads);
   const map::Lidar lidar(options.lidar, track.grid, track.dist);
   const int H = options.horizon;

@@ -14,12 +14,8 @@ namespace f1ope::ope::mb {
 RolloutResult rollout_simulation(const sim::WorldConfig& world_cfg, std::shared_ptr<const map::TrackMap> track,
                                  const agents::StochasticAgent& agent, const RolloutStarts& starts,
                                  const RolloutOptions& options) {
-  std::string err;
-  if (!options.validate(&err)) F1OPE_THROW(ConfigError, "ope.E133", "rollout_simulation: ", err);
+  check_rollout_inputs("rollout_simulation", options, starts, track.get());
   const Eigen::Index n = starts.size();
-  if (starts.states.rows() != kStateDim || starts.prev_actions.rows() != 2 || starts.prev_actions.cols() != n)
-    F1OPE_THROW(ShapeError, "ope.E134", "rollout_simulation: starts must be 7 x n states and 2 x n previous actions");
-  if (!track) F1OPE_THROW(ConfigError, "ope.E136", "rollout_simulation: no track map");
   const int H = options.horizon;
   RolloutResult result;
   result.paths.resize(static_cast<size_t>(n));

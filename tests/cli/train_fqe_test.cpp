@@ -203,7 +203,7 @@ TEST(CliTrainFqe, EstimateRejectsMismatchedOrMissingModel) {
   EXPECT_NE(r.err.find("cli.E540"), std::string::npos) << r.err;
   r = test::run_cli(estimate_args(f, "fqe", f.targets[0], o) + " --param n_next_actions=3");
   EXPECT_NE(r.exit_code, 0);
-  EXPECT_NE(r.err.find("cli.E545"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("cli.E1603"), std::string::npos) << r.err;
   r = test::run_cli(estimate_args(f, "fqe", f.targets[0], o) + " --param n_actions=0");
   EXPECT_NE(r.exit_code, 0);
   EXPECT_NE(r.err.find("cli.E546"), std::string::npos) << r.err;

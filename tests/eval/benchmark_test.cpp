@@ -522,3 +522,34 @@ TEST(Benchmark, AggregateOverSeedsMatchesHandValues) {
 
   EXPECT_THROW_MSG(aggregate(jobs, {est(1, 2, 3)}, gt), ShapeError, "eval.E114");
 }
+
+TEST(BenchmarkRunner, JobCostsFollowFamilyAndSettings) {
+  BenchmarkConfig c;
+  auto cost = [&](const std::string& m) { return estimate_job_cost(Job{m, "progress"}, c); };
+  // Per-family table at the quick profile's settings: an FQE training outweighs an IS job > 100x.
+  EXPECT_GT(cost("fqe-dd") / cost("tpdwis"), 100.0);
+  EXPECT_DOUBLE_EQ(cost("adm5"), 5.0 * cost("adm"));  // ensembles of 5 train 5 members
+  EXPECT_DOUBLE_EQ(cost("is"), cost("pdwis-c"));
+  const double fqe = cost("fqe-l2"), dr = cost("dr-tpdwis"), mb = cost("nm-mse");
+  c.params["fqe_steps"] = "200000";  // paper FQE training: 100x the quick profile's steps
+  EXPECT_DOUBLE_EQ(cost("fqe-l2"), 100.0 * fqe);
+  EXPECT_DOUBLE_EQ(cost("dr-tpdwis"), 100.0 * dr);
+  EXPECT_DOUBLE_EQ(cost("nm-mse"), mb);
+  c.params["mb_steps"] = "10000";
+  EXPECT_DOUBLE_EQ(cost("nm-mse"), 10.0 * mb);
+  c.params["mb_steps"] = "garbage";  // unparsable: the default (validation reports it elsewhere)
+  EXPECT_DOUBLE_EQ(cost("nm-mse"), mb);
+}
+
+TEST(BenchmarkRunner, JobCostsMustMatchTheJobs) {
+  const fs::path dir = test::temp_dir("bench_costs");
+  const JobCache cache(dir);
+  BenchmarkConfig c;
+  c.methods = {"is", "wis"};
+  c.rewards = {"progress"};
+  c.seeds = {0};
+  const auto g = make_grid(c);
+  EXPECT_THROW_MSG(run_jobs(g, {"a", "b"}, cache, fake_result, 1, false, {1.0}), ShapeError, "2 jobs but 1 job costs");
+  const RunStats s = run_jobs(g, {"a", "b"}, cache, fake_result, 1, false, {1.0, 50.0});
+  EXPECT_EQ(s.executed, 2);
+}

@@ -118,7 +118,7 @@ TEST(FqeBootstrap, BitIdenticalForAnyThreadCountSeededAndChecked) {
   VectorXd bad = v;
   bad(3) = std::nan("");
   EXPECT_THROW_MSG(fqe::bootstrap_start_mean(bad, BootstrapOptions{10, 7, 0.95}), f1ope::ConfigError,
-                   "[f1ope.ope.E116]");
+                   "[f1ope.ope.E1610]");
 }
 
 }  // namespace

@@ -133,17 +133,17 @@ TEST(C51Project, SoftmaxColumnsMatchesTheDefinition) {
 TEST(C51Project, RejectsBadShapesAndSupports) {
   MatrixXf out(11, 1);
   EXPECT_THROW_MSG(c51_project(MatrixXf::Zero(10, 1), VectorXf::Zero(1), VectorXf::Zero(1), kSmall, out),
-                   f1ope::ShapeError, "[f1ope.ope.E101]");
+                   f1ope::ShapeError, "[f1ope.ope.E1608]");
   EXPECT_THROW_MSG(c51_project(MatrixXf::Zero(11, 1), VectorXf::Zero(2), VectorXf::Zero(1), kSmall, out),
-                   f1ope::ShapeError, "[f1ope.ope.E101]");
+                   f1ope::ShapeError, "[f1ope.ope.E1608]");
   const Support bad_atoms{0.0f, 10.0f, 1};
   EXPECT_THROW_MSG(c51_project(MatrixXf::Zero(1, 1), VectorXf::Zero(1), VectorXf::Zero(1), bad_atoms, out),
                    f1ope::ConfigError, "Support::num_atoms = 1");
   const Support bad_range{5.0f, 5.0f, 11};
   EXPECT_THROW_MSG(c51_project(MatrixXf::Zero(11, 1), VectorXf::Zero(1), VectorXf::Zero(1), bad_range, out),
-                   f1ope::ConfigError, "[f1ope.ope.E102]");
+                   f1ope::ConfigError, "[f1ope.ope.E1609]");
   MatrixXf wrong(3, 3);
-  EXPECT_THROW_MSG(softmax_columns(MatrixXf::Zero(2, 3), wrong), f1ope::ShapeError, "[f1ope.ope.E101]");
+  EXPECT_THROW_MSG(softmax_columns(MatrixXf::Zero(2, 3), wrong), f1ope::ShapeError, "[f1ope.ope.E1608]");
 }
 
 }  // namespace

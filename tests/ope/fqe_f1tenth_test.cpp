@@ -389,7 +389,7 @@ TEST(FqeF1tenthModelFile, OldOrInconsistentFilesGiveAVersionError) {
   EXPECT_THROW_MSG(load_f1tenth_fqe(dir / "noaction.bin"), f1ope::IoError, "vector 'action.mean' is missing");
   // Saving checks the info and the features against the model.
   EXPECT_THROW_MSG(save_f1tenth_fqe(dir / "x.bin", m, {"a", f1ope::data::Reward::kProgress, 0.99, Variant::kL2}, feat),
-                   f1ope::ConfigError, "[f1ope.ope.E122]");
+                   f1ope::ConfigError, "[f1ope.ope.E1611]");
   const F1tenthFqeInfo dd{"a", f1ope::data::Reward::kProgress, 0.99, Variant::kDistributional};
   EXPECT_THROW_MSG(save_f1tenth_fqe(dir / "x.bin", m, dd, feat, {{"gamma", "0.5"}}), f1ope::ConfigError,
                    "'gamma' is reserved");

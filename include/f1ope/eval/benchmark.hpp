@@ -155,8 +155,16 @@ struct RunStats {
 /// With n_threads > 1 every worker runs OpenMP code single-threaded (omp_set_num_threads(1): no
 /// oversubscription), and a job that finds a shared artifact being computed by another worker
 /// (ArtifactBusy) is re-queued behind the others instead of waiting; retried jobs wait.
+/// `job_costs` (one per job, any unit; empty: equal costs) weigh the progress ETA: elapsed time x
+/// cost left / cost done (core/progress.hpp).
 RunStats run_jobs(const std::vector<Job>& jobs, const std::vector<std::string>& keys, const JobCache& cache,
-                  const std::function<EstimatesFile(const Job&)>& run, int n_threads, bool progress);
+                  const std::function<EstimatesFile(const Job&)>& run, int n_threads, bool progress,
+                  const std::vector<double>& job_costs = {});
+
+/// Rough cost of a job in seconds of one core at the quick profile's settings, from a per-family
+/// table scaled by the settings that drive it (params.mb_steps and the ensemble size for
+/// Model-based, params.fqe_steps for FQE and DR). Only the ratios matter: they weigh the ETA.
+double estimate_job_cost(const Job& job, const BenchmarkConfig& cfg);
 
 /// One (method, reward) cell: per-seed metrics and their summary.
 struct CellResult {

@@ -75,7 +75,7 @@ struct FqeSettings {
   long long checkpoint_every = 10000;           ///< fqe_checkpoint_every (runtime only)
 };
 FqeSettings fqe_settings(const BenchmarkConfig& cfg);
-/// params.fqe_features (default table-4.2); ConfigError (eval.E131) on another value.
+/// params.fqe_features (default table-4.2); ConfigError (eval.E1606) on another value.
 ope::fqe::FeatureSet fqe_feature_set(const BenchmarkConfig& cfg);
 
 /// A trained FQE model with the feature transform (set and training-set statistics) of its input.

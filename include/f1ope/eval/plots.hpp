@@ -59,7 +59,7 @@ struct Image8 {
     return {bgr[i], bgr[i + 1], bgr[i + 2]};
   }
 };
-/// Encodes as PNG and writes atomically. Throws IoError (eval.E130) when encoding fails.
+/// Encodes as PNG and writes atomically. Throws IoError (eval.E1604) when encoding fails.
 void write_png(const std::filesystem::path& png, const Image8& image);
 
 /// Family colours (matplotlib tab10): Simulation red, Model-based orange, FQE green, IS blue

@@ -82,7 +82,7 @@ std::string default_ratio_target(const data::Dataset& eval);
 
 /// SRC bar chart of one reward (= render_bar_chart(metric_bar_chart(cells, reward, kSrc))).
 Image8 render_src_bar_chart(const std::vector<CellResult>& cells, const std::string& reward);
-/// render_src_bar_chart encoded as PNG. Throws IoError (eval.E130) when encoding fails.
+/// render_src_bar_chart encoded as PNG. Throws IoError (eval.E1604) when encoding fails.
 void write_src_bar_chart(const std::filesystem::path& png, const std::vector<CellResult>& cells,
                          const std::string& reward);
 

@@ -48,12 +48,12 @@ class AdamState {
   const std::vector<ParamSlot>& slots() const { return slots_; }
 
   /// Restores saved moments and step count (checkpoint resume). Throws ShapeError (nn.E013) when
-  /// m or v do not match the state's size, ConfigError (nn.E013) on a negative step count.
+  /// m or v do not match the state's size, ConfigError (nn.E1607) on a negative step count.
   void restore(const Eigen::Ref<const VectorXf>& m, const Eigen::Ref<const VectorXf>& v, long long t) {
     if (m.size() != m_.size() || v.size() != v_.size())
       F1OPE_THROW(ShapeError, "nn.E013", "AdamState::restore: m ", m.size(), ", v ", v.size(), " entries, state has ",
                   m_.size());
-    if (t < 0) F1OPE_THROW(ConfigError, "nn.E013", "AdamState::restore: step count ", t, " < 0");
+    if (t < 0) F1OPE_THROW(ConfigError, "nn.E1607", "AdamState::restore: step count ", t, " < 0");
     m_ = m;
     v_ = v;
     t_ = t;

@@ -133,6 +133,9 @@ void predict(const Mlp& net, const Eigen::Ref<const MatrixXf>& X, MlpWorkspace& 
 /// (FQE, THESIS_CODE_NOTES §8, tau = 0.005). tau = 1 copies. Throws ShapeError (nn.E002) when
 /// the shapes differ and ConfigError (nn.E003) when tau is outside [0, 1].
 void soft_update(Mlp& target, const Mlp& source, float tau);
+/// The checks of soft_update(): ShapeError (nn.E002) when the shapes differ, ConfigError
+/// (nn.E003) when tau is outside [0, 1]. The fused training steps check their targets with it.
+void check_soft_update(const Mlp& target, const Mlp& source, float tau);
 
 /// soft_update() of the parameter entries [offset, offset + len) only (fused training steps,
 /// parallel over ranges); soft_update() is exactly this over the whole vector. No checks: the

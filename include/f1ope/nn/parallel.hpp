@@ -209,13 +209,7 @@ constexpr bool train_step_is_feature_parallel() { return F1OPE_NN_FEATURE_PARALL
 namespace detail {
 inline void check_train_slot(const TrainSlot& s) {
   Adam::check_layout(*s.net, *s.state);
-  if (s.target.net) {
-    if (s.target.net->shape() != s.net->shape())
-      F1OPE_THROW(ShapeError, "nn.E002", "soft_update: target ", s.target.net->shape().to_string(), " vs source ",
-                  s.net->shape().to_string());
-    if (!(s.target.tau >= 0.0f && s.target.tau <= 1.0f))
-      F1OPE_THROW(ConfigError, "nn.E003", "soft_update: tau must be in [0, 1], got ", s.target.tau);
-  }
+  if (s.target.net) check_soft_update(*s.target.net, *s.net, s.target.tau);
 }
 
 /// The training step of N networks that see the same input X and one joint loss:

@@ -35,11 +35,11 @@ inline std::uint64_t bootstrap_seed(std::uint64_t seed) { return derive_seed(see
 /// resample b takes M draws with replacement, index draw from Rng(derive_seed(bootstrap_seed(
 /// opt.seed), b, 0)) (ope::bootstrap_resample); ci / std / samples as in ope::BootstrapResult.
 /// Throws ConfigError (ope.E025) on n_resamples < 1 or level outside (0, 1), EstimationError
-/// (ope.E024) on M = 0 and ConfigError (ope.E116) on a non-finite per-start value.
+/// (ope.E024) on M = 0 and ConfigError (ope.E1610) on a non-finite per-start value.
 inline BootstrapResult bootstrap_start_mean(const Eigen::Ref<const Eigen::VectorXd>& per_start,
                                             const BootstrapOptions& opt) {
   if (!per_start.allFinite())
-    F1OPE_THROW(ConfigError, "ope.E116", "FQE bootstrap: non-finite per-start value");
+    F1OPE_THROW(ConfigError, "ope.E1610", "FQE bootstrap: non-finite per-start value");
   RowSet all(static_cast<std::size_t>(per_start.size()));
   std::iota(all.begin(), all.end(), Eigen::Index{0});
   const std::vector<RowSet> one_group = per_start.size() > 0 ? std::vector<RowSet>{all} : std::vector<RowSet>{};

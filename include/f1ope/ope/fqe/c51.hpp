@@ -35,7 +35,7 @@ struct Support {
 ///  - discount: n, disc_n = gamma (1 - d_n) (0 on terminal transitions: the target is the point
 ///              mass at r_n, projected)
 ///  - out:      K x n (overwritten; must not alias probs)
-/// Throws ShapeError (ope.E101) on inconsistent sizes, ConfigError (ope.E102) on an invalid support.
+/// Throws ShapeError (ope.E1608) on inconsistent sizes, ConfigError (ope.E1609) on an invalid support.
 void c51_project(const Eigen::Ref<const Eigen::MatrixXf>& probs, const Eigen::Ref<const Eigen::VectorXf>& rewards,
                  const Eigen::Ref<const Eigen::VectorXf>& discount, const Support& support,
                  Eigen::Ref<Eigen::MatrixXf> out);

@@ -133,7 +133,7 @@ struct F1tenthFqeFile {
 
 /// Writes `model` with the format tag, `info`, the feature set (attribute "features") and its
 /// normalisers ("state"; "action" for kTable42) and `extra` attributes (must not use the reserved
-/// keys format/target/reward/gamma/variant/features). Throws ConfigError (ope.E122) when
+/// keys format/target/reward/gamma/variant/features). Throws ConfigError (ope.E1611) when
 /// info.variant differs from model.variant(), a key is reserved, gamma is not in (0, 1], or the
 /// features do not fit the model's dimensions; IoError on write.
 void save_f1tenth_fqe(const std::filesystem::path& path, const FqeModel& model, const F1tenthFqeInfo& info,

@@ -112,6 +112,13 @@ struct RolloutResult {
 RolloutResult rollout_model(const StepFunction& step, const agents::StochasticAgent& agent,
                             const map::TrackMap& track, const RolloutStarts& starts, const RolloutOptions& options);
 
+/// The input checks of rollout_model and rollout_simulation (`fn` names the caller in messages):
+/// ConfigError (ope.E133) on invalid options, ShapeError (ope.E134) on starts that are not 7 x n
+/// states and 2 x n previous actions or hold non-finite values, ConfigError (ope.E136) when
+/// `track` is null or has no grid / distance field for ray casting.
+void check_rollout_inputs(const char* fn, const RolloutOptions& options, const RolloutStarts& starts,
+                          const map::TrackMap* track);
+
 /// Rewards and discounted returns of finished paths (shared by the model and simulation
 /// rollouts): fills path.rewards and result.returns from states (x, y) and actions (steer).
 void score_paths(const map::TrackMap& track, const RolloutOptions& options, RolloutResult* result);
