@@ -1,6 +1,6 @@
 # Follow-the-Gap agent StochasticContinousFTGAgent_0.5_2_0.7_0.03_0.1_5.0_0.3_0.5 (a "fast FTG"
 # evaluation agent of the thesis, Table 3.4). Units are in the key names.
-family: ftg
+family: FTG
 parameters:
   gap_blocker: 2              # rays blocked next to every blocked ray (Table 3.2: 0-10)
   horizon_m: 7.0              # initial horizon [m] (2-8)

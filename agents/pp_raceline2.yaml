@@ -1,5 +1,5 @@
 # Pure Pursuit agent pure_pursuit2_0.6_1.0_raceline2_0.3_0.5 (thesis evaluation agent).
-family: pure_pursuit
+family: PP
 parameters:
   raceline: raceline2        # raceline1..raceline8 or centerline (resolved by the track)
   speed_scale: 0.6           # scaling of the raceline speed profile (Table 3.3: 0.3-1.0)

@@ -1,6 +1,6 @@
 # Pure Pursuit agent pure_pursuit2_0.4_0.3_raceline4_0.3_0.5: the oscillating short-lookahead
 # agent that simulation overestimates (thesis §5.2.1).
-family: pure_pursuit
+family: PP
 parameters:
   raceline: raceline4
   speed_scale: 0.4

@@ -45,42 +45,9 @@ std::string fmt(double v, int prec = 2) {
 /// Prints the Table 3.4 composition of one or more files (one column each, plus total).
 void print_composition(const std::vector<std::string>& labels, const std::vector<data::Composition>& comps,
                        std::ostream& os) {
-  data::Composition tot;
-  for (const auto& c : comps) {
-    tot.agents += c.agents;
-    tot.ftg += c.ftg;
-    tot.pp += c.pp;
-    tot.trajectories += c.trajectories;
-    tot.terminations += c.terminations;
-    tot.transitions += c.transitions;
-  }
-  char line[256];
-  std::string head = "                  ";
-  for (const auto& l : labels) {
-    std::snprintf(line, sizeof line, " %14s", l.c_str());
-    head += line;
-  }
-  if (comps.size() > 1) head += "          Total";
-  os << head << "\n";
-  auto row = [&](const char* name, auto get) {
-    std::snprintf(line, sizeof line, "%-18s", name);
-    std::string s = line;
-    for (const auto& c : comps) {
-      std::snprintf(line, sizeof line, " %14lld", static_cast<long long>(get(c)));
-      s += line;
-    }
-    if (comps.size() > 1) {
-      std::snprintf(line, sizeof line, " %14lld", static_cast<long long>(get(tot)));
-      s += line;
-    }
-    os << s << "\n";
-  };
-  row("Nr. Agents", [](const data::Composition& c) { return c.agents; });
-  row("FTG", [](const data::Composition& c) { return c.ftg; });
-  row("PP", [](const data::Composition& c) { return c.pp; });
-  row("Nr. Trajectories", [](const data::Composition& c) { return c.trajectories; });
-  row("Nr. Terminations", [](const data::Composition& c) { return c.terminations; });
-  row("Nr. Transitions", [](const data::Composition& c) { return c.transitions; });
+  std::vector<std::pair<std::string, data::Composition>> cols;
+  for (std::size_t i = 0; i < comps.size(); ++i) cols.emplace_back(labels[i], comps[i]);
+  os << data::composition_table(cols, data::TableFormat::kText);
 }
 
 /// Per-agent statistics: trajectories, terminations, mean length, mean +- std of each return.

@@ -285,7 +285,7 @@ F1OPE_REGISTER_COMMANDS(50, [](CLI::App& root) {
   c->add_option("--level", args->level, "CI level")->capture_default_str();
   c->add_option("--map", args->map, "map YAML (racelines of Pure Pursuit targets; default: the dataset's map path)");
   c->add_option("--model", args->model, "trained model file (model-based, FQE and DR methods)");
-  c->add_option("--world", args->world, "world YAML of --method simulation (default: the built-in sim world)");
+  c->add_option("--world", args->world, "world YAML of --method simulation (default: the built-in sim world); for mb, fqe and dr-* the lidar fan of the casts (default for fqe/dr: the dataset's collection world)");
   c->add_option("--out", args->out, "estimates file: .json (f1ope.estimates.v1) or .csv");
   c->add_option("--diagnostics", args->diagnostics, "per-step ESS / alive mass / hazard / survival CSV");
   c->add_option("--dump-weights", args->dump_weights, "cumulative log-ratio per training trajectory and step CSV");

@@ -30,6 +30,7 @@
 #include "estimate_registry.hpp"
 #include "f1ope/core/error.hpp"
 #include "f1ope/data/dataset.hpp"
+#include "f1ope/data/dataset_map.hpp"
 #include "f1ope/map/distance_field.hpp"
 #include "f1ope/map/lidar.hpp"
 #include "f1ope/map/map_io.hpp"
@@ -127,7 +128,7 @@ AgentOutput run_fqe(EstimateContext& ctx) {
     F1OPE_THROW(ConfigError, "cli.E1602", "--method fqe: no map for the lidar ray cast at the start states: pass --map");
   auto grid = std::make_shared<const map::OccupancyGrid>(map::load_occupancy_grid(map_path));
   auto dist = std::make_shared<const map::DistanceField>(map::compute_distance_field(*grid));
-  const map::Lidar lidar(map::LidarConfig{}, grid, dist);
+  const map::Lidar lidar(data::dataset_world(ctx.eval.meta, ctx.args.world).lidar, grid, dist);  // the data's fan
 
   std::vector<Eigen::Index> rows;
   for (const Eigen::Index t : ctx.eval.agent_trajectories(ctx.target))

@@ -12,7 +12,7 @@
 // depend on which other targets are selected) rolls out with derive_seed(--seed, j, 0).
 // Method settings (--param key=value): horizon (250), batch_size (256), threads (0),
 // speed_min (0.5), speed_max (7.0). For mb the lidar beams and Eq. 3.5 cone come from --world
-// when given (else the sim defaults). Model, world and track are loaded once per process.
+// when given, else from the eval dataset's collection world. Model, world and track are loaded once.
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
@@ -139,7 +139,8 @@ AgentOutput run_mb(EstimateContext& ctx) {
   const ope::mb::DynamicsModel& model = dynamics_model(ctx);
   const auto track = rollout_track(ctx);
   ope::mb::RolloutOptions o = rollout_options(ctx);
-  if (!ctx.args.world.empty()) o.use_world_sensors(world_config(ctx));
+  // Lidar fan and Eq. 3.5 cone of the casts: --world, else the eval dataset's collection world.
+  o.use_world_sensors(ctx.args.world.empty() ? data::dataset_world(ctx.eval.meta, "") : world_config(ctx));
   return to_output(ctx, ope::mb::estimate_model_based(model, ctx.agent, ctx.eval, *track, o));
 }
 

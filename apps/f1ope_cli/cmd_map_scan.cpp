@@ -15,11 +15,12 @@
 #include "f1ope/map/map_io.hpp"
 #include "f1ope/map/track.hpp"
 #include "f1ope/map/track_map.hpp"
+#include "f1ope/sim/world_config.hpp"
 
 namespace {
 
 struct ScanArgs {
-  std::string map, pose, caster = "raymarch";
+  std::string map, pose, world, caster = "raymarch";
   int start = -1;
   int beams = 1080;
   double max_range = 30.0;
@@ -51,15 +52,21 @@ void run_scan(const ScanArgs& a) {
     pose = track.start_points(kNumStarts)[static_cast<size_t>(a.start)];
   }
 
+  // The beam fan: a world's lidar (--world; what its dataset and every method's casts use), else
+  // the car's Hokuyo fan with --beams / --max-range.
   fm::LidarConfig cfg;
-  cfg.num_beams = a.beams;
-  cfg.max_range_m = a.max_range;
+  if (!a.world.empty()) {
+    cfg = f1ope::sim::load_world_config(a.world).lidar;
+  } else {
+    cfg.num_beams = a.beams;
+    cfg.max_range_m = a.max_range;
+  }
   cfg.range_noise_std_m = a.noise_std;
   std::string err;
   if (!cfg.validate(&err)) F1OPE_THROW(ConfigError, "cli.E103", "map scan: ", err);
-  if (a.preprocess && a.beams <= (fm::kPreprocessedRays - 1) * fm::kBeamSubsample)
-    F1OPE_THROW(ConfigError, "cli.E104", "--preprocess keeps beams 0, 20, ..., 1060: needs --beams >= 1061, got ",
-                a.beams);
+  if (a.preprocess && cfg.num_beams <= (fm::kPreprocessedRays - 1) * fm::kBeamSubsample)
+    F1OPE_THROW(ConfigError, "cli.E104", "--preprocess keeps beams 0, 20, ..., 1060: needs >= 1061 beams, got ",
+                cfg.num_beams);
   const fm::Lidar lidar(cfg, grid, dist, kind);
 
   f1ope::PosesX poses(1, 3);
@@ -79,7 +86,8 @@ void run_scan(const ScanArgs& a) {
   double full = cfg.max_range_m;
   if (a.preprocess) {
     values = fm::preprocess_scans(ranges).row(0).transpose();
-    angles = fm::preprocessed_ray_angles();
+    angles.resize(fm::kPreprocessedRays);  // beams 0, 20, ..., 1060 of this fan
+    for (int k = 0; k < fm::kPreprocessedRays; ++k) angles[k] = lidar.beam_angles()[k * fm::kBeamSubsample];
     full = 1.0;
   } else {
     values = ranges.row(0).transpose();
@@ -100,6 +108,7 @@ void run_scan(const ScanArgs& a) {
     std::cout << "map: " << a.map << "\n"
               << "pose: " << pose.x << "," << pose.y << "," << pose.theta << "\n"
               << "caster: " << fm::to_string(kind) << "\n"
+              << "lidar: " << fm::to_string(cfg) << "\n"
               << (a.preprocess ? "rays: " : "beams: ") << values.size() << "\n"
               << "min" << unit << ": " << lo << "\n"
               << "mean" << unit << ": " << sum / static_cast<double>(values.size()) << "\n"
@@ -124,8 +133,13 @@ F1OPE_REGISTER_COMMANDS(11, [](CLI::App& root) {
   pose->excludes(start);
   start->excludes(pose);
   c->add_option("--caster", a->caster, "ray caster: bresenham | raymarch")->capture_default_str();
-  c->add_option("--beams", a->beams, "number of beams (angle -135 deg + 0.25 deg * i)")->capture_default_str();
-  c->add_option("--max-range", a->max_range, "max range [m]")->capture_default_str();
+  auto* world = c->add_option("--world", a->world,
+                               "world YAML: cast its lidar fan (e.g. worlds/sim.yaml: 1080 beams over 4.7 rad from -2.35 rad)");
+  auto* beams = c->add_option("--beams", a->beams, "number of beams of the car fan (angle -135 deg + 0.25 deg * i)")
+                    ->capture_default_str();
+  auto* range = c->add_option("--max-range", a->max_range, "max range [m] of the car fan")->capture_default_str();
+  world->excludes(beams);
+  world->excludes(range);
   c->add_flag("--preprocess", a->preprocess, "print the 54 normalised rays of the thesis (every 20th beam, /10 m)");
   c->add_flag("--summary", a->summary, "print min/mean/max range and the count of max-range beams instead");
   c->add_option("--noise-std", a->noise_std, "additive Gaussian range noise std [m]")->capture_default_str();

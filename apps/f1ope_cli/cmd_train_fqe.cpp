@@ -26,7 +26,7 @@ namespace f1ope::cli {
 namespace {
 
 struct TrainFqeArgs {
-  std::string variant = "dd", features = "table-4.2", target, reward, data, map, out;
+  std::string variant = "dd", features = "table-4.2", target, reward, data, map, world, out;
   std::uint64_t seed = 1;
   double gamma = data::kDefaultGamma;
   long long steps = 200000;
@@ -52,7 +52,8 @@ void run_train_fqe(const TrainFqeArgs& a) {
   const agents::AgentSpec spec = agents::resolve_agent_spec(a.target);
   const auto agent =
       agents::make_agent(spec, [&](const std::string& n) -> const map::Raceline& { return tm->raceline(n); });
-  const map::Lidar lidar(map::LidarConfig{}, tm->grid, tm->dist);
+  // Beam fan of the casts: --world, else the dataset's collection world (thesis_code_differences.md §2.2).
+  const map::Lidar lidar(data::dataset_world(ds.meta, a.world).lidar, tm->grid, tm->dist);
   // The checkpoint is tied to the next-action sampler: target agent, map and features (FqeOptions::sampler_id).
   opt.sampler_id = ope::fqe::f1tenth_sampler_id(agent->name(), map::track_map_hash(*tm), set);
   const ope::fqe::F1tenthFeatures features = ope::fqe::fit_f1tenth_features(ds, set);
@@ -109,6 +110,7 @@ F1OPE_REGISTER_COMMANDS(45, [](CLI::App& root) {
       ->default_val(0);
   c->add_option("--data", args->data, "training dataset (HDF5)")->required();
   c->add_option("--map", args->map, "map YAML (lidar ray casting, racelines; default: the dataset's map)");
+  c->add_option("--world", args->world, "world YAML whose lidar fan the next-action scans are cast with (default: the dataset's collection world)");
   c->add_option("--out", args->out, "output model file; <out>.ckpt holds the checkpoint")->required();
   c->add_flag("--quiet", args->quiet, "no progress bar");
   c->callback([args] { f1ope::cli::run_train_fqe(*args); });

@@ -2,6 +2,7 @@
 
 #include <yaml-cpp/yaml.h>
 
+#include <cctype>
 #include <cerrno>
 #include <cmath>
 #include <cstdio>
@@ -165,29 +166,14 @@ YAML::Node require_map(const YAML::Node& node, const std::string& source, const 
 
 }  // namespace
 
-const char* family_name(AgentFamily f) { return f == AgentFamily::kFollowTheGap ? "ftg" : "pure_pursuit"; }
+const char* family_name(AgentFamily f) { return f == AgentFamily::kFollowTheGap ? "FTG" : "PP"; }
 
-std::string format_number(double v) {
-  if (std::isnan(v)) return "nan";
-  if (std::isinf(v)) return v > 0 ? "inf" : "-inf";
-  if (v == 0.0) return std::signbit(v) ? "-0.0" : "0.0";
-  // Shortest round-trip significant digits, then Python repr's layout: fixed notation for
-  // 1e-4 <= |v| < 1e16, exponent notation otherwise.
-  char buf[64];
-  int prec = 1;
-  for (; prec <= 17; ++prec) {
-    std::snprintf(buf, sizeof buf, "%.*e", prec - 1, v);
-    if (std::strtod(buf, nullptr) == v) break;
-  }
-  const int exponent = std::atoi(std::strchr(buf, 'e') + 1);
-  if (exponent >= -4 && exponent < 16) {
-    std::snprintf(buf, sizeof buf, "%.*f", std::max(prec - 1 - exponent, 0), v);
-    std::string s = buf;
-    if (s.find('.') == std::string::npos) s += ".0";
-    return s;
-  }
-  std::snprintf(buf, sizeof buf, "%.*g", prec, v);
-  return buf;
+std::optional<AgentFamily> family_from_text(const std::string& text) {
+  std::string u;
+  for (const char c : text) u += static_cast<char>(std::toupper(static_cast<unsigned char>(c)));
+  if (u == "FTG") return AgentFamily::kFollowTheGap;
+  if (u == "PP" || u == "PURE_PURSUIT") return AgentFamily::kPurePursuit;
+  return std::nullopt;
 }
 
 void validate_agent_spec(const AgentSpec& spec, const std::string& source) {
@@ -283,21 +269,22 @@ AgentSpec parse_agent_spec_yaml(const std::string& text, const std::string& sour
   AgentSpec spec;
   const std::string family = as_string(require(root, source, "", "family"), source, "family");
   const YAML::Node params = require_map(root, source, "parameters");
-  if (family == "ftg") {
+  const std::optional<AgentFamily> fam = family_from_text(family);
+  if (fam == AgentFamily::kFollowTheGap) {
     spec.family = AgentFamily::kFollowTheGap;
     check_keys(params, source, "parameters.", {"gap_blocker", "horizon_m", "speed_coefficient_m"});
     spec.ftg.gap_blocker = as_int(require(params, source, "parameters.", "gap_blocker"), source, "gap_blocker");
     spec.ftg.horizon_m = as_double(require(params, source, "parameters.", "horizon_m"), source, "horizon_m");
     spec.ftg.speed_coefficient_m =
         as_double(require(params, source, "parameters.", "speed_coefficient_m"), source, "speed_coefficient_m");
-  } else if (family == "pure_pursuit") {
+  } else if (fam == AgentFamily::kPurePursuit) {
     spec.family = AgentFamily::kPurePursuit;
     check_keys(params, source, "parameters.", {"raceline", "speed_scale", "lookahead_m"});
     spec.pp.raceline = as_string(require(params, source, "parameters.", "raceline"), source, "raceline");
     spec.pp.speed_scale = as_double(require(params, source, "parameters.", "speed_scale"), source, "speed_scale");
     spec.pp.lookahead_m = as_double(require(params, source, "parameters.", "lookahead_m"), source, "lookahead_m");
   } else {
-    F1OPE_THROW(ConfigError, "agents.E012", source, ": unknown family '", family, "' (expected ftg or pure_pursuit)");
+    F1OPE_THROW(ConfigError, "agents.E012", source, ": unknown family '", family, "' (expected FTG or PP)");
   }
   if (const YAML::Node sigma = root["sigma"]; sigma.IsDefined() && !sigma.IsNull()) {
     if (!sigma.IsMap()) F1OPE_THROW(ConfigError, "agents.E014", source, ": sigma must be a mapping");

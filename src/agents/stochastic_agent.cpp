@@ -209,9 +209,7 @@ Eigen::VectorXd StochasticAgent::sum_log_probs(const LogProbsX& per_dim, const L
   for (Eigen::Index i = 0; i < n; ++i) {
     double s = 0.0;
     for (int d = 0; d < 2; ++d) {
-      double v = per_dim(i, d);
-      if (clip && !std::isnan(v)) v = std::min(std::max(v, clip->lo), clip->hi);
-      s += v;
+      s += clip ? (*clip)(per_dim(i, d)) : per_dim(i, d);
     }
     out[i] = s;
   }

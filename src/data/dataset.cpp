@@ -1,5 +1,7 @@
 #include "f1ope/data/dataset.hpp"
 
+#include "f1ope/agents/agent_spec.hpp"
+
 #include <algorithm>
 #include <cctype>
 #include <cmath>
@@ -202,13 +204,6 @@ std::vector<std::string> Dataset::agent_names(AgentRole role) const {
   return out;
 }
 
-namespace {
-std::string upper(std::string s) {
-  for (char& c : s) c = static_cast<char>(std::toupper(static_cast<unsigned char>(c)));
-  return s;
-}
-}  // namespace
-
 Composition Dataset::composition() const {
   Composition c;
   std::vector<char> used(agents.size(), 0);
@@ -221,9 +216,9 @@ Composition Dataset::composition() const {
   for (size_t a = 0; a < agents.size(); ++a) {
     if (!used[a]) continue;
     c.agents += 1;
-    const std::string f = upper(agents[a].family);
-    if (f == "FTG") c.ftg += 1;
-    if (f == "PP") c.pp += 1;
+    const auto f = agents::family_from_text(agents[a].family);
+    c.ftg += f == agents::AgentFamily::kFollowTheGap;
+    c.pp += f == agents::AgentFamily::kPurePursuit;
   }
   return c;
 }

@@ -26,4 +26,10 @@ std::shared_ptr<const map::TrackMap> load_dataset_map(const DatasetMetadata& met
   return tm;
 }
 
+sim::WorldConfig dataset_world(const DatasetMetadata& meta, const std::string& override_path) {
+  if (!override_path.empty()) return sim::load_world_config(override_path);
+  if (!meta.world_yaml.empty()) return sim::parse_world_config(meta.world_yaml, "world of the " + meta.split + " dataset");
+  return sim::WorldConfig{};
+}
+
 }  // namespace f1ope::data

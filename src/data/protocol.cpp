@@ -42,12 +42,16 @@ std::vector<int> permutation(Rng& rng, int n) {
 }
 
 /// Latin-hypercube column: value of sample i in [lo, hi], one per stratum, snapped to `grid`.
+/// The grid point is the double nearest to its decimal value (step index / 100 for grid 0.01, not
+/// index * 0.01 = 1.1800000000000002), so agent names print as written (shortest round trip,
+/// agents::format_number) and parse back to exactly the parameters that drove the agent.
 std::vector<double> lhs_column(Rng& rng, int n, double lo, double hi, double grid) {
   const std::vector<int> perm = permutation(rng, n);
+  const double steps_per_unit = std::round(1.0 / grid);
   std::vector<double> out(static_cast<size_t>(n));
   for (int i = 0; i < n; ++i) {
     const double u = (perm[static_cast<size_t>(i)] + rng.uniform()) / n;
-    const double v = std::round((lo + u * (hi - lo)) / grid) * grid;
+    const double v = std::round((lo + u * (hi - lo)) / grid) / steps_per_unit;
     out[static_cast<size_t>(i)] = std::clamp(v, lo, hi);
   }
   return out;
@@ -125,16 +129,15 @@ AgentRecord agent_record(const agents::AgentSpec& spec, AgentRole role) {
   AgentRecord r;
   r.name = agents::agent_name(spec);
   r.role = role;
+  r.family = agents::family_name(spec.family);
   nlohmann::ordered_json j;
   if (spec.family == agents::AgentFamily::kFollowTheGap) {
-    r.family = "FTG";
-    j["family"] = "ftg";
+    j["family"] = agents::family_name(spec.family);
     j["gap_blocker"] = spec.ftg.gap_blocker;
     j["horizon_m"] = spec.ftg.horizon_m;
     j["speed_coefficient_m"] = spec.ftg.speed_coefficient_m;
   } else {
-    r.family = "PP";
-    j["family"] = "pure_pursuit";
+    j["family"] = agents::family_name(spec.family);
     j["raceline"] = spec.pp.raceline;
     j["speed_scale"] = spec.pp.speed_scale;
     j["lookahead_m"] = spec.pp.lookahead_m;
@@ -197,7 +200,9 @@ nlohmann::ordered_json comp_json(const Composition& c) {
   j["transitions"] = c.transitions;
   return j;
 }
-Composition add(const Composition& a, const Composition& b) {
+}  // namespace
+
+Composition combined(const Composition& a, const Composition& b) {
   Composition c;
   c.agents = a.agents + b.agents;
   c.ftg = a.ftg + b.ftg;
@@ -207,33 +212,68 @@ Composition add(const Composition& a, const Composition& b) {
   c.transitions = a.transitions + b.transitions;
   return c;
 }
-}  // namespace
 
 std::string composition_table_json(const Composition& train, const Composition& eval) {
   nlohmann::ordered_json j;
   j["train"] = comp_json(train);
   j["eval"] = comp_json(eval);
-  j["total"] = comp_json(add(train, eval));
+  j["total"] = comp_json(combined(train, eval));
   return j.dump(2) + "\n";
 }
 
-std::string composition_table_text(const Composition& train, const Composition& eval) {
-  const Composition tot = add(train, eval);
-  std::ostringstream os;
-  char line[160];
-  std::snprintf(line, sizeof line, "%-18s %12s %12s %12s\n", "", "Training", "Evaluation", "Total");
-  os << line;
-  auto row = [&](const char* name, long long a, long long b, long long c) {
-    std::snprintf(line, sizeof line, "%-18s %12lld %12lld %12lld\n", name, a, b, c);
-    os << line;
+std::string composition_table(const std::vector<std::pair<std::string, Composition>>& columns, TableFormat format) {
+  std::vector<std::pair<std::string, Composition>> cols = columns;
+  if (cols.size() > 1) {
+    Composition tot;
+    for (const auto& c : columns) tot = combined(tot, c.second);
+    cols.emplace_back("Total", tot);
+  }
+  using Field = long long (*)(const Composition&);
+  static const std::pair<const char*, Field> kRows[] = {
+      {"Nr. Agents", [](const Composition& c) -> long long { return c.agents; }},
+      {"FTG", [](const Composition& c) -> long long { return c.ftg; }},
+      {"PP", [](const Composition& c) -> long long { return c.pp; }},
+      {"Nr. Trajectories", [](const Composition& c) { return c.trajectories; }},
+      {"Nr. Terminations", [](const Composition& c) { return c.terminations; }},
+      {"Nr. Transitions", [](const Composition& c) { return c.transitions; }},
   };
-  row("Nr. Agents", train.agents, eval.agents, tot.agents);
-  row("FTG", train.ftg, eval.ftg, tot.ftg);
-  row("PP", train.pp, eval.pp, tot.pp);
-  row("Nr. Trajectories", train.trajectories, eval.trajectories, tot.trajectories);
-  row("Nr. Terminations", train.terminations, eval.terminations, tot.terminations);
-  row("Nr. Transitions", train.transitions, eval.transitions, tot.transitions);
+  std::ostringstream os;
+  char cell[64];
+  const bool md = format == TableFormat::kMarkdown;
+  if (md) {
+    os << "| ";
+    for (const auto& c : cols) os << " | " << c.first;
+    os << " |\n|---";
+    for (std::size_t i = 0; i < cols.size(); ++i) os << "|---:";
+    os << "|\n";
+  } else {
+    os << std::string(18, ' ');
+    for (const auto& c : cols) {
+      std::snprintf(cell, sizeof cell, " %14s", c.first.c_str());
+      os << cell;
+    }
+    os << "\n";
+  }
+  for (const auto& [name, get] : kRows) {
+    if (md) {
+      os << "| " << name;
+      for (const auto& c : cols) os << " | " << get(c.second);
+      os << " |\n";
+    } else {
+      std::snprintf(cell, sizeof cell, "%-18s", name);
+      os << cell;
+      for (const auto& c : cols) {
+        std::snprintf(cell, sizeof cell, " %14lld", get(c.second));
+        os << cell;
+      }
+      os << "\n";
+    }
+  }
   return os.str();
+}
+
+std::string composition_table_text(const Composition& train, const Composition& eval) {
+  return composition_table({{"Training", train}, {"Evaluation", eval}}, TableFormat::kText);
 }
 
 }  // namespace f1ope::data

@@ -49,6 +49,17 @@ std::vector<std::string> job_targets(const BenchmarkInputs& in, const Job& job) 
   return {job.target};
 }
 
+std::shared_ptr<const sim::WorldConfig> world_artifact(const BenchmarkInputs& in, const std::string& path) {
+  return store_of(in).get<sim::WorldConfig>("world:" + path, [&] {
+    return std::make_shared<const sim::WorldConfig>(path.empty() ? sim::WorldConfig{} : sim::load_world_config(path));
+  });
+}
+
+map::LidarConfig cast_lidar_config(const BenchmarkInputs& in, const BenchmarkConfig& cfg) {
+  if (!cfg.world.empty()) return world_artifact(in, cfg.world)->lidar;
+  return data::dataset_world(in.eval.meta, "").lidar;
+}
+
 std::shared_ptr<const map::TrackMap> benchmark_track(const BenchmarkInputs& in) {
   const std::string path = data::dataset_map_path(in.eval.meta, in.map_path, "benchmark");
   return store_of(in).get<map::TrackMap>("track:" + path,

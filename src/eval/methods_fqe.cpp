@@ -46,7 +46,8 @@ std::string fqe_model_key(const BenchmarkInputs& in, const BenchmarkConfig& cfg,
                           const std::string& reward, const std::string& target, std::uint64_t seed) {
   const FqeSettings s = fqe_settings(cfg);
   const std::string map = !in.map_path.empty() ? in.map_path : in.eval.meta.map_path;
-  return cache_key({"f1ope.benchmark.fqe-model.v2", version(), in.train_hash, map, ope::fqe::to_string(variant), reward,
+  return cache_key({"f1ope.benchmark.fqe-model.v3", version(), in.train_hash, map,
+                    map::to_string(detail::cast_lidar_config(in, cfg)), ope::fqe::to_string(variant), reward,
                     target, std::to_string(seed), std::to_string(s.steps), std::to_string(s.batch), detail::fmt17(s.lr),
                     detail::fmt17(s.weight_decay), detail::join_ints(s.hidden), detail::fmt17(s.tau),
                     detail::fmt17(cfg.gamma), ope::fqe::to_string(s.features)});
@@ -60,11 +61,13 @@ std::string fqe_model_file(const BenchmarkInputs& in, const BenchmarkConfig& cfg
 
 namespace {
 
-// Noise-free 54-ray lidar on the benchmark map (§8: FQE next actions and start actions).
-std::shared_ptr<const map::Lidar> lidar_artifact(const BenchmarkInputs& in) {
+// Noise-free 54-ray lidar on the benchmark map with the collection world's beam fan
+// (thesis_code_differences.md §2.2, §8: FQE next actions and start actions).
+std::shared_ptr<const map::Lidar> lidar_artifact(const BenchmarkInputs& in, const BenchmarkConfig& cfg) {
   const auto track = detail::benchmark_track(in);
-  return store_of(in).get<map::Lidar>("lidar:" + track->yaml.string(), [&] {
-    return std::make_shared<const map::Lidar>(map::LidarConfig{}, track->grid, track->dist);
+  const map::LidarConfig fan = detail::cast_lidar_config(in, cfg);
+  return store_of(in).get<map::Lidar>("lidar:" + track->yaml.string() + ":" + map::to_string(fan), [&] {
+    return std::make_shared<const map::Lidar>(fan, track->grid, track->dist);
   });
 }
 
@@ -92,10 +95,11 @@ std::shared_ptr<const sim::ObservationBatch> next_obs(const BenchmarkInputs& in)
 
 // Next observations with their scans replaced by the noise-free ray cast at the logged pose (§8),
 // shared by every FQE training (what make_agent_sampler(agent, obs, features, &lidar) computes per call).
-std::shared_ptr<const sim::ObservationBatch> cast_next_obs(const BenchmarkInputs& in) {
-  const auto lidar = lidar_artifact(in);
+std::shared_ptr<const sim::ObservationBatch> cast_next_obs(const BenchmarkInputs& in, const BenchmarkConfig& cfg) {
+  const auto lidar = lidar_artifact(in, cfg);
   const auto track = detail::benchmark_track(in);
-  return store_of(in).get<sim::ObservationBatch>("next-obs-cast:" + in.train_hash + ":" + track->yaml.string(), [&] {
+  const std::string key = "next-obs-cast:" + in.train_hash + ":" + track->yaml.string() + ":" + map::to_string(lidar->config());
+  return store_of(in).get<sim::ObservationBatch>(key, [&] {
     auto obs = std::make_shared<sim::ObservationBatch>(*next_obs(in));
     const Eigen::Index n = obs->size();
     PosesX poses(n, 3);
@@ -147,7 +151,7 @@ std::shared_ptr<const FqeArtifact> fqe_model_artifact(const BenchmarkInputs& in,
     const auto track = detail::benchmark_track(in);
     const auto agent = detail::make_target_agent(target, track);
     opt.sampler_id = ope::fqe::f1tenth_sampler_id(agent->name(), map::track_map_hash(*track), s.features);
-    const ope::fqe::ActionSampler sampler = ope::fqe::make_agent_sampler(*agent, *cast_next_obs(in), *features);
+    const ope::fqe::ActionSampler sampler = ope::fqe::make_agent_sampler(*agent, *cast_next_obs(in, cfg), *features);
     const fs::path ckpt = path.empty() ? fs::path() : fs::path(path.string() + ".ckpt");
     auto a = std::make_shared<FqeArtifact>();
     a->model = ope::fqe::train_fqe(*tr, sampler, opt, seed, ckpt);  // resumes from ckpt if present
@@ -190,7 +194,7 @@ EstimatesFile run_fqe_job(ope::fqe::Variant variant, const BenchmarkInputs& in, 
     const ope::fqe::MatrixXf s0 = m->features.states(obs0);
     const auto agent = detail::make_target_agent(name, track);
     const ope::fqe::ActionSampler sampler =
-        ope::fqe::make_agent_sampler(*agent, obs0, m->features, lidar_artifact(in).get());
+        ope::fqe::make_agent_sampler(*agent, obs0, m->features, lidar_artifact(in, cfg).get());
     const ope::fqe::FqeEstimate est = ope::fqe::estimate_fqe(m->model, s0, sampler, s.n_actions, job.seed);
     AgentEstimateEntry e;
     e.agent = name;

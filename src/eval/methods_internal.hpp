@@ -9,7 +9,9 @@
 
 #include "f1ope/agents/stochastic_agent.hpp"
 #include "f1ope/eval/benchmark.hpp"
+#include "f1ope/map/lidar.hpp"
 #include "f1ope/map/track_map.hpp"
+#include "f1ope/sim/world_config.hpp"
 
 namespace f1ope::eval::detail {
 
@@ -24,6 +26,11 @@ void validate_params(const BenchmarkConfig& cfg);
 ArtifactStore& store_of(const BenchmarkInputs& in);
 /// Target names of a job (ConfigError eval.E120 without eval agents, eval.E121 for an unknown target).
 std::vector<std::string> job_targets(const BenchmarkInputs& in, const Job& job);
+/// A world YAML ("" = the built-in sim world), loaded once per path.
+std::shared_ptr<const sim::WorldConfig> world_artifact(const BenchmarkInputs& in, const std::string& path);
+/// The beam fan of FQE's ray casts: the lidar of the benchmark's world (`world`, the collection
+/// world that MB's rollouts default to), else of the eval dataset's recorded world.
+map::LidarConfig cast_lidar_config(const BenchmarkInputs& in, const BenchmarkConfig& cfg);
 /// The map of the rollouts / ray casts (in.map_path, else the eval file's), loaded once per path.
 std::shared_ptr<const map::TrackMap> benchmark_track(const BenchmarkInputs& in);
 /// A target agent; Pure Pursuit racelines from `track`.

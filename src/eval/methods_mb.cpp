@@ -129,12 +129,6 @@ std::string rollout_text(const ope::mb::RolloutOptions& o) {
          ";s=" + std::to_string(o.seed);
 }
 
-std::shared_ptr<const sim::WorldConfig> world_artifact(const BenchmarkInputs& in, const std::string& path) {
-  return store_of(in).get<sim::WorldConfig>("world:" + path, [&] {
-    return std::make_shared<const sim::WorldConfig>(path.empty() ? sim::WorldConfig{} : sim::load_world_config(path));
-  });
-}
-
 }  // namespace
 
 AgentEstimateEntry rollout_entry(const std::string& agent, const Eigen::MatrixXd& returns, data::Reward reward,
@@ -199,7 +193,7 @@ EstimatesFile run_mb_job(const BenchmarkInputs& in, const BenchmarkConfig& cfg, 
   // Lidar beams and Eq. 3.5 cone of the cast rays: the collection world (rollout_world; "" =
   // the built-in sim defaults).
   const std::string world_path = detail::param_string(cfg, "rollout_world", cfg.world);
-  const auto world = world_artifact(in, world_path);
+  const auto world = detail::world_artifact(in, world_path);
   EstimatesFile file = new_file(cfg, job);
   for (const std::string& name : targets) {
     ope::mb::RolloutOptions o = rollout_options(in, cfg, name, job.seed);
@@ -223,7 +217,7 @@ EstimatesFile run_simulation_job(const BenchmarkInputs& in, const BenchmarkConfi
   const std::vector<std::string> targets = detail::job_targets(in, job);
   const auto track = detail::benchmark_track(in);
   const std::string world_path = detail::param_string(cfg, "sim_world", "");
-  const auto world = world_artifact(in, world_path);
+  const auto world = detail::world_artifact(in, world_path);
   EstimatesFile file = new_file(cfg, job);
   for (const std::string& name : targets) {
     const ope::mb::RolloutOptions o = rollout_options(in, cfg, name, job.seed);

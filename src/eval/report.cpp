@@ -7,6 +7,7 @@
 #include <nlohmann/json.hpp>
 #include <sstream>
 
+#include "f1ope/agents/agent_spec.hpp"
 #include "f1ope/core/atomic_file.hpp"
 #include "f1ope/core/error.hpp"
 #include "f1ope/core/version.hpp"
@@ -282,7 +283,8 @@ std::vector<ScatterPanel> scatter_panels(const std::vector<CellResult>& cells, c
       p.truth.push_back(v);
       p.estimate.push_back(sum / n);
       const int ai = eval ? eval->agent_index(agent) : -1;
-      p.square.push_back(ai >= 0 && eval->agents[static_cast<std::size_t>(ai)].family == "FTG");
+      p.square.push_back(ai >= 0 && agents::family_from_text(eval->agents[static_cast<std::size_t>(ai)].family) ==
+                                               agents::AgentFamily::kFollowTheGap);
     }
     out.push_back(std::move(p));
   }
@@ -293,7 +295,8 @@ std::string default_ratio_target(const data::Dataset& eval) {
   const std::vector<std::string> names = eval.agent_names(data::AgentRole::kEval);
   for (const auto& n : names) {
     const int i = eval.agent_index(n);
-    if (i >= 0 && eval.agents[static_cast<std::size_t>(i)].family == "PP") return n;
+    if (i >= 0 && agents::family_from_text(eval.agents[static_cast<std::size_t>(i)].family) == agents::AgentFamily::kPurePursuit)
+      return n;
   }
   return names.empty() ? std::string() : names.front();
 }
@@ -337,18 +340,7 @@ void write_src_bar_chart(const std::filesystem::path& png, const std::vector<Cel
 namespace {
 
 std::string composition_markdown(const data::Composition& tr, const data::Composition& ev) {
-  std::ostringstream os;
-  auto row = [&](const char* name, long long a, long long b) {
-    os << "| " << name << " | " << a << " | " << b << " | " << a + b << " |\n";
-  };
-  os << "|  | Training | Evaluation | Total |\n|---|---:|---:|---:|\n";
-  row("Nr. Agents", tr.agents, ev.agents);
-  row("FTG", tr.ftg, ev.ftg);
-  row("PP", tr.pp, ev.pp);
-  row("Nr. Trajectories", tr.trajectories, ev.trajectories);
-  row("Nr. Terminations", tr.terminations, ev.terminations);
-  row("Nr. Transitions", tr.transitions, ev.transitions);
-  return os.str();
+  return data::composition_table({{"Training", tr}, {"Evaluation", ev}}, data::TableFormat::kMarkdown);
 }
 
 }  // namespace

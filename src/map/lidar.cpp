@@ -6,10 +6,16 @@
 #include <cmath>
 
 #include "f1ope/core/error.hpp"
+#include "f1ope/core/number_format.hpp"
 #include "f1ope/core/rng.hpp"
 #include "f1ope/map/distance_field.hpp"
 
 namespace f1ope::map {
+
+std::string to_string(const LidarConfig& cfg) {
+  return std::to_string(cfg.num_beams) + " beams from " + format_number(cfg.angle_min_rad) + " rad by " +
+         format_number(cfg.angle_increment_rad) + " rad, " + format_number(cfg.max_range_m) + " m";
+}
 
 bool LidarConfig::validate(std::string* err) const {
   auto fail = [&](const std::string& m) {
@@ -119,10 +125,8 @@ Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor> preprocess
     F1OPE_THROW(ShapeError, "map.E403", "preprocess_scans: need at least ", kLastBeam + 1, " beams per scan, got ",
                 ranges_1080.cols());
   Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor> out(ranges_1080.rows(), kPreprocessedRays);
-  const float r = static_cast<float>(kPreprocessRange);
   for (Eigen::Index i = 0; i < ranges_1080.rows(); ++i)
-    for (int k = 0; k < kPreprocessedRays; ++k)
-      out(i, k) = std::clamp(ranges_1080(i, k * kBeamSubsample), 0.0f, r) / r;
+    preprocess_scan_row(ranges_1080.row(i).data(), out.row(i).data());
   return out;
 }
 

@@ -15,13 +15,8 @@
 namespace f1ope::sim {
 namespace {
 
-// Table 3.1 preprocessing of one raw scan: beams 0, 20, ..., 1060 clipped to 10 m, / 10.
-void preprocess_row(const float* raw, float* out54) {
-  for (int k = 0; k < kNumRays; ++k) {
-    const float r = raw[k * map::kBeamSubsample];
-    out54[k] = std::min(std::max(r, 0.0f), static_cast<float>(kRayRangeMax)) / static_cast<float>(kRayRangeMax);
-  }
-}
+// Table 3.1 preprocessing of one raw scan (map/scan_preprocessing.hpp).
+void preprocess_row(const float* raw, float* out54) { map::preprocess_scan_row(raw, out54); }
 
 Pose2 pose_of(const StState& s) { return {s[kX], s[kY], s[kYaw]}; }
 

@@ -200,3 +200,18 @@ TEST(AgentSpec, MissingFileIsAnIoError) {
 }
 
 }  // namespace
+
+TEST(AgentSpec, OneTextFormPerFamily) {
+  EXPECT_STREQ(family_name(AgentFamily::kFollowTheGap), "FTG");
+  EXPECT_STREQ(family_name(AgentFamily::kPurePursuit), "PP");
+  for (const AgentFamily f : {AgentFamily::kFollowTheGap, AgentFamily::kPurePursuit})
+    EXPECT_EQ(family_from_text(family_name(f)), f);
+  // Older agent YAML files and datasets spell them ftg / pure_pursuit / pp: still read.
+  EXPECT_EQ(family_from_text("ftg"), AgentFamily::kFollowTheGap);
+  EXPECT_EQ(family_from_text("pure_pursuit"), AgentFamily::kPurePursuit);
+  EXPECT_EQ(family_from_text("pp"), AgentFamily::kPurePursuit);
+  EXPECT_EQ(family_from_text("mpc"), std::nullopt);
+  const std::string params = "parameters: {raceline: raceline2, speed_scale: 0.6, lookahead_m: 1.0}\n";
+  EXPECT_EQ(parse_agent_spec_yaml("family: PP\n" + params, "a.yaml").family, AgentFamily::kPurePursuit);
+  EXPECT_EQ(parse_agent_spec_yaml("family: pure_pursuit\n" + params, "a.yaml").family, AgentFamily::kPurePursuit);
+}

@@ -1,6 +1,7 @@
 // `f1ope_cli map scan`: CSV output vs analytic box distances, summary, preprocessing, errors.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <filesystem>
 #include <sstream>
@@ -151,4 +152,34 @@ TEST(CliMapScan, BadInputExitsNonZeroWithMessage) {
   r = f1ope::test::run_cli("map scan " + box() + " --pose -5,0,0 --summary");  // off the map
   EXPECT_EQ(r.exit_code, 0);
   EXPECT_NE(r.err.find("warning"), std::string::npos) << r.err;
+}
+
+TEST(CliMapScan, WorldFanIsTheGymFan) {
+  // --world casts the world's beam fan (worlds/sim.yaml: 1080 beams over 4.7 rad from -2.35 rad),
+  // the fan its datasets and every method's casts use; --preprocess prints its beams 0, 20, ..., 1060.
+  const std::string world = "--world \"" + f1ope::test::source_path("worlds/sim.yaml").string() + "\"";
+  auto r = f1ope::test::run_cli("map scan " + box() + " " + world + " --pose 0.95,1.05,0.3");
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  std::string header;
+  auto rows = parse_csv(r.out, &header);
+  ASSERT_EQ(rows.size(), 1080u);
+  const double step = 4.7 / 1079.0;
+  for (const Row& row : rows) {
+    EXPECT_NEAR(row.angle, -2.35 + step * row.beam, 1e-6);
+    EXPECT_NEAR(row.range, box_exit(0.95, 1.05, 0.3 + row.angle), 0.05) << "beam " << row.beam;
+  }
+  r = f1ope::test::run_cli("map scan " + box() + " " + world + " --pose 0.95,1.05,0.3 --preprocess");
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  rows = parse_csv(r.out, &header);
+  EXPECT_EQ(header, "ray,angle_rad,range_norm");
+  ASSERT_EQ(rows.size(), 54u);
+  for (const Row& row : rows) {
+    const double a = -2.35 + step * 20 * row.beam;
+    EXPECT_NEAR(row.angle, a, 1e-6);
+    EXPECT_NEAR(row.range, std::min(box_exit(0.95, 1.05, 0.3 + a), 10.0) / 10.0, 0.005) << "ray " << row.beam;
+  }
+  r = f1ope::test::run_cli("map scan " + box() + " " + world + " --pose 0.95,1.05,0.3 --summary");
+  EXPECT_NE(r.out.find("lidar: 1080 beams from -2.35 rad by 0.004355885078776645 rad, 30.0 m"), std::string::npos) << r.out;
+  r = f1ope::test::run_cli("map scan " + box() + " " + world + " --beams 500 --pose 0,0,0");  // fan given twice
+  EXPECT_EQ(r.exit_code, 2) << r.err;
 }

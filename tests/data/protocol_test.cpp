@@ -2,6 +2,7 @@
 
 #include <gtest/gtest.h>
 
+#include <cctype>
 #include <map>
 #include <nlohmann/json.hpp>
 #include <set>
@@ -150,4 +151,32 @@ TEST(Protocol, AgentRecordAndCompositionTable) {
   const std::string text = data::composition_table_text(tr, ev);
   EXPECT_NE(text.find("Nr. Trajectories"), std::string::npos);
   EXPECT_NE(text.find("1305"), std::string::npos);
+}
+
+TEST(Protocol, AgentNamesHaveNoFloatArtefacts) {
+  // Grid values are the doubles nearest to their decimals: every numeric field of every name has
+  // at most two decimals (the grids are 0.1, 0.05 and 0.01), and the name parses back to the spec.
+  for (const std::uint64_t seed : {0ULL, 1ULL, 7ULL}) {
+    data::ProtocolOptions o;
+    o.seed = seed;
+    const data::CollectionPlan plan = data::make_collection_plan(o);
+    for (const auto& a : plan.train.agents) {
+      std::size_t pos = 0;
+      const std::string& n = a.name;
+      while ((pos = n.find('.', pos)) != std::string::npos) {
+        std::size_t end = pos + 1;
+        while (end < n.size() && std::isdigit(static_cast<unsigned char>(n[end]))) ++end;
+        EXPECT_LE(end - pos - 1, 2u) << n;
+        pos = end;
+      }
+      const agents::AgentSpec back = agents::parse_agent_name(n);
+      EXPECT_EQ(agents::agent_name(back), n);
+      if (a.spec.family == agents::AgentFamily::kPurePursuit) {
+        EXPECT_EQ(back.pp.speed_scale, a.spec.pp.speed_scale) << n;
+        EXPECT_EQ(back.pp.lookahead_m, a.spec.pp.lookahead_m) << n;
+      } else {
+        EXPECT_EQ(back.ftg.speed_coefficient_m, a.spec.ftg.speed_coefficient_m) << n;
+      }
+    }
+  }
 }

@@ -21,19 +21,25 @@
 #pragma once
 
 #include <filesystem>
+#include <optional>
 #include <string>
 #include <vector>
 
 #include "f1ope/agents/delta_action.hpp"
 #include "f1ope/agents/follow_the_gap.hpp"
 #include "f1ope/agents/pure_pursuit.hpp"
+#include "f1ope/core/number_format.hpp"
 
 namespace f1ope::agents {
 
 enum class AgentFamily { kFollowTheGap, kPurePursuit };
 
-/// "ftg" or "pure_pursuit".
+/// The one text form of a family: "FTG" or "PP" (Table 3.4's labels; dataset agents/family,
+/// agent spec YAML `family:`, parameters JSON, messages).
 const char* family_name(AgentFamily f);
+/// The family a text names: "FTG" / "PP" in any case, or the spellings of older agent YAML files
+/// ("ftg", "pure_pursuit"); nullopt for anything else (e.g. an imported agent of another kind).
+std::optional<AgentFamily> family_from_text(const std::string& text);
 
 /// Standard deviations of the truncated-normal noise on the delta actions (DECISIONS.md).
 struct ActionNoise {
@@ -71,7 +77,7 @@ void validate_agent_spec(const AgentSpec& spec, const std::string& source);
 /// The 15 evaluation agents of the thesis (THESIS_CODE_NOTES §5.3), in its order.
 const std::vector<std::string>& thesis_eval_agent_names();
 
-/// Python-repr-like formatting of a double (shortest round-trip digits, "5.0" not "5").
-std::string format_number(double v);
+/// Python-repr-like formatting of a double (core/number_format.hpp).
+using f1ope::format_number;
 
 }  // namespace f1ope::agents

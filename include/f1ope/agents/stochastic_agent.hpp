@@ -18,6 +18,8 @@
 #include <Eigen/Core>
 #include <functional>
 #include <memory>
+
+#include "f1ope/core/log_prob_clip.hpp"
 #include <optional>
 #include <string>
 #include <vector>
@@ -33,11 +35,8 @@ namespace f1ope::agents {
 /// N x 2 per-dimension log-probabilities, columns [steer, speed].
 using LogProbsX = Eigen::Matrix<double, Eigen::Dynamic, 2, Eigen::RowMajor>;
 
-/// Per-dim clip applied before summing (the thesis code's IS script: [-7, 2], "as in DOPE").
-struct LogProbClip {
-  double lo = -7.0;
-  double hi = 2.0;
-};
+/// Per-dim clip applied before summing (core/log_prob_clip.hpp).
+using LogProbClip = f1ope::LogProbClip;
 
 /// The action distribution for a batch: per row and dim, TruncatedNormal(mean, sigma, lo, hi).
 struct ActionDistribution {

@@ -51,7 +51,7 @@ AgentRole parse_role(const std::string& name);
 /// A row of the agents table.
 struct AgentRecord {
   std::string name;             ///< thesis-style name string, unique in a dataset
-  std::string family;           ///< "FTG" or "PP" (any other string is counted as neither)
+  std::string family;           ///< agents::family_name: "FTG" or "PP" (other text: neither; agents::family_from_text)
   std::string parameters_json;  ///< the agent's parameters as a JSON object text
   AgentRole role = AgentRole::kTrain;
 };

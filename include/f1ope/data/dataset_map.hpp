@@ -8,6 +8,7 @@
 
 #include "f1ope/data/dataset.hpp"
 #include "f1ope/map/track_map.hpp"
+#include "f1ope/sim/world_config.hpp"
 
 namespace f1ope::data {
 
@@ -20,5 +21,10 @@ std::string dataset_map_path(const DatasetMetadata& meta, const std::string& ove
 /// dataset and both hashes: the map changed since the collection, so rebuild the dataset.
 std::shared_ptr<const map::TrackMap> load_dataset_map(const DatasetMetadata& meta, const std::string& override_path,
                                                       const std::string& what);
+
+/// The world the dataset was collected in: `override_path` when not empty, else the world YAML the
+/// dataset stores (DatasetMetadata::world_yaml), else the built-in sim world. Its lidar is the beam
+/// fan every method casts scans with (thesis_code_differences.md §2.2), so casts match the data.
+sim::WorldConfig dataset_world(const DatasetMetadata& meta, const std::string& override_path);
 
 }  // namespace f1ope::data

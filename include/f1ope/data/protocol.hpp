@@ -12,6 +12,7 @@
 
 #include <cstdint>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "f1ope/agents/agent_spec.hpp"
@@ -78,7 +79,15 @@ AgentRecord agent_record(const agents::AgentSpec& spec, AgentRole role);
 /// JSON text of the Table 3.4 composition of both splits:
 /// {"train": {...}, "eval": {...}, "total": {...}} (see composition_json).
 std::string composition_table_json(const Composition& train, const Composition& eval);
-/// Table 3.4 as aligned text (rows: agents, FTG, PP, trajectories, terminations, transitions).
+
+enum class TableFormat { kText, kMarkdown };
+/// Table 3.4, the one renderer: rows Nr. Agents, FTG, PP, Nr. Trajectories, Nr. Terminations,
+/// Nr. Transitions; one column per (label, composition) and a Total column when there are two or
+/// more. kText: aligned columns; kMarkdown: a pipe table (numbers right-aligned).
+std::string composition_table(const std::vector<std::pair<std::string, Composition>>& columns, TableFormat format);
+/// composition_table of the columns Training and Evaluation as aligned text.
 std::string composition_table_text(const Composition& train, const Composition& eval);
+/// Element-wise sum of two compositions.
+Composition combined(const Composition& a, const Composition& b);
 
 }  // namespace f1ope::data

@@ -13,6 +13,7 @@
 #include "f1ope/core/frames.hpp"
 #include "f1ope/map/occupancy_grid.hpp"
 #include "f1ope/map/raycast.hpp"
+#include "f1ope/map/scan_preprocessing.hpp"
 
 namespace f1ope::map {
 
@@ -27,6 +28,10 @@ struct LidarConfig {
   /// Car-frame angle [rad] of beam i.
   double beam_angle(int i) const { return angle_min_rad + angle_increment_rad * i; }
 };
+
+/// "1080 beams from -2.35 rad by 0.004355885078776645 rad, 30.0 m" (shortest round-trip digits:
+/// identifies the fan in cache keys); the noise std is left out (estimators cast noise-free).
+std::string to_string(const LidarConfig& cfg);
 
 class Lidar {
  public:
@@ -68,11 +73,8 @@ class Lidar {
   Eigen::VectorXf angles_, cos_, sin_;
 };
 
-// Thesis preprocessing (Table 3.1, THESIS_CODE_NOTES §1.6/§2.2): keep beams 0,20,...,1060
-// (54 rays at (5k-135) deg), clip at 10 m, divide by 10.
-constexpr int kPreprocessedRays = 54;
-constexpr int kBeamSubsample = 20;
-constexpr double kPreprocessRange = 10.0;
+// Thesis preprocessing (Table 3.1, thesis_code_differences.md §1.6/§2.2): constants and the
+// per-row rule in scan_preprocessing.hpp; batch forms below.
 
 /// ranges_1080: N x B raw ranges [m] with B >= 1061 (beams of the default config; the car's
 /// 1081-beam scan is accepted too) -> N x 54, column k = clip(ranges(:, 20k), 0, 10) / 10.

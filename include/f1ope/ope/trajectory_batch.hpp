@@ -19,14 +19,13 @@
 #include <optional>
 #include <vector>
 
+#include "f1ope/core/log_prob_clip.hpp"
+
 namespace f1ope::ope {
 
-/// Per-dimension clipping of log-probabilities before summing over the action dimensions (the
-/// thesis code's [-7, 2], "as in DOPE"; DECISIONS.md: off by default).
-struct LogProbClip {
-  double lo = -7.0;
-  double hi = 2.0;
-};
+/// Per-dimension clipping of log-probabilities before summing over the action dimensions
+/// (core/log_prob_clip.hpp; off by default).
+using LogProbClip = f1ope::LogProbClip;
 
 /// n trajectories x H steps (see file comment for all conventions).
 struct TrajectoryBatch {

@@ -4,14 +4,16 @@
 
 #include <Eigen/Core>
 
+#include "f1ope/map/scan_preprocessing.hpp"
+
 namespace f1ope::sim {
 
-constexpr int kNumRays = 54;            ///< Normalised rays kept from the 1080-beam scan.
-constexpr double kRayRangeMax = 10.0;   ///< [m] clip and normalisation range of the rays.
+constexpr int kNumRays = map::kPreprocessedRays;        ///< Normalised rays kept from the scan (Table 3.1).
+constexpr double kRayRangeMax = map::kPreprocessRange;  ///< [m] clip and normalisation range of the rays.
 constexpr double kInitialPrevSteer = 0.0;  ///< [rad] previous steering target at t = 0.
 constexpr double kInitialPrevSpeed = 0.5;  ///< [m/s] previous speed target at t = 0.
 
-/// N x 54 normalised scans (range / 10 m clipped to [0, 1]); ray k at angle (5k - 135) deg.
+/// N x 54 normalised scans (range / 10 m clipped to [0, 1]); ray k is beam 20k of the world's lidar.
 using ScansXf = Eigen::Matrix<float, Eigen::Dynamic, kNumRays, Eigen::RowMajor>;
 
 /// A batch of N observations (Table 3.1). All vectors have length N.
