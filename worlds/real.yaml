@@ -36,7 +36,7 @@ sensors:            # (b, d) best-effort sensors; observations hold the latest s
   odom_speed_std: 0.02      # [m/s]
   odom_speed_scale_std: 0.02  # wheel-radius error per episode (relative)
   odom_slip_gain: 0.02      # [s] wheel over-read per m/s^2 (slip)
-  omega_source: odom        # odom (v tan(servo)/wheelbase, odometry-like, DECISIONS.md) | imu
+  omega_source: odom        # odom (v tan(servo)/wheelbase, odometry-like, thesis_code_differences.md §1.6) | imu
   filter_yaw_source: odom   # heading of the particle filter's odometry: odom (servo) | imu (gyro);
                             # in slides the servo rate follows the direction of travel (docs/worlds.md)
   filter_odom_extrapolation: true  # predict the filter to the scan stamp (latest odometry

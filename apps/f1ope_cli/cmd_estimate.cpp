@@ -272,7 +272,7 @@ F1OPE_REGISTER_COMMANDS(50, [](CLI::App& root) {
   c->add_flag("--all-eval", args->all_eval, "every agent with role eval in --eval");
   c->add_option("--reward", args->reward, "progress|checkpoint|lifetime|min_action")->required();
   c->add_option("--gamma", args->gamma, "discount")->capture_default_str();
-  c->add_option("--variant", args->variant, "equations|thesis-code (TPDWIS survival, PHWIS/HPHWIS; DECISIONS.md)")
+  c->add_option("--variant", args->variant, "equations|thesis-code (TPDWIS survival, PHWIS/HPHWIS; thesis_code_differences.md, Decisions)")
       ->capture_default_str();
   c->add_option("--logprob-clip", args->logprob_clip, "per-dim log-prob clip 'lo,hi' before summing (thesis code: -7,2)");
   c->add_option("--t-start", args->t_start, "PDWIS (Mean) t_start")->capture_default_str();

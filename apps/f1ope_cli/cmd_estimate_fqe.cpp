@@ -10,9 +10,9 @@
 //    (as the next actions in training, §8), K = 20 (§8; --param n_actions=K).
 //  - dr-*: the IS estimator of the suffix applied to r^_t = r_t + gamma m_t V(s_{t+1}) - Q(s_t, a_t)
 //    of the training trajectories plus the mean initial value of each start group (Eq. 4.26);
-//    next actions use the recorded next scans (THESIS_CODE_NOTES §10), initial actions the first
+//    next actions use the recorded next scans (thesis_code_differences.md §10), initial actions the first
 //    row of each training trajectory. --param n_next_actions=N (5), n_initial_actions=K (20),
-//    mask_next_value=true|false (false: thesis code, DECISIONS.md / dr.hpp).
+//    mask_next_value=true|false (false: thesis code, thesis_code_differences.md, Decisions / dr.hpp).
 // Sampling seeds come from --seed. --bootstrap B gives percentile CIs (and std = the std of the
 // resampled estimates): fqe resamples the evaluation starts (ope::fqe::bootstrap_fqe), dr-*
 // the training trajectories within each start group (ope::dr::bootstrap_dr), both seeded from

@@ -1,5 +1,5 @@
 // `f1ope_cli train-fqe`: trains one FQE-L2 / FQE-DD model for a target agent and reward on a
-// training dataset (§4.2, THESIS_CODE_NOTES §8) with the Q-network input --features
+// training dataset (§4.2, thesis_code_differences.md §8) with the Q-network input --features
 // (ope::fqe::FeatureSet; stored in the model file). Next actions come from the stochastic target
 // agent at the logged next state with lidar ray-cast from the map (--map, else the dataset's) at
 // that pose; checkpoints go to <out>.ckpt every --checkpoint-every steps and an interrupted run

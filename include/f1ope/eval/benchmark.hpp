@@ -48,7 +48,7 @@ struct BenchmarkConfig {
   std::vector<std::uint64_t> seeds = {0};
   std::string target = "all";  ///< "all" = every eval agent in one job, or one agent name
   double gamma = data::kDefaultGamma;
-  std::string variant = "equations";  ///< IS variant (DECISIONS.md)
+  std::string variant = "equations";  ///< IS variant (thesis_code_differences.md, Decisions)
   double radius = 1.0;                ///< r_start [m] (§4.3.6)
   int min_group = 5;
   std::string group_fallback = "error";  ///< error|nearest

@@ -62,7 +62,7 @@ std::shared_ptr<const ope::mb::DynamicsModel> dynamics_model_artifact(const Benc
 AgentEstimateEntry rollout_entry(const std::string& agent, const Eigen::MatrixXd& returns, data::Reward reward,
                                  int bootstrap, double level, std::uint64_t seed, int agent_index);
 
-/// FQE training settings (params.fqe_*; thesis defaults §4.2, THESIS_CODE_NOTES §8).
+/// FQE training settings (params.fqe_*; thesis defaults §4.2, thesis_code_differences.md §8).
 struct FqeSettings {
   long long steps = 200000;                     ///< fqe_steps
   int batch = 256;                              ///< fqe_batch
