@@ -73,3 +73,29 @@ TEST(DatasetMap, ChangedMapIsRejectedWithBothHashes) {
   meta.map_hash.clear();  // no recorded hash: no check
   EXPECT_NO_THROW(data::load_dataset_map(meta, "", "estimate"));
 }
+
+TEST(DatasetWorld, TheLidarFanOfTheCollectionWorld) {
+  // The world YAML a dataset stores decides the beam fan every method casts with.
+  data::DatasetMetadata meta;
+  meta.split = "train";
+  meta.world_yaml = "type: sim\nlidar:\n  num_beams: 1081\n  angle_min_deg: -135\n  angle_increment_deg: 0.25\n";
+  map::LidarConfig fan = data::dataset_world(meta, "").lidar;
+  EXPECT_EQ(fan.num_beams, 1081);
+  EXPECT_NEAR(fan.angle_min_rad, -135.0 * 3.14159265358979323846 / 180.0, 1e-12);
+  EXPECT_NEAR(fan.angle_increment_rad, 0.25 * 3.14159265358979323846 / 180.0, 1e-12);
+  // An explicit world file wins; both bundled worlds cast the simulator's fan (4.7 rad over 1080 beams).
+  for (const char* w : {"worlds/sim.yaml", "worlds/real.yaml"}) {
+    fan = data::dataset_world(meta, test::source_path(w).string()).lidar;
+    EXPECT_EQ(fan.num_beams, 1080) << w;
+    EXPECT_NEAR(fan.angle_min_rad, -2.35, 1e-12) << w;
+    EXPECT_NEAR(fan.angle_increment_rad, 4.7 / 1079.0, 1e-15) << w;
+  }
+  // No world recorded: the built-in sim world (the same simulator fan).
+  meta.world_yaml.clear();
+  fan = data::dataset_world(meta, "").lidar;
+  EXPECT_EQ(map::to_string(fan), map::to_string(sim::WorldConfig::default_lidar()));
+  EXPECT_EQ(map::to_string(fan), "1080 beams from -2.35 rad by 0.004355885078776645 rad, 30.0 m");
+  // A broken recorded world names the dataset.
+  meta.world_yaml = "type: sim\nlidar: {num_beams: many}\n";
+  EXPECT_THROW_MSG(data::dataset_world(meta, ""), ConfigError, "world of the train dataset");
+}
