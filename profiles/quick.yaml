@@ -5,7 +5,8 @@
 # <out>/models (shared by rewards / targets / methods). Any key can be overridden with
 # `--set key=value` (lists comma-separated, e.g. --set seeds=0,1,2).
 #
-# Reductions against the paper profile (profiles/paper.yaml documents every params key):
+# Reductions against the paper defaults (every other setting is at its default; `f1ope_cli
+# methods` and docs/methods.md list every setting with its default):
 #   dynamics models: 1 000 steps (paper 10 000) of 2 x 128 MLPs (paper 4 x 256), batch 256,
 #     Adam lr 1e-3, wd 1e-4, one seed (paper 5);
 #   FQE: 2 000 steps (paper 200 000) of 2 x 64 MLPs (paper 4 x 256), batch 256, AdamW lr 1e-4,
@@ -31,17 +32,6 @@ dataset_seed: 0
 dataset_scale: 1.0
 params:
   mb_steps: 1000
-  mb_batch: 256
-  mb_lr: 1.0e-3
-  mb_weight_decay: 1.0e-4
   mb_hidden: [128, 128]
-  rollout_horizon: 250
-  rollout_batch: 256
   fqe_steps: 2000
-  fqe_batch: 256
-  fqe_lr: 1.0e-4
-  fqe_weight_decay: 1.0e-5
   fqe_hidden: [64, 64]
-  fqe_n_actions: 20
-  dr_n_next_actions: 5
-  dr_n_initial_actions: 20

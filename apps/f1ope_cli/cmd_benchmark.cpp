@@ -1,18 +1,14 @@
 // `f1ope_cli benchmark`: the OPE benchmark grid of §5 (issue 8). Steps: dataset (reuse --data-dir
-// with train.h5/eval.h5/ground_truth.json, else build it with `dataset build` into
-// <out>/data) -> every method x reward x target x seed job (eval/benchmark.hpp), each cached as
-// <out>/jobs/<key>.json -> metrics over seeds -> report dir (results.json, results.csv,
-// report.md). Rerunning skips finished jobs; `--only` runs a subset; the report is written
-// whenever every job of the grid has a result in the cache (so a grid split over machines is
-// reported after their jobs/ directories are merged). Methods: the library registry (all thesis
-// methods; MB / FQE / DR train their models inside the grid under <out>/models, see
-// eval/methods.hpp) plus any `estimate` registry method the library lacks (bridged, see
-// run_estimate_method: `mb` / `fqe` with a pre-trained params.model=FILE).
-#include <unistd.h>
-
+// with train.h5/eval.h5/ground_truth.json, else build it in-process with the library's
+// data::build_benchmark_dataset into <out>/data) -> every method x reward x target x seed job
+// (eval/benchmark.hpp), each cached as <out>/jobs/<key>.json -> metrics over seeds -> report dir
+// (results.json, results.csv, report.md). Rerunning skips finished jobs; `--only` runs a subset;
+// the report is written whenever every job of the grid has a result in the cache (so a grid split
+// over machines is reported after their jobs/ directories are merged). Methods: the method
+// registry (eval/registry.hpp; MB / FQE / DR train their models inside the grid under
+// <out>/models, see eval/methods.hpp).
 #include <algorithm>
 #include <chrono>
-#include <cstdlib>
 #include <filesystem>
 #include <iomanip>
 #include <iostream>
@@ -22,13 +18,14 @@
 #include <vector>
 
 #include "command_registry.hpp"
-#include "estimate_registry.hpp"
 #include "f1ope/core/error.hpp"
+#include "f1ope/data/benchmark_dataset.hpp"
 #include "f1ope/data/hdf5_io.hpp"
 #include "f1ope/data/protocol.hpp"
 #include "f1ope/eval/benchmark.hpp"
 #include "f1ope/eval/job_cache.hpp"
 #include "f1ope/eval/report.hpp"
+#include "settings_options.hpp"
 
 namespace {
 
@@ -42,102 +39,26 @@ struct BenchmarkArgs {
   bool list_jobs = false, quiet = false;
 };
 
-fs::path self_exe() {
-  std::error_code ec;
-  const fs::path p = fs::read_symlink("/proc/self/exe", ec);
-  return ec ? fs::path("f1ope_cli") : p;
-}
-
-// A profile name resolves to profiles/<name>.yaml under the working directory, then under the
-// source tree two levels above the executable (build/<dir>/f1ope_cli).
-fs::path resolve_profile(const std::string& name) {
-  if (fs::is_regular_file(name)) return name;
-  const std::vector<fs::path> candidates = {fs::path("profiles") / (name + ".yaml"),
-                                            self_exe().parent_path() / ".." / ".." / "profiles" / (name + ".yaml")};
-  for (const auto& c : candidates)
-    if (fs::is_regular_file(c)) return c;
-  F1OPE_THROW(ConfigError, "cli.E701", "--profile '", name, "': neither a file nor profiles/", name,
-              ".yaml (tried ", candidates[0].string(), ", ", candidates[1].string(), ")");
-}
-
-std::string shell_quote(const std::string& s) {
-  std::string q = "'";
-  for (char c : s) q += c == '\'' ? std::string("'\\''") : std::string(1, c);
-  return q + "'";
-}
-
 bool has_data(const fs::path& d) {
   return fs::is_regular_file(d / "train.h5") && fs::is_regular_file(d / "eval.h5") &&
          fs::is_regular_file(d / "ground_truth.json");
 }
 
-// Dataset step: `dataset build` of this executable (the collection lives in cmd_dataset.cpp).
+// Dataset step: the library's collection service (the one `dataset build` runs).
 void build_dataset(const eval::BenchmarkConfig& cfg, const fs::path& dir, int jobs, bool quiet) {
-  std::ostringstream cmd;
-  cmd << shell_quote(self_exe().string()) << " dataset build --world " << shell_quote(cfg.world) << " --map "
-      << shell_quote(cfg.map) << " --out " << shell_quote(dir.string()) << " --seed " << cfg.dataset_seed
-      << " --scale " << std::setprecision(17) << cfg.dataset_scale << " --jobs " << jobs << (quiet ? " --quiet" : "");
-  std::cout << "benchmark: building the dataset: " << cmd.str() << "\n" << std::flush;
-  const int rc = std::system(cmd.str().c_str());
-  if (rc != 0 || !has_data(dir))
-    F1OPE_THROW(IoError, "cli.E702", "benchmark: dataset build into ", dir.string(), " failed (status ", rc, ")");
-}
-
-// Bridge: a method of the `estimate` registry (estimate_registry.hpp) that the library registry
-// lacks (today only the generic `mb` and `fqe` with a pre-trained model file; every thesis method
-// is a library method) runs as a benchmark method with the job's settings: seed = job seed,
-// method settings from params.* (params.model -> --model, params.world -> --world, the rest ->
-// --param). So any F1OPE_REGISTER_ESTIMATE_METHOD is a benchmark method too.
-eval::EstimatesFile run_estimate_method(const cli::EstimateMethodFn& fn, const std::string& name,
-                                        const eval::BenchmarkInputs& in, const eval::BenchmarkConfig& cfg,
-                                        const eval::Job& job) {
-  cli::EstimateArgs a;
-  a.method = name;
-  a.data = in.train_path.string();
-  a.eval = in.eval_path.string();
-  a.reward = job.reward;
-  a.variant = cfg.variant;
-  a.gamma = cfg.gamma;
-  a.seed = job.seed;
-  a.bootstrap = cfg.bootstrap;
-  a.radius = cfg.radius;
-  a.min_group = cfg.min_group;
-  a.group_fallback = cfg.group_fallback;
-  a.t_start = cfg.t_start;
-  a.map = in.map_path;
-  for (const auto& [k, v] : cfg.params) {
-    bool family_key = false;  // settings of the library methods (mb_*, fqe_*, ...) are not for the bridge
-    for (const char* p : {"mb_", "rollout_", "sim_", "fqe_", "dr_", "is_"}) family_key = family_key || k.rfind(p, 0) == 0;
-    if (family_key) continue;
-    if (k == "model")
-      a.model = v;
-    else if (k == "world")
-      a.world = v;
-    else
-      a.params[k] = v;
-  }
-  const data::Reward reward = data::parse_reward(job.reward);
-  eval::EstimatesFile file;
-  file.method = name;
-  file.variant = cfg.variant;
-  file.reward = job.reward;
-  file.gamma = cfg.gamma;
-  for (eval::TargetInputs& t : eval::prepare_targets(in, cfg, job)) {
-    cli::EstimateContext ctx{a, in.train, in.eval, t.name, *t.agent, reward, t.groups, t.eval_starts,
-                             t.target_log_prob};
-    file.agents.push_back(fn(ctx).entry);
-  }
-  return file;
-}
-
-void register_estimate_bridges() {
-  const std::vector<std::string> have = eval::benchmark_methods();
-  for (const auto& [name, fn] : cli::estimate_method_registry()) {
-    if (std::find(have.begin(), have.end(), name) != have.end()) continue;
-    eval::register_benchmark_method(
-        name, [name = name, fn = fn](const eval::BenchmarkInputs& in, const eval::BenchmarkConfig& cfg,
-                                     const eval::Job& job) { return run_estimate_method(fn, name, in, cfg, job); });
-  }
+  data::BenchmarkDatasetOptions o;
+  o.world = cfg.world;
+  o.map = cfg.map;
+  o.out = dir;
+  o.seed = cfg.dataset_seed;
+  o.scale = cfg.dataset_scale;
+  o.threads = jobs;
+  o.quiet = quiet;
+  std::cout << "benchmark: building the dataset into " << dir.string() << " (world " << cfg.world << ", map "
+            << cfg.map << ", seed " << cfg.dataset_seed << ", scale " << cfg.dataset_scale << ")\n"
+            << std::flush;
+  const data::BenchmarkDatasetSummary s = data::build_benchmark_dataset(o);
+  std::cout << s.text << std::flush;
 }
 
 // Evaluation agents for split_targets: the dataset's when it exists, else the protocol's plan
@@ -155,8 +76,7 @@ std::vector<std::string> eval_targets(const eval::BenchmarkConfig& cfg, const fs
 }
 
 void run_benchmark(const BenchmarkArgs& a) {
-  register_estimate_bridges();
-  const fs::path profile = resolve_profile(a.profile);
+  const fs::path profile = cli::resolve_profile(a.profile);
   eval::BenchmarkConfig cfg = eval::load_profile(profile);
   for (const auto& kv : a.sets) eval::apply_override(cfg, kv);
   const fs::path out = a.out;

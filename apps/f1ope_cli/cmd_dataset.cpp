@@ -19,7 +19,7 @@
 #include "f1ope/core/error.hpp"
 #include "f1ope/core/progress.hpp"
 #include "f1ope/core/version.hpp"
-#include "f1ope/data/collection.hpp"
+#include "f1ope/data/benchmark_dataset.hpp"
 #include "f1ope/data/dataset.hpp"
 #include "f1ope/data/ground_truth.hpp"
 #include "f1ope/data/hdf5_io.hpp"
@@ -224,120 +224,17 @@ struct BuildArgs {
   bool quiet = false;
 };
 
-/// Runs every episode of the plan (both splits) in one OpenMP loop over episodes, one world per
-/// thread. An episode depends only on (world config, track, agent, start, seed), so the logs are
-/// bit-identical for any thread count. Errors are rethrown after the loop (first by index).
-std::vector<data::EpisodeLog> collect(const std::vector<const data::SplitPlan*>& splits, const sim::WorldConfig& cfg,
-                                      const std::shared_ptr<const map::TrackMap>& tm, int jobs, ProgressBar& bar) {
-  agents::RacelineResolver resolver = [tm](const std::string& name) -> const map::Raceline& {
-    return tm->raceline(name);
-  };
-  struct Job {
-    const agents::StochasticAgent* agent;
-    const std::string* name;
-    data::PlannedEpisode ep;
-  };
-  std::vector<std::unique_ptr<agents::StochasticAgent>> owned;
-  std::vector<Job> jobs_list;
-  for (const data::SplitPlan* split : splits) {
-    const size_t first = owned.size();
-    for (const auto& pa : split->agents) owned.push_back(agents::make_agent(pa.spec, resolver));
-    for (const auto& e : split->episodes)
-      jobs_list.push_back({owned[first + static_cast<size_t>(e.agent)].get(),
-                           &split->agents[static_cast<size_t>(e.agent)].name, e});
-  }
-  const long long n = static_cast<long long>(jobs_list.size());
-  std::vector<data::EpisodeLog> logs(static_cast<size_t>(n));
-  std::vector<std::exception_ptr> errors(static_cast<size_t>(n));
-  const data::CollectionOptions copt;
-  const int threads = jobs > 0 ? jobs : omp_get_max_threads();
-#pragma omp parallel num_threads(threads)
-  {
-    std::unique_ptr<sim::World> world;
-    try {
-      world = sim::make_world(cfg, tm);
-    } catch (...) {
-#pragma omp critical
-      if (!errors[0]) errors[0] = std::current_exception();
-    }
-#pragma omp for schedule(dynamic, 1)
-    for (long long i = 0; i < n; ++i) {
-      if (!world) continue;
-      const Job& j = jobs_list[static_cast<size_t>(i)];
-      try {
-        logs[static_cast<size_t>(i)] = data::run_episode(*world, *j.agent, j.ep.start_index, j.ep.seed, copt);
-        logs[static_cast<size_t>(i)].agent_name = *j.name;
-        logs[static_cast<size_t>(i)].start_index = j.ep.start_index;
-      } catch (...) {
-        errors[static_cast<size_t>(i)] = std::current_exception();
-      }
-      bar.tick(1);
-    }
-  }
-  for (const auto& e : errors)
-    if (e) std::rethrow_exception(e);
-  return logs;
-}
-
-data::Dataset make_split(const data::SplitPlan& split, std::vector<data::EpisodeLog> logs, const map::Track& track,
-                         data::DatasetMetadata meta) {
-  std::vector<data::AgentRecord> records;
-  for (const auto& pa : split.agents) records.push_back(data::agent_record(pa.spec, split.role));
-  data::Dataset ds = data::Dataset::from_episodes(logs, std::move(records), std::move(meta));
-  data::compute_dataset_rewards(ds, track);
-  return ds;
-}
-
+/// The library's collection service (data/benchmark_dataset.hpp), also used by `benchmark`.
 void build(const BuildArgs& a) {
-  const auto t0 = std::chrono::steady_clock::now();
-  const sim::WorldConfig cfg = sim::load_world_config(a.world);
-  const auto tm = std::make_shared<const map::TrackMap>(map::load_track_map(a.map));
-  data::ProtocolOptions po;
-  po.seed = a.seed;
-  po.scale = a.scale;
-  const data::CollectionPlan plan = data::make_collection_plan(po);
-  data::DatasetMetadata meta;
-  meta.world_yaml = read_file(a.world);
-  meta.map_path = a.map;
-  meta.map_hash = map::track_map_hash(*tm);
-  meta.seed = a.seed;
-  meta.f1ope_version = version();
-  {
-    std::ostringstream cb;  // no --jobs/--out: the files must not depend on them
-    cb << "f1ope_cli dataset build --world " << a.world << " --map " << a.map << " --seed " << a.seed << " --scale "
-       << a.scale;
-    meta.created_by = cb.str();
-  }
-  std::cout << "dataset build: seed " << a.seed << ", scale " << a.scale << ", " << plan.train.agents.size()
-            << " training agents (" << plan.train.episodes.size() << " trajectories), " << plan.eval.agents.size()
-            << " evaluation agents (" << plan.eval.episodes.size() << " trajectories)\n";
-  ProgressBar bar("collecting", static_cast<long long>(plan.train.episodes.size() + plan.eval.episodes.size()),
-                  a.quiet);
-  data::DatasetMetadata mt = meta, me = meta;
-  mt.split = "train";
-  me.split = "eval";
-  std::vector<data::EpisodeLog> logs = collect({&plan.train, &plan.eval}, cfg, tm, a.jobs, bar);
-  bar.finish();
-  const auto split_at = logs.begin() + static_cast<std::ptrdiff_t>(plan.train.episodes.size());
-  data::Dataset train = make_split(plan.train, std::vector<data::EpisodeLog>(logs.begin(), split_at), tm->track, mt);
-  data::Dataset eval = make_split(plan.eval, std::vector<data::EpisodeLog>(split_at, logs.end()), tm->track, me);
-  logs.clear();
-  const auto t1 = std::chrono::steady_clock::now();
-  const std::string comp = data::composition_table_json(train.composition(), eval.composition());
-  train.meta.composition_json = comp;
-  eval.meta.composition_json = comp;
-  const fs::path out = a.out;
-  data::write_dataset(out / "train.h5", train);
-  data::write_dataset(out / "eval.h5", eval);
-  write_file_atomically(out / "composition.json", comp);
-  data::write_ground_truth(out / "ground_truth.json", data::compute_ground_truth(eval));
-  const auto t2 = std::chrono::steady_clock::now();
-  std::cout << "\n" << data::composition_table_text(train.composition(), eval.composition()) << "\n";
-  long long steps = train.num_rows() + eval.num_rows();
-  const double tc = std::chrono::duration<double>(t1 - t0).count(), tw = std::chrono::duration<double>(t2 - t1).count();
-  std::cout << "wrote " << (out / "train.h5").string() << ", " << (out / "eval.h5").string() << ", "
-            << (out / "composition.json").string() << ", " << (out / "ground_truth.json").string() << "\n"
-            << "time: collection " << fmt(tc) << " s (" << steps << " recorded steps), writing " << fmt(tw) << " s\n";
+  data::BenchmarkDatasetOptions o;
+  o.world = a.world;
+  o.map = a.map;
+  o.out = a.out;
+  o.seed = a.seed;
+  o.scale = a.scale;
+  o.threads = a.jobs;
+  o.quiet = a.quiet;
+  std::cout << data::build_benchmark_dataset(o).text;
 }
 
 }  // namespace

@@ -1,84 +1,95 @@
-// `f1ope_cli train-dynamics --model nm-mse|nm-ll|dm-mse|dm-ll|am|adm --ensemble 5 --data train.h5
-//  --out adm5.bin [--steps N --seed S --batch 256 --lr 1e-3 --weight-decay 1e-4 --hidden 256,256,256,256
-//  --threads T --quiet]`: trains a dynamics model of Table 4.1 (thesis §4.1; paper defaults: 10 000
-// Adam steps, lr 1e-3, weight decay 1e-4, batch 256, 4 x 256) on the transitions of a training
-// dataset (ope/mb/transitions.hpp) and saves it atomically (DynamicsModel::save).
-#include <cmath>
+// `f1ope_cli train-dynamics --method adm5 | --model nm-mse|nm-ll|dm-mse|dm-ll|am|adm [--ensemble N]
+//  --data train.h5 --out model.bin [--profile P] [--set mb_steps=...] [--seed S]`: trains a
+// dynamics model of Table 4.1 (thesis §4.1) with the library service eval::train_dynamics_model
+// that the benchmark's model-based methods use for their artifacts, so the same settings give the
+// same model (defaults: ope::mb::DynamicsTrainOptions, the paper's §4.1.2; `f1ope_cli methods`).
+// Saved atomically (DynamicsModel::save).
+#include <omp.h>
+
 #include <cstdio>
 #include <iostream>
 #include <memory>
 #include <string>
 
-#include "cli_common.hpp"
 #include "command_registry.hpp"
 #include "f1ope/core/error.hpp"
 #include "f1ope/core/progress.hpp"
-#include "f1ope/data/hdf5_io.hpp"
+#include "f1ope/eval/methods.hpp"
+#include "f1ope/eval/registry.hpp"
 #include "f1ope/ope/mb/dynamics_model.hpp"
-#include "f1ope/ope/mb/transitions.hpp"
+#include "settings_options.hpp"
 
 using namespace f1ope;
 
 namespace {
 struct TrainDynamicsArgs {
-  std::string model, data, out, hidden = "256,256,256,256";
-  int ensemble = 1, steps = 10000, batch = 256, threads = 0;
+  std::string method, model, data, out;
+  int ensemble = 1, threads = 0;
   std::uint64_t seed = 0;
-  double lr = 1e-3, weight_decay = 1e-4;
   bool quiet = false;
+  cli::SettingFlags settings;
 };
+
+void run_train_dynamics(const TrainDynamicsArgs& a) {
+  ope::mb::ModelType type{};
+  int ensemble = a.ensemble;
+  if (!a.method.empty()) {
+    const std::string name = eval::find_method(a.method).name;
+    if (!eval::mb_method_kind(name, &type, &ensemble))
+      F1OPE_THROW(ConfigError, "cli.E1512", "train-dynamics --method ", a.method, ": not a trained model-based method");
+  } else if (!a.model.empty()) {
+    type = ope::mb::parse_model_type(a.model);
+  } else {
+    F1OPE_THROW(ConfigError, "cli.E1512", "train-dynamics: pass --method NAME (e.g. adm5) or --model KIND");
+  }
+  eval::BenchmarkConfig cfg;
+  a.settings.apply(cfg);
+  eval::validate_settings(cfg);
+  if (a.threads > 0) omp_set_num_threads(a.threads);  // never changes the result
+  eval::BenchmarkInputs in = eval::load_dataset_inputs(a.data, {}, {});
+  in.artifacts = std::make_shared<eval::ArtifactStore>();
+  const eval::MbSettings s = eval::mb_settings(cfg);
+  std::cout << "train-dynamics: " << ope::mb::to_string(type) << " x" << ensemble << ", " << s.steps
+            << " steps, batch " << s.batch << ", on " << in.train.num_trajectories() << " trajectories (" << a.data
+            << ")\n";
+  ProgressBar bar("train " + ope::mb::to_string(type), s.steps, a.quiet);
+  double last_loss = 0.0;
+  const ope::mb::DynamicsModel model =
+      eval::train_dynamics_model(in, cfg, type, ensemble, a.seed, [&](int, double loss) {
+        last_loss = loss;
+        char buf[64];
+        std::snprintf(buf, sizeof buf, "loss %.5g", loss);
+        bar.tick(1, buf);
+      });
+  bar.finish();
+  model.save(a.out);
+  std::printf("final loss %.6g\nwrote %s (%s, %d member%s)\n", last_loss, a.out.c_str(),
+              ope::mb::to_string(type).c_str(), model.ensemble_size(), model.ensemble_size() == 1 ? "" : "s");
+}
 }  // namespace
 
 F1OPE_REGISTER_COMMANDS(40, [](CLI::App& root) {
   auto* c = root.add_subcommand("train-dynamics", "Train a dynamics model (NM/DM/AM/ADM, ensembles) for model-based OPE (§4.1)");
   auto a = std::make_shared<TrainDynamicsArgs>();
-  c->add_option("--model", a->model, "nm-mse | nm-ll | dm-mse | dm-ll | am | adm (Table 4.1)")->required();
+  c->add_option("--method", a->method, "registered model-based method (nm-mse ... adm5; sets kind and ensemble)");
+  c->add_option("--model", a->model, "nm-mse | nm-ll | dm-mse | dm-ll | am | adm (Table 4.1), with --ensemble");
   c->add_option("--data", a->data, "training dataset (train.h5)")->required();
   c->add_option("--out", a->out, "model file to write (atomically)")->required();
-  c->add_option("--ensemble", a->ensemble, "ensemble members (bootstrap resamples when > 1)")->capture_default_str();
-  c->add_option("--steps", a->steps, "gradient steps")->capture_default_str();
-  c->add_option("--seed", a->seed, "seed of all randomness")->capture_default_str();
-  c->add_option("--batch", a->batch, "transitions per step")->capture_default_str();
-  c->add_option("--lr", a->lr, "Adam learning rate")->capture_default_str();
-  c->add_option("--weight-decay", a->weight_decay, "Adam L2 weight decay")->capture_default_str();
-  c->add_option("--hidden", a->hidden, "hidden layer widths, comma-separated")->capture_default_str();
+  c->add_option("--ensemble", a->ensemble, "ensemble members with --model (bootstrap resamples when > 1)")
+      ->capture_default_str();
+  c->add_option("--seed", a->seed, "seed of all randomness (the benchmark's job seed)")->capture_default_str();
   c->add_option("--threads", a->threads, "OpenMP threads (0 = default; never changes the result)")
       ->capture_default_str();
   c->add_flag("--quiet", a->quiet, "no progress bar");
-  c->callback([a] {
-    const ope::mb::ModelType type = ope::mb::parse_model_type(a->model);
-    ope::mb::DynamicsTrainOptions opt;
-    opt.steps = a->steps;
-    opt.batch_size = a->batch;
-    opt.ensemble = a->ensemble;
-    opt.seed = a->seed;
-    opt.adam.lr = a->lr;
-    opt.adam.weight_decay = a->weight_decay;
-    opt.threads = a->threads;
-    opt.hidden.clear();
-    for (double w : cli::parse_doubles(a->hidden, "--hidden")) {
-      if (!(w >= 1 && w == std::floor(w) && w <= 1e6))
-        F1OPE_THROW(ConfigError, "cli.E401", "--hidden: '", a->hidden, "' must list positive integer widths");
-      opt.hidden.push_back(static_cast<int>(w));
-    }
-    std::string err;
-    if (!opt.validate(&err)) F1OPE_THROW(ConfigError, "cli.E402", "train-dynamics: ", err);
-    const data::Dataset ds = data::read_dataset(a->data);
-    const ope::mb::Transitions tr = ope::mb::transitions_from_dataset(ds);
-    std::cout << "train-dynamics: " << ope::mb::to_string(type) << " x" << a->ensemble << " on " << tr.states.cols()
-              << " transitions of " << ds.num_trajectories() << " trajectories (" << a->data << ")\n";
-    auto bar = std::make_shared<ProgressBar>("train " + ope::mb::to_string(type), opt.steps, a->quiet);
-    double last_loss = 0.0;
-    opt.on_step = [&](int, double loss) {
-      last_loss = loss;
-      char buf[64];
-      std::snprintf(buf, sizeof buf, "loss %.5g", loss);
-      bar->tick(1, buf);
-    };
-    const ope::mb::DynamicsModel model = ope::mb::DynamicsModel::train(type, tr, opt);
-    bar->finish();
-    model.save(a->out);
-    std::printf("final loss %.6g\nwrote %s (%s, %d member%s)\n", last_loss, a->out.c_str(),
-                ope::mb::to_string(type).c_str(), model.ensemble_size(), model.ensemble_size() == 1 ? "" : "s");
-  });
+  a->settings.add_to(c, /*common=*/false);
+  auto flags = a->settings.flags;
+  const auto shortcut = [&](const char* flag, const char* key, const char* doc) {
+    c->add_option_function<std::string>(flag, [flags, key](const std::string& v) { (*flags)[key] = v; }, doc);
+  };
+  shortcut("--steps", "params.mb_steps", "gradient steps (= --set mb_steps=...)");
+  shortcut("--batch", "params.mb_batch", "transitions per step (= --set mb_batch=...)");
+  shortcut("--lr", "params.mb_lr", "Adam learning rate (= --set mb_lr=...)");
+  shortcut("--weight-decay", "params.mb_weight_decay", "Adam L2 weight decay (= --set mb_weight_decay=...)");
+  shortcut("--hidden", "params.mb_hidden", "hidden layer widths, comma-separated (= --set mb_hidden=...)");
+  c->callback([a] { run_train_dynamics(*a); });
 });

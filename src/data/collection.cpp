@@ -186,12 +186,12 @@ EpisodeLog run_episode(sim::World& world, const agents::StochasticAgent& agent, 
   return log;
 }
 
-std::vector<EpisodeLog> run_episodes(const sim::WorldConfig& cfg, std::shared_ptr<const map::TrackMap> track,
-                                     const agents::StochasticAgent& agent, const std::vector<EpisodeRequest>& requests,
-                                     const CollectionOptions& options, int threads) {
-  const int n = static_cast<int>(requests.size());
-  std::vector<EpisodeLog> out(requests.size());
-  std::vector<std::exception_ptr> errors(requests.size());
+std::vector<EpisodeLog> run_episode_jobs(const sim::WorldConfig& cfg, std::shared_ptr<const map::TrackMap> track,
+                                         const std::vector<EpisodeJob>& jobs, const CollectionOptions& options,
+                                         int threads, const std::function<void()>& on_done) {
+  const int n = static_cast<int>(jobs.size());
+  std::vector<EpisodeLog> out(jobs.size());
+  std::vector<std::exception_ptr> errors(jobs.size());
   const int nt = threads > 0 ? threads : omp_get_max_threads();
 #pragma omp parallel num_threads(nt)
   {
@@ -203,18 +203,27 @@ std::vector<EpisodeLog> run_episodes(const sim::WorldConfig& cfg, std::shared_pt
     }
 #pragma omp for schedule(dynamic, 1)
     for (int i = 0; i < n; ++i) {
+      const EpisodeJob& j = jobs[static_cast<size_t>(i)];
       try {
         if (!world) world = sim::make_world(cfg, track);  // rethrows the construction error
-        out[static_cast<size_t>(i)] =
-            run_episode(*world, agent, requests[static_cast<size_t>(i)].start, requests[static_cast<size_t>(i)].seed, options);
+        out[static_cast<size_t>(i)] = run_episode(*world, *j.agent, j.start, j.seed, options);
       } catch (...) {
         errors[static_cast<size_t>(i)] = std::current_exception();
       }
+      if (on_done) on_done();
     }
   }
   for (const auto& e : errors)
     if (e) std::rethrow_exception(e);
   return out;
+}
+
+std::vector<EpisodeLog> run_episodes(const sim::WorldConfig& cfg, std::shared_ptr<const map::TrackMap> track,
+                                     const agents::StochasticAgent& agent, const std::vector<EpisodeRequest>& requests,
+                                     const CollectionOptions& options, int threads) {
+  std::vector<EpisodeJob> jobs;
+  for (const auto& r : requests) jobs.push_back({&agent, r.start, r.seed});
+  return run_episode_jobs(cfg, std::move(track), jobs, options, threads);
 }
 
 EpisodeStats episode_stats(const EpisodeLog& log, const map::Track& reference, double agent_period_s,

@@ -23,6 +23,7 @@
 #include "f1ope/data/dataset_map.hpp"
 #include "f1ope/data/hdf5_io.hpp"
 #include "f1ope/eval/method_names.hpp"
+#include "f1ope/eval/registry.hpp"
 #include "f1ope/eval/methods.hpp"
 #include "f1ope/map/track_map.hpp"
 #include "f1ope/ope/is/estimators.hpp"
@@ -87,6 +88,20 @@ T parse_scalar(const std::string& key, const std::string& v) {
   return out;
 }
 
+const std::vector<std::string>& config_keys() {
+  static const std::vector<std::string> k = {
+      "profile",   "methods",      "rewards", "seeds", "target", "gamma",        "variant",       "radius",
+      "min_group", "group_fallback", "t_start", "bootstrap", "level", "logprob_clip", "model",  "world",
+      "map",       "dataset_seed", "dataset_scale", "split_targets"};
+  return k;
+}
+
+std::string join(const std::vector<std::string>& v) {
+  std::string s;
+  for (const auto& x : v) s += (s.empty() ? "" : ", ") + x;
+  return s;
+}
+
 // Sets one key from its text value (lists comma-separated).
 void set_key(BenchmarkConfig& c, const std::string& key, const std::string& v) {
   if (key == "profile") {
@@ -128,6 +143,15 @@ void set_key(BenchmarkConfig& c, const std::string& key, const std::string& v) {
   } else if (key == "bootstrap") {
     c.bootstrap = parse_scalar<int>(key, v);
     if (c.bootstrap < 0) F1OPE_THROW(ConfigError, "eval.E111", "benchmark config 'bootstrap': ", v, " must be >= 0");
+  } else if (key == "level") {
+    c.level = parse_scalar<double>(key, v);
+    if (!(c.level > 0.0 && c.level < 1.0))
+      F1OPE_THROW(ConfigError, "eval.E111", "benchmark config 'level': ", v, " must be in (0, 1)");
+  } else if (key == "logprob_clip") {
+    (void)detail::parse_logprob_clip(v);
+    c.logprob_clip = v;
+  } else if (key == "model") {
+    c.model = v;
   } else if (key == "world") {
     c.world = v;
   } else if (key == "map") {
@@ -147,10 +171,8 @@ void set_key(BenchmarkConfig& c, const std::string& key, const std::string& v) {
   } else if (key.rfind("params.", 0) == 0 && key.size() > 7) {
     c.params[key.substr(7)] = v;
   } else {
-    F1OPE_THROW(ConfigError, "eval.E111", "benchmark config: unknown key '", key,
-                "' (valid: profile, methods, rewards, seeds, target, gamma, variant, radius, min_group, "
-                "group_fallback, t_start, bootstrap, world, map, dataset_seed, dataset_scale, split_targets, "
-                "params.<key>)");
+    F1OPE_THROW(ConfigError, "eval.E111", "benchmark config: unknown key '", key, "'",
+                did_you_mean(key, config_keys()), " (valid: ", join(config_keys()), ", params.<key>)");
   }
 }
 
@@ -166,11 +188,6 @@ std::string yaml_text(const YAML::Node& n, const std::string& key) {
   }
   F1OPE_THROW(ConfigError, "eval.E111", "benchmark config '", key, "': scalar or list expected");
 }
-
-struct Registry {
-  std::mutex mu;
-  std::map<std::string, MethodFn> fns;
-};
 
 Eigen::MatrixXd trajectory_starts(const data::Dataset& ds, const std::vector<Eigen::Index>& traj) {
   Eigen::MatrixXd s(static_cast<Eigen::Index>(traj.size()), 2);
@@ -250,53 +267,6 @@ std::vector<TargetInputs> prepare_targets(const BenchmarkInputs& in, const Bench
   return out;
 }
 
-namespace {
-
-// IS family (§4.3): per target, exact target log-probs on the logged training actions, start
-// groups within r_start of each eval start (§4.3.6), estimate = mean over eval starts.
-EstimatesFile run_is_job(ope::is::Method m, const BenchmarkInputs& in, const BenchmarkConfig& cfg, const Job& job) {
-  const data::Reward reward = data::parse_reward(job.reward);
-  const std::vector<TargetInputs> targets = prepare_targets(in, cfg, job);
-  Eigen::VectorXi lengths(in.train.num_trajectories());
-  for (Eigen::Index i = 0; i < lengths.size(); ++i)
-    lengths(i) = static_cast<int>(in.train.trajectories[static_cast<std::size_t>(i)].length);
-
-  ope::is::Options opt;
-  opt.variant = ope::is::parse_variant(cfg.variant);
-  opt.mean_t_start = cfg.t_start;
-  std::optional<ope::BootstrapOptions> boot;
-  if (cfg.bootstrap > 0) boot = ope::BootstrapOptions{cfg.bootstrap, job.seed, 0.95};
-
-  EstimatesFile file = make_estimates_file(job.method, cfg.variant, job.reward, cfg.gamma, cfg.bootstrap, job.seed);
-  for (const TargetInputs& t : targets) {
-    const std::string& name = t.name;
-    const Eigen::MatrixXd& target_lp = t.target_log_prob;
-    const std::vector<ope::RowSet>& groups = t.groups;
-    const ope::TrajectoryBatch batch = ope::build_trajectory_batch(target_lp, in.train.log_probs,
-                                                                   in.train.rewards[reward], lengths, cfg.gamma);
-    const ope::is::AgentEstimate a = ope::is::estimate_agent(m, batch, groups, opt, boot);
-    const AgentEstimateEntry e = to_estimate_entry(name, a);
-    file.agents.push_back(e);
-  }
-  return file;
-}
-
-Registry& registry() {
-  static Registry* r = [] {
-    auto* reg = new Registry;
-    for (ope::is::Method m : ope::is::all_methods())
-      reg->fns[ope::is::to_string(m)] = [m](const BenchmarkInputs& in, const BenchmarkConfig& c, const Job& j) {
-        return run_is_job(m, in, c, j);
-      };
-    detail::register_mb_methods(reg->fns);
-    detail::register_fqe_methods(reg->fns);
-    return reg;
-  }();
-  return *r;
-}
-
-}  // namespace
-
 BenchmarkConfig load_profile(const fs::path& path) {
   YAML::Node root;
   try {
@@ -332,36 +302,14 @@ void apply_override(BenchmarkConfig& cfg, const std::string& kv) {
 }
 
 std::string method_family(const std::string& m) {
-  const Family f = family_of(m);  // method_names.hpp: one source of the family rules
-  return f == Family::kOther ? std::string() : family_name(f);
+  const MethodInfo* info = lookup_method(m);
+  return info ? family_name(info->family) : std::string();
 }
-
-namespace {
-// params.* prefixes relevant to a family (unprefixed keys are relevant to every method).
-bool param_relevant(const std::string& family, const std::string& key) {
-  static const std::vector<std::string> prefixes = {"mb_", "rollout_", "sim_", "fqe_", "dr_"};
-  if (key == "fqe_checkpoint_every") return false;  // runtime only: resuming is bit-exact
-  if (key == "fqe_features") return false;          // keyed resolved (default included), method_config_text
-  if (key.size() > 6 && key.compare(key.size() - 6, 6, "_seeds") == 0) return false;  // the job seed is keyed
-  std::string prefix;
-  for (const auto& p : prefixes)
-    if (key.rfind(p, 0) == 0) prefix = p;
-  if (prefix.empty()) return true;
-  if (family == "Model-based") return prefix == "mb_" || prefix == "rollout_";
-  if (family == "Simulation") return prefix == "sim_" || prefix == "rollout_";
-  if (family == "FQE") return prefix == "fqe_";
-  if (family == "DR") return prefix == "fqe_" || prefix == "dr_";
-  return false;
-}
-}  // namespace
 
 std::vector<std::uint64_t> method_seeds(const BenchmarkConfig& c, const std::string& method) {
-  const std::string fam = method_family(method);
-  const char* key = fam == "Model-based"            ? "mb_seeds"
-                    : (fam == "FQE" || fam == "DR") ? "fqe_seeds"
-                    : fam == "IS"                   ? "is_seeds"
-                                                    : nullptr;
-  if (key == nullptr) return c.seeds;
+  const MethodInfo* info = lookup_method(method);
+  if (info == nullptr || info->seeds_setting.empty()) return c.seeds;
+  const std::string& key = info->seeds_setting;
   const auto it = c.params.find(key);
   if (it == c.params.end()) return c.seeds;
   std::vector<std::uint64_t> out;
@@ -369,22 +317,21 @@ std::vector<std::uint64_t> method_seeds(const BenchmarkConfig& c, const std::str
     if (s.empty() || s[0] == '-')
       F1OPE_THROW(ConfigError, "eval.E111", "benchmark config 'params.", key, "': '", s,
                   "' is not a non-negative integer");
-    out.push_back(parse_scalar<std::uint64_t>(std::string("params.") + key, s));
+    out.push_back(parse_scalar<std::uint64_t>("params." + key, s));
   }
   if (out.empty()) F1OPE_THROW(ConfigError, "eval.E111", "benchmark config 'params.", key, "': empty list");
   return out;
 }
 
 std::string method_config_text(const BenchmarkConfig& c, const std::string& method) {
-  const std::string fam = method_family(method);
+  const MethodInfo& info = find_method(method);
+  std::vector<std::pair<std::string, std::string>> kv;
+  for (const SettingSpec& s : info.settings)
+    if (s.in_cache_key) kv.emplace_back(s.full_key(), setting_value(c, s));
+  std::sort(kv.begin(), kv.end());
   std::ostringstream os;
-  os << "method=" << method << ";gamma=" << fmt17(c.gamma) << ";variant=" << c.variant
-     << ";radius=" << fmt17(c.radius) << ";min_group=" << c.min_group << ";group_fallback=" << c.group_fallback
-     << ";t_start=" << c.t_start << ";bootstrap=" << c.bootstrap;
-  if (fam == "Model-based" || fam == "Simulation") os << ";world=" << c.world;
-  for (const auto& [k, v] : c.params)  // std::map: sorted
-    if (param_relevant(fam, k)) os << ";params." << k << "=" << v;
-  if (fam == "FQE" || fam == "DR") os << ";fqe_features=" << ope::fqe::to_string(fqe_feature_set(c));
+  os << "method=" << info.name;
+  for (const auto& [k, v] : kv) os << ";" << k << "=" << v;
   return os.str();
 }
 
@@ -394,14 +341,9 @@ std::vector<Job> make_grid(const BenchmarkConfig& cfg, const std::vector<std::st
   if (cfg.methods.empty()) F1OPE_THROW(ConfigError, "eval.E113", "benchmark: 'methods' is empty");
   if (cfg.rewards.empty()) F1OPE_THROW(ConfigError, "eval.E113", "benchmark: 'rewards' is empty");
   if (cfg.seeds.empty()) F1OPE_THROW(ConfigError, "eval.E113", "benchmark: 'seeds' is empty");
-  detail::validate_params(cfg);
-  const std::vector<std::string> known = benchmark_methods();
-  for (const auto& m : cfg.methods)
-    if (std::find(known.begin(), known.end(), m) == known.end()) {
-      std::string names;
-      for (const auto& k : known) names += (names.empty() ? "" : "|") + k;
-      F1OPE_THROW(ConfigError, "eval.E113", "benchmark: method '", m, "' is not registered (valid: ", names, ")");
-    }
+  validate_settings(cfg);
+  std::vector<std::string> methods;
+  for (const auto& m : cfg.methods) methods.push_back(find_method(m).name);
   for (const auto& r : cfg.rewards) {
     try {
       (void)data::parse_reward(r);
@@ -416,7 +358,7 @@ std::vector<Job> make_grid(const BenchmarkConfig& cfg, const std::vector<std::st
     targets = target_names;
   }
   std::vector<Job> jobs;
-  for (const auto& m : cfg.methods) {
+  for (const auto& m : methods) {
     const std::vector<std::uint64_t> seeds = method_seeds(cfg, m);
     for (const auto& r : cfg.rewards)
       for (const auto& t : targets)
@@ -474,36 +416,49 @@ BenchmarkInputs load_inputs(const fs::path& dir, const std::string& map_path) {
   return in;
 }
 
+BenchmarkInputs load_dataset_inputs(const fs::path& train_path, const fs::path& eval_path, const std::string& map_path) {
+  BenchmarkInputs in;
+  in.train_path = train_path;
+  in.eval_path = eval_path;
+  if (!train_path.empty()) {
+    in.train = data::read_dataset(train_path);
+    in.train_hash = hash_file_content(train_path);
+  } else {
+    in.train_hash = "no-training-data";
+  }
+  if (!eval_path.empty()) {
+    in.eval = data::read_dataset(eval_path);
+  } else {
+    in.eval.meta = in.train.meta;  // training only (`train-*`): the map comes from the training file
+  }
+  in.map_path = map_path;
+  in.data_hash = cache_key({in.train_hash, eval_path.empty() ? "no-eval-data" : hash_file_content(eval_path), map_path});
+  return in;
+}
+
 std::string job_key(const Job& job, const BenchmarkConfig& cfg, const std::string& data_hash) {
   return cache_key({"f1ope.benchmark.job.v1", version(), data_hash, method_config_text(cfg, job.method), job.reward,
                     job.target, std::to_string(job.seed)});
 }
 
-void register_benchmark_method(const std::string& name, MethodFn fn) {
-  Registry& r = registry();
-  std::lock_guard<std::mutex> lock(r.mu);
-  r.fns[name] = std::move(fn);
-}
-
 std::vector<std::string> benchmark_methods() {
-  Registry& r = registry();
-  std::lock_guard<std::mutex> lock(r.mu);
   std::vector<std::string> out;
-  for (const auto& [k, v] : r.fns) out.push_back(k);
+  for (const MethodInfo* m : registered_methods()) out.push_back(m->name);
   return out;
 }
 
 EstimatesFile run_method(const BenchmarkInputs& in, const BenchmarkConfig& cfg, const Job& job) {
-  MethodFn fn;
-  {
-    Registry& r = registry();
-    std::lock_guard<std::mutex> lock(r.mu);
-    const auto it = r.fns.find(job.method);
-    if (it == r.fns.end())
-      F1OPE_THROW(ConfigError, "eval.E113", "benchmark: method '", job.method, "' is not registered");
-    fn = it->second;
-  }
-  return fn(in, cfg, job);
+  validate_settings(cfg);
+  const MethodInfo& info = find_method(job.method);
+  if (info.needs.training_data && in.train.num_trajectories() == 0)
+    F1OPE_THROW(ConfigError, "eval.E1505", "method '", info.name,
+                "' needs the training dataset (train.h5; `estimate --data FILE`)");
+  if (info.needs.artifact_file_required && cfg.model.empty())
+    F1OPE_THROW(ConfigError, "eval.E1505", "method '", info.name, "' needs a trained ", info.needs.artifact,
+                " file (setting `model`; `estimate --model FILE`)");
+  Job j = job;
+  j.method = info.name;
+  return info.run(in, cfg, j);
 }
 
 RunStats run_jobs(const std::vector<Job>& jobs, const std::vector<std::string>& keys, const JobCache& cache,

@@ -10,22 +10,66 @@
 
 namespace f1ope::eval::detail {
 
-void validate_params(const BenchmarkConfig& cfg) {
-  static const std::vector<std::string> known = {
-      "mb_steps",   "mb_batch",          "mb_lr",          "mb_weight_decay",     "mb_hidden",
-      "mb_seeds",   "rollout_horizon",   "rollout_batch",  "rollout_world",       "sim_world",
-      "fqe_steps",  "fqe_batch",         "fqe_lr",         "fqe_weight_decay",    "fqe_hidden",
-      "fqe_tau",    "fqe_n_actions",     "fqe_seeds",      "fqe_checkpoint_every", "fqe_features", "dr_n_next_actions",
-      "dr_n_initial_actions", "dr_mask_next_value", "is_seeds"};
-  for (const auto& [k, v] : cfg.params) {
-    const bool prefixed = k.rfind("mb_", 0) == 0 || k.rfind("rollout_", 0) == 0 || k.rfind("sim_", 0) == 0 ||
-                          k.rfind("fqe_", 0) == 0 || k.rfind("dr_", 0) == 0 || k.rfind("is_", 0) == 0;
-    if (prefixed && std::find(known.begin(), known.end(), k) == known.end()) {
-      std::string names;
-      for (const auto& n : known) names += (names.empty() ? "" : ", ") + n;
-      F1OPE_THROW(ConfigError, "eval.E130", "benchmark config 'params.", k, "': unknown setting (valid: ", names, ")");
+SettingSpec param_spec(std::string key, SettingType type, std::string default_value, double min, double max,
+                       std::string doc) {
+  SettingSpec s;
+  s.key = std::move(key);
+  s.type = type;
+  s.default_value = std::move(default_value);
+  s.min = min;
+  s.max = max;
+  s.doc = std::move(doc);
+  return s;
+}
+
+SettingSpec seeds_spec(const std::string& key) {
+  SettingSpec s = param_spec(key, SettingType::kIntList, "", 0, 1.8446744073709552e19,
+                             "seeds of this family's jobs, replacing `seeds` (\"\" = `seeds`)");
+  s.in_cache_key = false;
+  return s;
+}
+
+std::vector<SettingSpec> settings_of(const std::vector<std::string>& keys, std::vector<SettingSpec> more) {
+  std::vector<SettingSpec> out;
+  for (const auto& k : keys) out.push_back(common_setting(k));
+  for (auto& s : more) out.push_back(std::move(s));
+  return out;
+}
+
+std::optional<ope::LogProbClip> parse_logprob_clip(const std::string& text) {
+  if (text.empty()) return std::nullopt;
+  const auto comma = text.find(',');
+  double v[2] = {0, 0};
+  bool ok = comma != std::string::npos && text.find(',', comma + 1) == std::string::npos;
+  const std::string parts[2] = {ok ? text.substr(0, comma) : "", ok ? text.substr(comma + 1) : ""};
+  for (int i = 0; ok && i < 2; ++i) {
+    std::size_t used = 0;
+    try {
+      v[i] = std::stod(parts[i], &used);
+    } catch (const std::exception&) {
+      used = 0;
     }
+    ok = used != 0 && used == parts[i].size() && std::isfinite(v[i]);
   }
+  if (!ok || !(v[0] < v[1]))
+    F1OPE_THROW(ConfigError, "eval.E1506", "setting 'logprob_clip': '", text,
+                "' must be 'lo,hi' with finite lo < hi (e.g. -7,2)");
+  return ope::LogProbClip{v[0], v[1]};
+}
+
+Eigen::VectorXi trajectory_lengths(const data::Dataset& train) {
+  const Eigen::Index n = train.num_trajectories();
+  Eigen::VectorXi lengths(n);
+  Eigen::Index row = 0;
+  for (Eigen::Index i = 0; i < n; ++i) {
+    const auto& info = train.trajectories[static_cast<std::size_t>(i)];
+    if (info.start != row)
+      F1OPE_THROW(ConfigError, "eval.E1507", "training data: trajectory ", i, " starts at row ", info.start,
+                  ", expected ", row, " (rows must be stored trajectory after trajectory)");
+    lengths(i) = static_cast<int>(info.length);
+    row += info.length;
+  }
+  return lengths;
 }
 
 ArtifactStore& store_of(const BenchmarkInputs& in) {

@@ -3,6 +3,8 @@
 // artifact (methods.hpp); the DR methods reuse the FQE-DD model of the same (reward, target,
 // seed) and share its Q / V values, so only the IS step differs between them.
 #include <cmath>
+#include <limits>
+#include <optional>
 #include <filesystem>
 
 #include "f1ope/core/error.hpp"
@@ -11,6 +13,7 @@
 #include "f1ope/map/lidar.hpp"
 #include "f1ope/map/track_map.hpp"
 #include "f1ope/ope/dr/dr.hpp"
+#include "f1ope/ope/fqe/bootstrap.hpp"
 #include "f1ope/ope/fqe/f1tenth.hpp"
 #include "f1ope/ope/trajectory_batch.hpp"
 #include "methods_internal.hpp"
@@ -109,10 +112,76 @@ std::shared_ptr<const sim::ObservationBatch> cast_next_obs(const BenchmarkInputs
 
 }  // namespace
 
+namespace {
+std::shared_ptr<const FqeArtifact> fqe_file_artifact(const BenchmarkInputs& in, const std::string& path) {
+  return store_of(in).get<FqeArtifact>("fqe-file:" + path, [&] {
+    ope::fqe::F1tenthFqeFile file = ope::fqe::load_f1tenth_fqe(path);
+    auto art = std::make_shared<FqeArtifact>();
+    art->model = std::move(file.model);
+    art->features = std::move(file.features);
+    art->info = file.info;
+    art->map = file.bundle.has_attribute("map") ? file.bundle.attribute("map") : std::string();
+    return std::shared_ptr<const FqeArtifact>(art);
+  });
+}
+}  // namespace
+
+std::shared_ptr<const FqeArtifact> train_fqe_model(const BenchmarkInputs& in, const BenchmarkConfig& cfg,
+                                                   ope::fqe::Variant variant, const std::string& reward,
+                                                   const std::string& target, std::uint64_t seed,
+                                                   const fs::path& path,
+                                                   const std::function<void(long long, double)>& on_step) {
+  const FqeSettings s = fqe_settings(cfg);
+  ope::fqe::FqeOptions opt;
+  opt.variant = variant;
+  opt.hidden = s.hidden;
+  opt.gamma = cfg.gamma;
+  opt.lr = s.lr;
+  opt.weight_decay = s.weight_decay;
+  opt.batch_size = s.batch;
+  opt.num_steps = s.steps;
+  opt.tau = s.tau;
+  opt.checkpoint_every = s.checkpoint_every;
+  std::string err;
+  if (!opt.validate(&err)) F1OPE_THROW(ConfigError, "eval.E134", "benchmark fqe-", ope::fqe::to_string(variant), ": ", err);
+  const auto features = fqe_features(in, s.features);
+  const auto tr = fqe_transitions(in, reward, s.features);
+  const auto track = detail::benchmark_track(in);
+  const auto agent = detail::make_target_agent(target, track);
+  opt.sampler_id = ope::fqe::f1tenth_sampler_id(agent->name(), map::track_map_hash(*track), s.features);
+  const ope::fqe::ActionSampler sampler = ope::fqe::make_agent_sampler(*agent, *cast_next_obs(in), *features);
+  const fs::path ckpt = path.empty() ? fs::path() : fs::path(path.string() + ".ckpt");
+  auto a = std::make_shared<FqeArtifact>();
+  a->model = ope::fqe::train_fqe(*tr, sampler, opt, seed, ckpt, on_step);  // resumes from ckpt if present
+  a->features = *features;
+  if (!path.empty()) {
+    // The train-fqe file format, so a grid model also serves `estimate --model`.
+    const ope::fqe::F1tenthFqeInfo info{agent->name(), data::parse_reward(reward), cfg.gamma, variant};
+    ope::fqe::save_f1tenth_fqe(path, a->model, info, *features,
+                               {{"seed", std::to_string(seed)},
+                                {"steps", std::to_string(s.steps)},
+                                {"data", in.train_path.string()},
+                                {"map", track->yaml.string()}});
+    std::error_code ec;
+    fs::remove(ckpt, ec);
+  }
+  return a;
+}
+
 std::shared_ptr<const FqeArtifact> fqe_model_artifact(const BenchmarkInputs& in, const BenchmarkConfig& cfg,
                                                       ope::fqe::Variant variant, const std::string& reward,
                                                       const std::string& target, std::uint64_t seed) {
   ArtifactStore& store = store_of(in);
+  if (!cfg.model.empty()) {  // a given model file (`model`): it must be for this target, reward, gamma, variant
+    const auto a = fqe_file_artifact(in, cfg.model);
+    const auto agent = detail::make_target_agent(target, detail::benchmark_track(in));
+    ope::fqe::check_f1tenth_fqe_matches(a->info, "model " + cfg.model, agent->name(), data::parse_reward(reward),
+                                        cfg.gamma);
+    if (a->info.variant != variant)
+      F1OPE_THROW(ConfigError, "eval.E1508", "model ", cfg.model, " is an FQE-", ope::fqe::to_string(a->info.variant),
+                  " model, the method needs FQE-", ope::fqe::to_string(variant));
+    return a;
+  }
   const std::string key = fqe_model_key(in, cfg, variant, reward, target, seed);
   return store.get<FqeArtifact>("fqe-model:" + key, [&] {
     const fs::path path = store.path_for(fqe_model_file(in, cfg, variant, reward, target, seed));
@@ -123,66 +192,48 @@ std::shared_ptr<const FqeArtifact> fqe_model_artifact(const BenchmarkInputs& in,
         auto a = std::make_shared<FqeArtifact>();
         a->model = std::move(file.model);
         a->features = std::move(file.features);
+        a->info = file.info;
         store.count("loaded:fqe");
         return std::shared_ptr<const FqeArtifact>(a);
       } catch (const IoError&) {
         // unreadable: train again
       }
     }
-    const FqeSettings s = fqe_settings(cfg);
-    ope::fqe::FqeOptions opt;
-    opt.variant = variant;
-    opt.hidden = s.hidden;
-    opt.gamma = cfg.gamma;
-    opt.lr = s.lr;
-    opt.weight_decay = s.weight_decay;
-    opt.batch_size = s.batch;
-    opt.num_steps = s.steps;
-    opt.tau = s.tau;
-    opt.checkpoint_every = s.checkpoint_every;
-    std::string err;
-    if (!opt.validate(&err)) F1OPE_THROW(ConfigError, "eval.E134", "benchmark fqe-", ope::fqe::to_string(variant), ": ", err);
-    const auto features = fqe_features(in, s.features);
-    const auto tr = fqe_transitions(in, reward, s.features);
-    const auto track = detail::benchmark_track(in);
-    const auto agent = detail::make_target_agent(target, track);
-    opt.sampler_id = ope::fqe::f1tenth_sampler_id(agent->name(), map::track_map_hash(*track), s.features);
-    const ope::fqe::ActionSampler sampler = ope::fqe::make_agent_sampler(*agent, *cast_next_obs(in), *features);
-    const fs::path ckpt = path.empty() ? fs::path() : fs::path(path.string() + ".ckpt");
-    auto a = std::make_shared<FqeArtifact>();
-    a->model = ope::fqe::train_fqe(*tr, sampler, opt, seed, ckpt);  // resumes from ckpt if present
-    a->features = *features;
+    auto a = train_fqe_model(in, cfg, variant, reward, target, seed, path);
     store.count("trained:fqe");
-    if (!path.empty()) {
-      // The train-fqe file format, so a grid model also serves `estimate --method fqe --model`.
-      const ope::fqe::F1tenthFqeInfo info{agent->name(), data::parse_reward(reward), cfg.gamma, variant};
-      ope::fqe::save_f1tenth_fqe(path, a->model, info, *features,
-                                 {{"seed", std::to_string(seed)},
-                                  {"steps", std::to_string(s.steps)},
-                                  {"data", in.train_path.string()},
-                                  {"map", track->yaml.string()}});
-      fs::remove(ckpt, ec);
-    }
-    return std::shared_ptr<const FqeArtifact>(a);
+    return a;
   });
 }
 
 namespace {
 
 EstimatesFile new_file(const BenchmarkConfig& cfg, const Job& job) {
-  return make_estimates_file(job.method, cfg.variant, job.reward, cfg.gamma);
+  return make_estimates_file(job.method, cfg.variant, job.reward, cfg.gamma, cfg.bootstrap, job.seed, cfg.level);
+}
+
+std::optional<ope::BootstrapOptions> bootstrap_options(const BenchmarkConfig& cfg, const Job& job) {
+  if (cfg.bootstrap <= 0) return std::nullopt;
+  return ope::BootstrapOptions{cfg.bootstrap, job.seed, cfg.level};
+}
+
+void set_ci(const ope::BootstrapResult& b, AgentEstimateEntry* e) {
+  e->std = b.std;
+  e->ci_low = b.ci_low;
+  e->ci_high = b.ci_high;
 }
 
 // FQE estimate (Eq. 2.6) per target: mean over its evaluation starts of Q averaged over
-// fqe_n_actions sampled actions, lidar ray-cast at s0 (as `estimate --method fqe`).
-EstimatesFile run_fqe_job(ope::fqe::Variant variant, const BenchmarkInputs& in, const BenchmarkConfig& cfg,
-                          const Job& job) {
+// fqe_n_actions sampled actions, lidar ray-cast at s0. `variant` empty: the variant of the given
+// model file (method `fqe`). With bootstrap B: percentile CI from resampled evaluation starts.
+EstimatesFile run_fqe_job(std::optional<ope::fqe::Variant> variant, const BenchmarkInputs& in,
+                          const BenchmarkConfig& cfg, const Job& job) {
   (void)data::parse_reward(job.reward);
   const FqeSettings s = fqe_settings(cfg);
   const auto track = detail::benchmark_track(in);
+  if (!variant) variant = fqe_file_artifact(in, cfg.model)->info.variant;
   EstimatesFile file = new_file(cfg, job);
   for (const std::string& name : detail::job_targets(in, job)) {
-    const auto m = fqe_model_artifact(in, cfg, variant, job.reward, name, job.seed);
+    const auto m = fqe_model_artifact(in, cfg, *variant, job.reward, name, job.seed);
     std::vector<Eigen::Index> rows;
     for (const Eigen::Index t : in.eval.agent_trajectories(name))
       rows.push_back(in.eval.trajectories[static_cast<std::size_t>(t)].start);
@@ -197,6 +248,8 @@ EstimatesFile run_fqe_job(ope::fqe::Variant variant, const BenchmarkInputs& in, 
     e.mean = est.value;
     e.n_starts = static_cast<int>(rows.size());
     e.status = std::isfinite(est.value) ? "ok" : "non-finite";
+    if (const auto boot = bootstrap_options(cfg, job); boot && std::isfinite(est.value))
+      set_ci(ope::fqe::bootstrap_fqe(est, *boot), &e);
     file.agents.push_back(e);
   }
   return file;
@@ -210,8 +263,7 @@ struct DrValues {
   Eigen::VectorXd v0;
 };
 
-EstimatesFile run_dr_job(const BenchmarkInputs& in, const BenchmarkConfig& cfg, const Job& job) {
-  const data::Reward reward = data::parse_reward(job.reward);
+ope::dr::DrOptions dr_options(const BenchmarkConfig& cfg, const Job& job) {
   ope::dr::DrOptions opt;
   opt.method = ope::dr::parse_dr_method(job.method);
   opt.is_options.variant = ope::is::parse_variant(cfg.variant);
@@ -220,28 +272,37 @@ EstimatesFile run_dr_job(const BenchmarkInputs& in, const BenchmarkConfig& cfg, 
   opt.n_initial_actions = static_cast<int>(detail::param_int(cfg, "dr_n_initial_actions", opt.n_initial_actions, 1));
   opt.mask_next_value = detail::param_bool(cfg, "dr_mask_next_value", opt.mask_next_value);
   opt.seed = job.seed;
+  return opt;
+}
+
+// DR (Eq. 4.26): the IS estimator of the method's suffix on r^_t = r_t + gamma m_t V(s_{t+1}) -
+// Q(s_t, a_t) plus the mean initial value of each start group. Next actions at the recorded next
+// scans, initial actions at each trajectory's first row. With bootstrap B: percentile CI from
+// trajectories resampled within the start groups.
+EstimatesFile run_dr_job(const BenchmarkInputs& in, const BenchmarkConfig& cfg, const Job& job) {
+  const data::Reward reward = data::parse_reward(job.reward);
+  const ope::dr::DrOptions opt = dr_options(cfg, job);
   const data::Dataset& train = in.train;
   const Eigen::Index n = train.num_trajectories();
-  Eigen::VectorXi lengths(n);
   std::vector<Eigen::Index> first_rows(static_cast<std::size_t>(n));
-  for (Eigen::Index i = 0; i < n; ++i) {
-    lengths(i) = static_cast<int>(train.trajectories[static_cast<std::size_t>(i)].length);
+  for (Eigen::Index i = 0; i < n; ++i)
     first_rows[static_cast<std::size_t>(i)] = train.trajectories[static_cast<std::size_t>(i)].start;
-  }
   EstimatesFile file = new_file(cfg, job);
   for (const TargetInputs& t : prepare_targets(in, cfg, job)) {
-    const std::string fqe_key = fqe_model_key(in, cfg, ope::fqe::Variant::kDistributional, job.reward, t.name, job.seed);
-    const std::string key = cache_key({"dr-values", fqe_key, std::to_string(opt.n_next_actions),
-                                       std::to_string(opt.n_initial_actions), opt.mask_next_value ? "1" : "0",
-                                       std::to_string(job.seed)});
+    const std::string fqe_key = cfg.model.empty()
+                                    ? fqe_model_key(in, cfg, ope::fqe::Variant::kDistributional, job.reward, t.name,
+                                                    job.seed)
+                                    : "file:" + cfg.model;
+    const std::string key =
+        cache_key({"dr-values", fqe_key, t.name, job.reward, std::to_string(opt.n_next_actions),
+                   std::to_string(opt.n_initial_actions), opt.mask_next_value ? "1" : "0", std::to_string(job.seed),
+                   cfg.logprob_clip, detail::fmt17(cfg.gamma)});
     // Outside the values' computation, so that a worker finding the model busy defers the job.
     const auto m = fqe_model_artifact(in, cfg, ope::fqe::Variant::kDistributional, job.reward, t.name, job.seed);
     const auto v = store_of(in).get<DrValues>(key, [&] {
       auto d = std::make_shared<DrValues>();
-      d->batch = ope::build_trajectory_batch(t.target_log_prob, train.log_probs, train.rewards[reward], lengths,
-                                             cfg.gamma);
+      d->batch = target_batch(in, cfg, t, reward);
       const ope::fqe::TransitionSet tr = ope::fqe::make_transitions(train, reward, m->features);
-      // §10: next actions at the recorded next scans; initial actions at each trajectory's first row.
       const ope::fqe::ActionSampler next_sampler = ope::fqe::make_agent_sampler(*t.agent, *next_obs(in), m->features);
       const ope::fqe::ActionSampler init_sampler =
           ope::fqe::make_agent_sampler(*t.agent, train.obs.select_rows(first_rows), m->features);
@@ -268,23 +329,115 @@ EstimatesFile run_dr_job(const BenchmarkInputs& in, const BenchmarkConfig& cfg, 
       e.status = "undefined";  // every start group's IS part was undefined (empty / zero weight)
     else
       e.status = std::isfinite(est.value) ? "ok" : "non-finite";
+    if (const auto boot = bootstrap_options(cfg, job); boot && est.average.n_used > 0)
+      set_ci(ope::dr::bootstrap_dr(est, t.groups, opt, *boot), &e);
     file.agents.push_back(e);
   }
   return file;
+}
+
+std::vector<SettingSpec> fqe_training_specs() {
+  const FqeSettings f;
+  const double inf = std::numeric_limits<double>::infinity();
+  using detail::param_spec;
+  auto features = param_spec("fqe_features", SettingType::kChoice, ope::fqe::to_string(f.features), -inf, inf,
+                             "Q-network input: table-4.2 (Table 4.2 state + t/250, normalised absolute action) | "
+                             "thesis-code (the thesis code's 10-dim state, raw delta)");
+  features.choices = {"table-4.2", "thesis-code"};
+  auto ckpt = param_spec("fqe_checkpoint_every", SettingType::kInt, std::to_string(f.checkpoint_every), 0, 1e12,
+                         "checkpoint period in steps (0 = only at the end; a killed training resumes)");
+  ckpt.in_cache_key = false;
+  return {param_spec("fqe_steps", SettingType::kInt, std::to_string(f.steps), 1, 1e12, "FQE AdamW steps (§4.2)"),
+          param_spec("fqe_batch", SettingType::kInt, std::to_string(f.batch), 1, 1e9, "transitions per step"),
+          param_spec("fqe_lr", SettingType::kDouble, detail::fmt17(f.lr), 0, 1e3, "AdamW learning rate"),
+          param_spec("fqe_weight_decay", SettingType::kDouble, detail::fmt17(f.weight_decay), 0, 1e3,
+                     "AdamW decoupled weight decay"),
+          param_spec("fqe_hidden", SettingType::kIntList, detail::join_ints(f.hidden), 1, 1e6, "hidden layer widths"),
+          param_spec("fqe_tau", SettingType::kDouble, detail::fmt17(f.tau), 0, 1, "Polyak rate of the target network"),
+          features,
+          ckpt,
+          detail::seeds_spec("fqe_seeds")};
+}
+
+SettingSpec n_actions_spec() {
+  return detail::param_spec("fqe_n_actions", SettingType::kInt, std::to_string(FqeSettings{}.n_actions), 1, 1e6,
+                            "actions sampled per start in the estimate (Eq. 2.6)");
+}
+
+std::vector<SettingSpec> dr_specs() {
+  const ope::dr::DrOptions d;
+  using detail::param_spec;
+  return {param_spec("dr_n_next_actions", SettingType::kInt, std::to_string(d.n_next_actions), 1, 1e6,
+                     "N next actions of V(s_{t+1}) (Eq. 4.25)"),
+          param_spec("dr_n_initial_actions", SettingType::kInt, std::to_string(d.n_initial_actions), 1, 1e6,
+                     "actions per initial state (Eq. 4.26)"),
+          param_spec("dr_mask_next_value", SettingType::kBool, d.mask_next_value ? "true" : "false", 0, 1,
+                     "mask V(s_{t+1}) by 1 - d_t (false: the thesis code's unmasked self-loop)")};
 }
 
 }  // namespace
 
 namespace detail {
 
-void register_fqe_methods(std::map<std::string, MethodFn>& fns) {
-  fns["fqe-l2"] = [](const BenchmarkInputs& in, const BenchmarkConfig& c, const Job& j) {
-    return run_fqe_job(ope::fqe::Variant::kL2, in, c, j);
-  };
-  fns["fqe-dd"] = [](const BenchmarkInputs& in, const BenchmarkConfig& c, const Job& j) {
-    return run_fqe_job(ope::fqe::Variant::kDistributional, in, c, j);
-  };
-  for (const char* m : {"dr-is", "dr-pdis", "dr-wis", "dr-tpdwis"}) fns[m] = run_dr_job;
+void add_fqe_methods(std::vector<MethodInfo>& out) {
+  using ope::fqe::Variant;
+  const std::pair<Variant, const char*> variants[] = {{Variant::kL2, "FQE-L2"}, {Variant::kDistributional, "FQE-DD"}};
+  int order = 0;
+  for (const auto& [variant, display] : variants) {
+    MethodInfo m;
+    m.name = "fqe-" + ope::fqe::to_string(variant);
+    m.display = display;
+    m.family = Family::kFqe;
+    m.order = order++;
+    m.doc = variant == Variant::kL2 ? "fitted Q evaluation with an L2 loss (Eq. 4.5)"
+                                    : "distributional fitted Q evaluation, C51 (Eq. 4.6-4.8)";
+    std::vector<SettingSpec> more = fqe_training_specs();
+    more.push_back(n_actions_spec());
+    m.settings = settings_of({"gamma", "bootstrap", "level", "model"}, more);
+    m.seeds_setting = "fqe_seeds";
+    m.needs.training_data = true;
+    m.needs.artifact = "fqe-model";
+    const Variant v = variant;
+    m.run = [v](const BenchmarkInputs& in, const BenchmarkConfig& c, const Job& j) { return run_fqe_job(v, in, c, j); };
+    out.push_back(std::move(m));
+  }
+  {
+    MethodInfo m;
+    m.name = "fqe";
+    m.display = "FQE";
+    m.family = Family::kFqe;
+    m.order = order++;
+    m.doc = "FQE estimate (Eq. 2.6) from a given model file of either variant (`model` = a train-fqe output)";
+    m.settings = settings_of({"gamma", "bootstrap", "level", "model"}, {n_actions_spec()});
+    m.needs.artifact = "fqe-model";
+    m.needs.artifact_file_required = true;
+    m.run = [](const BenchmarkInputs& in, const BenchmarkConfig& c, const Job& j) {
+      return run_fqe_job(std::nullopt, in, c, j);
+    };
+    out.push_back(std::move(m));
+  }
+  const std::pair<const char*, const char*> dr[] = {
+      {"dr-is", "DR-IS"}, {"dr-pdis", "DR-PDIS"}, {"dr-wis", "DR-WIS"}, {"dr-tpdwis", "DR-TPDWIS"}};
+  order = 0;
+  for (const auto& [name, display] : dr) {
+    MethodInfo m;
+    m.name = name;
+    m.display = display;
+    m.family = Family::kDr;
+    m.order = order++;
+    m.doc = std::string("doubly robust ") + (display + 3) + " with the FQE-DD model of the same reward, target, seed (Eq. 4.26)";
+    std::vector<SettingSpec> more = fqe_training_specs();
+    for (auto& d : dr_specs()) more.push_back(d);
+    m.settings = settings_of({"gamma", "variant", "radius", "min_group", "group_fallback", "t_start", "bootstrap",
+                              "level", "logprob_clip", "model"},
+                             more);
+    m.seeds_setting = "fqe_seeds";
+    m.needs.training_data = true;
+    m.needs.start_groups = true;
+    m.needs.artifact = "fqe-model";
+    m.run = run_dr_job;
+    out.push_back(std::move(m));
+  }
 }
 
 }  // namespace detail

@@ -1,24 +1,39 @@
-// Internal glue of the benchmark's model methods (methods_mb.cpp, methods_fqe.cpp,
-// methods_common.cpp): registration into the library registry and shared helpers.
+// Internal glue of the registered methods (methods_is.cpp, methods_mb.cpp, methods_fqe.cpp,
+// methods_common.cpp): their registration into the method registry (registry.hpp) and shared
+// helpers.
 #pragma once
 
 #include <map>
 #include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
 #include "f1ope/agents/stochastic_agent.hpp"
 #include "f1ope/eval/benchmark.hpp"
+#include "f1ope/eval/registry.hpp"
 #include "f1ope/map/track_map.hpp"
+#include "f1ope/ope/trajectory_batch.hpp"
 
 namespace f1ope::eval::detail {
 
-void register_mb_methods(std::map<std::string, MethodFn>& fns);
-void register_fqe_methods(std::map<std::string, MethodFn>& fns);
+/// The built-in methods of each file, in thesis order (called once by the registry).
+void add_is_methods(std::vector<MethodInfo>& out);
+void add_mb_methods(std::vector<MethodInfo>& out);
+void add_fqe_methods(std::vector<MethodInfo>& out);
 
-/// Throws ConfigError (eval.E130) on a params.* key with a method-family prefix that no method
-/// knows (typos must not silently fall back to defaults).
-void validate_params(const BenchmarkConfig& cfg);
+/// A params.* setting declaration (SettingSpec with param = true).
+SettingSpec param_spec(std::string key, SettingType type, std::string default_value, double min, double max,
+                       std::string doc);
+/// A seeds list params.<key> (int list, not in the cache key: each job's seed is).
+SettingSpec seeds_spec(const std::string& key);
+/// The common settings `keys` (registry common_settings()) followed by `more`.
+std::vector<SettingSpec> settings_of(const std::vector<std::string>& keys, std::vector<SettingSpec> more = {});
+
+/// "lo,hi" -> the clip; "" -> none. ConfigError (eval.E1506) on another text.
+std::optional<ope::LogProbClip> parse_logprob_clip(const std::string& text);
+/// Lengths of the training trajectories (stored one after another: ConfigError eval.E1507 otherwise).
+Eigen::VectorXi trajectory_lengths(const data::Dataset& train);
 
 /// in.artifacts, else a process-wide memory-only store.
 ArtifactStore& store_of(const BenchmarkInputs& in);

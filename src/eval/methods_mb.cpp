@@ -4,6 +4,8 @@
 #include <algorithm>
 #include <cmath>
 #include <filesystem>
+#include <functional>
+#include <limits>
 
 #include "f1ope/core/error.hpp"
 #include "f1ope/core/rng.hpp"
@@ -69,14 +71,53 @@ std::string dynamics_model_file(const BenchmarkInputs& in, const BenchmarkConfig
   return "mb-" + method + "-seed" + std::to_string(seed) + "-" + dynamics_model_key(in, cfg, method, seed) + ".bin";
 }
 
-std::shared_ptr<const ope::mb::DynamicsModel> dynamics_model_artifact(const BenchmarkInputs& in,
-                                                                      const BenchmarkConfig& cfg,
-                                                                      const std::string& method, std::uint64_t seed) {
+ope::mb::DynamicsModel train_dynamics_model(const BenchmarkInputs& in, const BenchmarkConfig& cfg,
+                                            const std::string& method, std::uint64_t seed,
+                                            const std::function<void(int, double)>& on_step) {
   ope::mb::ModelType type{};
   int ens = 1;
   kind_of(method, &type, &ens);
+  return train_dynamics_model(in, cfg, type, ens, seed, on_step);
+}
+
+ope::mb::DynamicsModel train_dynamics_model(const BenchmarkInputs& in, const BenchmarkConfig& cfg,
+                                            ope::mb::ModelType type, int ens, std::uint64_t seed,
+                                            const std::function<void(int, double)>& on_step) {
+  const std::string method = ope::mb::to_string(type);
   const MbSettings s = mb_settings(cfg);
   ArtifactStore& store = store_of(in);
+  const auto tr = store.get<ope::mb::Transitions>("mb-transitions:" + in.train_hash, [&] {
+    return std::make_shared<const ope::mb::Transitions>(ope::mb::transitions_from_dataset(in.train));
+  });
+  ope::mb::DynamicsTrainOptions opt;
+  opt.steps = s.steps;
+  opt.batch_size = s.batch;
+  opt.ensemble = ens;
+  opt.seed = seed;
+  opt.hidden = s.hidden;
+  opt.adam.lr = s.lr;
+  opt.adam.weight_decay = s.weight_decay;
+  opt.on_step = on_step;
+  std::string err;
+  if (!opt.validate(&err)) F1OPE_THROW(ConfigError, "eval.E133", "benchmark ", method, ": ", err);
+  return ope::mb::DynamicsModel::train(type, *tr, opt);
+}
+
+std::shared_ptr<const ope::mb::DynamicsModel> dynamics_model_artifact(const BenchmarkInputs& in,
+                                                                      const BenchmarkConfig& cfg,
+                                                                      const std::string& method, std::uint64_t seed) {
+  ArtifactStore& store = store_of(in);
+  if (!cfg.model.empty()) {  // a given model file (`model`): loaded once per path, its kind checked
+    auto m = store.get<ope::mb::DynamicsModel>("mb-file:" + cfg.model, [&] {
+      return std::make_shared<const ope::mb::DynamicsModel>(ope::mb::DynamicsModel::load(cfg.model));
+    });
+    ope::mb::ModelType type{};
+    int ens = 1;
+    if (mb_method_kind(method, &type, &ens) && (m->type() != type || m->ensemble_size() != ens))
+      F1OPE_THROW(ConfigError, "eval.E1508", "model ", cfg.model, " is a ", ope::mb::to_string(m->type()), " x",
+                  m->ensemble_size(), " model, not one of method '", method, "'");
+    return m;
+  }
   const std::string key = dynamics_model_key(in, cfg, method, seed);
   return store.get<ope::mb::DynamicsModel>("mb-model:" + key, [&] {
     const fs::path path = store.path_for(dynamics_model_file(in, cfg, method, seed));
@@ -90,20 +131,7 @@ std::shared_ptr<const ope::mb::DynamicsModel> dynamics_model_artifact(const Benc
         // unreadable (foreign / truncated by a crash before the rename): train again
       }
     }
-    const auto tr = store.get<ope::mb::Transitions>("mb-transitions:" + in.train_hash, [&] {
-      return std::make_shared<const ope::mb::Transitions>(ope::mb::transitions_from_dataset(in.train));
-    });
-    ope::mb::DynamicsTrainOptions opt;
-    opt.steps = s.steps;
-    opt.batch_size = s.batch;
-    opt.ensemble = ens;
-    opt.seed = seed;
-    opt.hidden = s.hidden;
-    opt.adam.lr = s.lr;
-    opt.adam.weight_decay = s.weight_decay;
-    std::string err;
-    if (!opt.validate(&err)) F1OPE_THROW(ConfigError, "eval.E133", "benchmark ", method, ": ", err);
-    auto m = std::make_shared<const ope::mb::DynamicsModel>(ope::mb::DynamicsModel::train(type, *tr, opt));
+    auto m = std::make_shared<const ope::mb::DynamicsModel>(train_dynamics_model(in, cfg, method, seed));
     store.count("trained:mb");
     if (!path.empty()) m->save(path);  // atomic: concurrent machines just rename over each other
     return m;
@@ -182,19 +210,20 @@ namespace {
 
 AgentEstimateEntry job_rollout_entry(const BenchmarkInputs& in, const BenchmarkConfig& cfg, const Job& job,
                                      const std::string& target, const Eigen::MatrixXd& returns) {
-  return eval::rollout_entry(target, returns, data::parse_reward(job.reward), cfg.bootstrap, 0.95, job.seed,
-                       in.eval.agent_index(target));
+  return eval::rollout_entry(target, returns, data::parse_reward(job.reward), cfg.bootstrap, cfg.level, job.seed,
+                             in.eval.agent_index(target));
 }
 
 EstimatesFile new_file(const BenchmarkConfig& cfg, const Job& job) {
-  return make_estimates_file(job.method, cfg.variant, job.reward, cfg.gamma, cfg.bootstrap, job.seed);
+  return make_estimates_file(job.method, cfg.variant, job.reward, cfg.gamma, cfg.bootstrap, job.seed, cfg.level);
 }
 
 EstimatesFile run_mb_job(const BenchmarkInputs& in, const BenchmarkConfig& cfg, const Job& job) {
   (void)data::parse_reward(job.reward);
   const std::vector<std::string> targets = detail::job_targets(in, job);
   const auto model = dynamics_model_artifact(in, cfg, job.method, job.seed);
-  const std::string model_key = dynamics_model_key(in, cfg, job.method, job.seed);
+  const std::string model_key =
+      cfg.model.empty() ? dynamics_model_key(in, cfg, job.method, job.seed) : "file:" + cfg.model;
   const auto track = detail::benchmark_track(in);
   // Lidar beams and Eq. 3.5 cone of the cast rays: the collection world (rollout_world; "" =
   // the built-in sim defaults).
@@ -244,10 +273,97 @@ EstimatesFile run_simulation_job(const BenchmarkInputs& in, const BenchmarkConfi
 
 namespace detail {
 
-void register_mb_methods(std::map<std::string, MethodFn>& fns) {
-  fns["simulation"] = run_simulation_job;
-  for (const char* m : {"nm-mse", "nm-ll", "dm-mse", "dm-ll", "am", "adm", "nm-mse5", "am5", "dm-ll5", "adm5"})
-    fns[m] = run_mb_job;
+namespace {
+
+std::vector<SettingSpec> rollout_specs() {
+  const ope::mb::RolloutOptions r;
+  return {param_spec("rollout_horizon", SettingType::kInt, std::to_string(r.horizon), 1, 1e6,
+                     "max steps per rollout (§4.1.6, Eq. 3.5 truncation)"),
+          param_spec("rollout_batch", SettingType::kInt, std::to_string(r.batch_size), 1, 1e6,
+                     "rollouts per chunk (memory / speed only)")};
+}
+
+SettingSpec rollout_world_spec() {
+  return param_spec("rollout_world", SettingType::kString, "", -std::numeric_limits<double>::infinity(),
+                    std::numeric_limits<double>::infinity(),
+                    "world YAML whose lidar and Eq. 3.5 cone the rollouts use (\"\" = `world`)");
+}
+
+std::vector<SettingSpec> mb_specs() {
+  const MbSettings m;
+  std::vector<SettingSpec> v = {
+      param_spec("mb_steps", SettingType::kInt, std::to_string(m.steps), 1, 1e9, "dynamics-model Adam steps (§4.1.2)"),
+      param_spec("mb_batch", SettingType::kInt, std::to_string(m.batch), 1, 1e9, "transitions per step"),
+      param_spec("mb_lr", SettingType::kDouble, fmt17(m.lr), 0, 1e3, "Adam learning rate"),
+      param_spec("mb_weight_decay", SettingType::kDouble, fmt17(m.weight_decay), 0, 1e3, "Adam L2 weight decay"),
+      param_spec("mb_hidden", SettingType::kIntList, join_ints(m.hidden), 1, 1e6, "hidden layer widths"),
+      rollout_world_spec(), seeds_spec("mb_seeds")};
+  for (auto& r : rollout_specs()) v.push_back(r);
+  return v;
+}
+
+}  // namespace
+
+void add_mb_methods(std::vector<MethodInfo>& out) {
+  {
+    MethodInfo sim;
+    sim.name = "simulation";
+    sim.display = "Simulation";
+    sim.family = Family::kSimulation;
+    sim.doc = "rollouts of the target in the idealised simulator from the eval starts (§4.1.1 baseline)";
+    std::vector<SettingSpec> more = rollout_specs();
+    more.push_back(param_spec("sim_world", SettingType::kString, "", -std::numeric_limits<double>::infinity(),
+                              std::numeric_limits<double>::infinity(),
+                              "world YAML of the simulator (\"\" = the built-in sim world)"));
+    sim.settings = settings_of({"gamma", "bootstrap", "level"}, more);
+    sim.run = run_simulation_job;
+    out.push_back(std::move(sim));
+  }
+  struct Entry {
+    const char* name;
+    const char* display;
+    const char* doc;
+  };
+  const Entry entries[] = {
+      {"nm-mse", "NM(MSE)", "naive model, MSE loss (Table 4.1)"},
+      {"nm-ll", "NM(LL)", "naive model, Gaussian log-likelihood loss (Table 4.1)"},
+      {"dm-mse", "DM(MSE)", "delta model, MSE loss (Table 4.1)"},
+      {"dm-ll", "DM(LL)", "delta model, log-likelihood loss (Table 4.1)"},
+      {"am", "AM", "autoregressive model (Table 4.1)"},
+      {"adm", "ADM", "autoregressive delta model (Table 4.1)"},
+      {"nm-mse5", "NM(MSE)(5)", "ensemble of 5 NM(MSE) on bootstrap resamples"},
+      {"am5", "AM(5)", "ensemble of 5 AM"},
+      {"dm-ll5", "DM(LL)(5)", "ensemble of 5 DM(LL)"},
+      {"adm5", "ADM(5)", "ensemble of 5 ADM"},
+  };
+  int order = 0;
+  for (const Entry& e : entries) {
+    MethodInfo m;
+    m.name = e.name;
+    m.display = e.display;
+    m.family = Family::kModelBased;
+    m.order = order++;
+    m.doc = std::string(e.doc) + ": rollouts of the target in the trained dynamics model (§4.1.6)";
+    m.settings = settings_of({"gamma", "bootstrap", "level", "world", "model"}, mb_specs());
+    m.seeds_setting = "mb_seeds";
+    m.needs.training_data = true;
+    m.needs.artifact = "dynamics-model";
+    m.run = run_mb_job;
+    out.push_back(std::move(m));
+  }
+  MethodInfo any;
+  any.name = "mb";
+  any.display = "MB";
+  any.family = Family::kModelBased;
+  any.order = order;
+  any.doc = "rollouts in a given dynamics-model file of any kind (`model` = a train-dynamics output)";
+  std::vector<SettingSpec> more = rollout_specs();
+  more.push_back(rollout_world_spec());
+  any.settings = settings_of({"gamma", "bootstrap", "level", "world", "model"}, more);
+  any.needs.artifact = "dynamics-model";
+  any.needs.artifact_file_required = true;
+  any.run = run_mb_job;
+  out.push_back(std::move(any));
 }
 
 }  // namespace detail

@@ -15,6 +15,7 @@
 #pragma once
 
 #include <cstdint>
+#include <functional>
 #include <memory>
 #include <string>
 #include <vector>
@@ -62,6 +63,18 @@ struct EpisodeRequest {
 std::vector<EpisodeLog> run_episodes(const sim::WorldConfig& cfg, std::shared_ptr<const map::TrackMap> track,
                                      const agents::StochasticAgent& agent, const std::vector<EpisodeRequest>& requests,
                                      const CollectionOptions& options = {}, int threads = 0);
+
+/// One episode of a batch of several agents.
+struct EpisodeJob {
+  const agents::StochasticAgent* agent = nullptr;
+  int start = 0;
+  std::uint64_t seed = 0;
+};
+/// Runs the jobs in parallel as run_episodes (one world per thread; result i belongs to job i,
+/// bit-identical for any thread count); `on_done` (thread-safe, may be empty) after each episode.
+std::vector<EpisodeLog> run_episode_jobs(const sim::WorldConfig& cfg, std::shared_ptr<const map::TrackMap> track,
+                                         const std::vector<EpisodeJob>& jobs, const CollectionOptions& options = {},
+                                         int threads = 0, const std::function<void()>& on_done = {});
 
 /// Driving diagnostics of one episode (for the sim-vs-real comparisons of the README).
 struct EpisodeStats {

@@ -3,17 +3,10 @@
 // parallel on a thread pool, and aggregated into SRC / R@1 / MAE mean +- population std over
 // seeds (§5.1, metrics.hpp).
 //
-// Methods are dispatched through a library registry (name -> MethodFn). Built in: the IS family
-// (is, pdis, wis, phwis, hphwis, pdwis-c, pdwis-mean, pdwis-zero, tpdwis), simulation and the
-// model-based methods (nm-mse, nm-ll, dm-mse, dm-ll, am, adm, nm-mse5, am5, dm-ll5, adm5;
-// methods_mb.cpp), fqe-l2, fqe-dd and dr-is, dr-pdis, dr-wis, dr-tpdwis (methods_fqe.cpp). The
-// model methods train their models inside the grid as shared artifacts (artifacts.hpp) under
-// <out>/models/. Adding a method is one call: register_benchmark_method("name", fn).
-//
-// Method settings (params.<key>; a key with a family prefix enters only the cache keys of that
-// family, see method_config_text): mb_* (dynamics-model training), rollout_* (MB and simulation
-// rollouts), sim_* (simulation), fqe_* (FQE training; also DR, which uses FQE-DD), dr_* (DR).
-// mb_seeds / fqe_seeds / is_seeds (lists) replace `seeds` for the MB / FQE+DR / IS families.
+// Methods come from the method registry (registry.hpp): its declared settings say which keys
+// enter a method's cache key (method_config_text), its family and seeds list which seeds a
+// method runs (method_seeds). The model methods train their models inside the grid as shared
+// artifacts (artifacts.hpp) under <out>/models/.
 #pragma once
 
 #include <cstdint>
@@ -48,12 +41,15 @@ struct BenchmarkConfig {
   std::vector<std::uint64_t> seeds = {0};
   std::string target = "all";  ///< "all" = every eval agent in one job, or one agent name
   double gamma = data::kDefaultGamma;
-  std::string variant = "equations";  ///< IS variant (DECISIONS.md)
-  double radius = 1.0;                ///< r_start [m] (§4.3.6)
-  int min_group = 5;
-  std::string group_fallback = "error";  ///< error|nearest
-  int t_start = 15;                      ///< PDWIS (Mean)
+  std::string variant = "equations";                       ///< IS variant (equations | thesis-code)
+  double radius = ope::StartGroupOptions{}.radius;         ///< r_start [m] (§4.3.6)
+  int min_group = ope::StartGroupOptions{}.min_size;
+  std::string group_fallback = "error";                    ///< error|nearest
+  int t_start = ope::is::Options{}.mean_t_start;           ///< PDWIS (Mean)
   int bootstrap = 0;                     ///< bootstrap resamples per job (seeded by the job seed)
+  double level = 0.95;                   ///< CI level of the bootstrap
+  std::string logprob_clip;              ///< "lo,hi": per-dim log-prob clip before summing ("" = none)
+  std::string model;                     ///< trained model file instead of training one ("" = train)
   std::map<std::string, std::string> params;  ///< method-specific settings (params.<key>)
   /// With target "all": one job per evaluation agent instead of one job for all of them (the
   /// grid then needs the target names, see make_grid), so a grid splits finely over machines.
@@ -72,20 +68,18 @@ BenchmarkConfig load_profile(const std::filesystem::path& path);
 /// `seeds=0,1,2`; `params.K=V`). Throws ConfigError (eval.E112) on a malformed pair, (eval.E111)
 /// on an unknown key or bad value.
 void apply_override(BenchmarkConfig& cfg, const std::string& key_value);
-/// Canonical text of the method-relevant settings (enters the cache key and the report).
-/// Only the params.* keys relevant to the method enter: unprefixed keys for every method,
-/// prefixed ones for their family (mb_/rollout_ for MB, sim_/rollout_ for simulation, fqe_ for FQE
-/// and DR, dr_ for DR); the world path for MB/simulation; for FQE and DR the resolved
-/// fqe_features (default included). Runtime-only keys (fqe_checkpoint_every) and the *_seeds
-/// lists never enter.
+/// Canonical text of the method-relevant settings (enters the cache key and the report): the
+/// method name and every setting the registry says it reads (MethodInfo::settings), resolved
+/// (defaults included), except runtime-only ones (fqe_checkpoint_every) and the seeds lists.
 std::string method_config_text(const BenchmarkConfig& cfg, const std::string& method);
 
-/// Thesis family of a registry name (§5.3): "Simulation", "Model-based", "FQE", "IS", "DR", or
-/// "" for a name outside the thesis's list.
+/// Thesis family of a registered method (§5.3): "Simulation", "Model-based", "FQE", "IS", "DR",
+/// or "" for a name that is not registered.
 std::string method_family(const std::string& method);
-/// Seeds of a method's jobs: params.mb_seeds for Model-based, params.fqe_seeds for FQE and DR,
-/// params.is_seeds for IS (comma-separated), else `seeds`. The *_seeds lists never enter a cache
-/// key (each job's own seed does). Throws ConfigError (eval.E111) on a malformed list.
+/// Seeds of a method's jobs: its registered seeds list (params.mb_seeds for Model-based,
+/// params.fqe_seeds for FQE and DR, params.is_seeds for IS; comma-separated) when set, else
+/// `seeds`. The lists never enter a cache key (each job's own seed does). Throws ConfigError
+/// (eval.E111) on a malformed list.
 std::vector<std::uint64_t> method_seeds(const BenchmarkConfig& cfg, const std::string& method);
 
 struct Job {
@@ -95,10 +89,12 @@ struct Job {
   std::string id() const;
 };
 
-/// Grid in method-major order (method, reward, target, seed). With split_targets and target
-/// "all", one job per name of `targets` (the evaluation agents, in dataset order). Throws
-/// ConfigError (eval.E113) on an empty methods/rewards/seeds list, an unknown method (listing the
-/// registered ones), an unknown reward, or split_targets without target names.
+/// Grid in method-major order (method, reward, target, seed); methods by their canonical names
+/// (a display name or alias in `methods` is accepted). With split_targets and target "all", one
+/// job per name of `targets` (the evaluation agents, in dataset order). Throws ConfigError
+/// (eval.E113) on an empty methods/rewards/seeds list, an unknown reward, or split_targets without
+/// target names; (eval.E1502) on an unknown method and (eval.E1503/E1504) on an unknown or invalid
+/// setting (registry.hpp).
 std::vector<Job> make_grid(const BenchmarkConfig& cfg, const std::vector<std::string>& targets = {});
 /// Shell-style glob (`*`, `?`) over the whole string.
 bool glob_match(const std::string& pattern, const std::string& text);
@@ -118,6 +114,10 @@ struct BenchmarkInputs {
 };
 /// Reads train.h5, eval.h5 and ground_truth.json from a directory and hashes them.
 BenchmarkInputs load_inputs(const std::filesystem::path& data_dir, const std::string& map_path = {});
+/// Inputs from two dataset files (`estimate`, `train-*`): `train_path` may be empty for methods
+/// that do not read training data; no ground truth. Hashes as load_inputs.
+BenchmarkInputs load_dataset_inputs(const std::filesystem::path& train_path, const std::filesystem::path& eval_path,
+                                    const std::string& map_path = {});
 
 /// Per-target inputs of a job (§4.3.6), shared by every method: the target agent, the
 /// training-trajectory start groups of each of its eval starts, its eval starts (x, y) [m], and its
@@ -137,12 +137,13 @@ std::vector<TargetInputs> prepare_targets(const BenchmarkInputs& in, const Bench
 /// Cache key: data hash, method config, job identity, f1ope version.
 std::string job_key(const Job& job, const BenchmarkConfig& cfg, const std::string& data_hash);
 
+/// A method's run function (registry.hpp): the estimates of one job.
 using MethodFn = std::function<EstimatesFile(const BenchmarkInputs&, const BenchmarkConfig&, const Job&)>;
-/// Registers (or replaces) a method. Thread-safe w.r.t. other registrations, not w.r.t. runs.
-void register_benchmark_method(const std::string& name, MethodFn fn);
-/// Registered method names (sorted); IS family always present.
+/// Registered method names (canonical names, report order).
 std::vector<std::string> benchmark_methods();
-/// Runs one job through the registry. Throws ConfigError (eval.E113) on an unknown method.
+/// Runs one job through the registry (the service behind `estimate`, `benchmark` and the Python
+/// package): validates the settings, resolves the method name, runs it. Throws ConfigError
+/// (eval.E1502) on an unknown method, (eval.E1503/E1504) on an unknown or invalid setting.
 EstimatesFile run_method(const BenchmarkInputs& in, const BenchmarkConfig& cfg, const Job& job);
 
 struct RunStats {

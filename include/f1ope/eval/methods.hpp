@@ -18,6 +18,8 @@
 #pragma once
 
 #include <cstdint>
+#include <filesystem>
+#include <functional>
 #include <memory>
 #include <string>
 #include <vector>
@@ -27,18 +29,26 @@
 #include "f1ope/ope/fqe/f1tenth.hpp"
 #include "f1ope/ope/fqe/fqe.hpp"
 #include "f1ope/ope/mb/dynamics_model.hpp"
+#include "f1ope/ope/trajectory_batch.hpp"
 
 namespace f1ope::eval {
 
 /// Dynamics-model training settings (params.mb_*; thesis defaults §4.1.2).
+/// Defaults: ope::mb::DynamicsTrainOptions (the paper's, §4.1.2).
 struct MbSettings {
-  int steps = 10000;                           ///< mb_steps
-  int batch = 256;                             ///< mb_batch
-  double lr = 1e-3;                            ///< mb_lr (Adam)
-  double weight_decay = 1e-4;                  ///< mb_weight_decay (L2)
-  std::vector<int> hidden{256, 256, 256, 256};  ///< mb_hidden
+  int steps = ope::mb::DynamicsTrainOptions{}.steps;                ///< mb_steps
+  int batch = ope::mb::DynamicsTrainOptions{}.batch_size;           ///< mb_batch
+  double lr = ope::mb::DynamicsTrainOptions{}.adam.lr;              ///< mb_lr (Adam)
+  double weight_decay = ope::mb::DynamicsTrainOptions{}.adam.weight_decay;  ///< mb_weight_decay (L2)
+  std::vector<int> hidden = ope::mb::DynamicsTrainOptions{}.hidden;  ///< mb_hidden
 };
 MbSettings mb_settings(const BenchmarkConfig& cfg);
+
+/// Importance-sampling batch of one target's training trajectories for a reward (§4.3): target
+/// vs behaviour log-probs (clipped by `logprob_clip` when set), rewards, lengths, gamma. Shared by
+/// the IS and DR methods and `estimate --diagnostics / --dump-weights`.
+ope::TrajectoryBatch target_batch(const BenchmarkInputs& in, const BenchmarkConfig& cfg, const TargetInputs& target,
+                                  data::Reward reward);
 
 /// Model kind of an MB registry name ("nm-mse" -> (kNmMse, 1), "adm5" -> (kAdm, 5)); false if
 /// the name is not a model-based method.
@@ -49,7 +59,18 @@ std::string dynamics_model_key(const BenchmarkInputs& in, const BenchmarkConfig&
                                std::uint64_t seed);
 std::string dynamics_model_file(const BenchmarkInputs& in, const BenchmarkConfig& cfg, const std::string& method,
                                 std::uint64_t seed);
-/// The trained (or loaded) dynamics model of an MB method and seed: once per key per process.
+/// Trains the dynamics model of an MB method and seed with the config's mb_* settings (the service
+/// behind `train-dynamics` and the grid's artifacts, so both give the same model).
+ope::mb::DynamicsModel train_dynamics_model(const BenchmarkInputs& in, const BenchmarkConfig& cfg,
+                                            const std::string& method, std::uint64_t seed,
+                                            const std::function<void(int, double)>& on_step = {});
+/// Same for a model kind and any ensemble size (`train-dynamics --model KIND --ensemble N`).
+ope::mb::DynamicsModel train_dynamics_model(const BenchmarkInputs& in, const BenchmarkConfig& cfg,
+                                            ope::mb::ModelType type, int ensemble, std::uint64_t seed,
+                                            const std::function<void(int, double)>& on_step = {});
+/// The dynamics model of an MB method and seed: the file `cfg.model` when set (its kind must be
+/// the method's: ConfigError eval.E1508), else trained or loaded from the store, once per key per
+/// process.
 std::shared_ptr<const ope::mb::DynamicsModel> dynamics_model_artifact(const BenchmarkInputs& in,
                                                                       const BenchmarkConfig& cfg,
                                                                       const std::string& method, std::uint64_t seed);
@@ -63,16 +84,17 @@ AgentEstimateEntry rollout_entry(const std::string& agent, const Eigen::MatrixXd
                                  int bootstrap, double level, std::uint64_t seed, int agent_index);
 
 /// FQE training settings (params.fqe_*; thesis defaults §4.2, THESIS_CODE_NOTES §8).
+/// Training defaults: ope::fqe::FqeOptions (the paper's, §4.2).
 struct FqeSettings {
-  long long steps = 200000;                     ///< fqe_steps
-  int batch = 256;                              ///< fqe_batch
-  double lr = 1e-4;                             ///< fqe_lr (AdamW)
-  double weight_decay = 1e-5;                   ///< fqe_weight_decay (decoupled)
-  std::vector<int> hidden{256, 256, 256, 256};  ///< fqe_hidden
-  double tau = 0.005;                           ///< fqe_tau (Polyak)
-  int n_actions = 20;                           ///< fqe_n_actions: actions per start (Eq. 2.6)
+  long long steps = ope::fqe::FqeOptions{}.num_steps;            ///< fqe_steps
+  int batch = ope::fqe::FqeOptions{}.batch_size;                 ///< fqe_batch
+  double lr = ope::fqe::FqeOptions{}.lr;                         ///< fqe_lr (AdamW)
+  double weight_decay = ope::fqe::FqeOptions{}.weight_decay;     ///< fqe_weight_decay (decoupled)
+  std::vector<int> hidden = ope::fqe::FqeOptions{}.hidden;       ///< fqe_hidden
+  double tau = ope::fqe::FqeOptions{}.tau;                       ///< fqe_tau (Polyak)
+  int n_actions = 20;                                            ///< fqe_n_actions: actions per start (Eq. 2.6, §8)
   ope::fqe::FeatureSet features = ope::fqe::FeatureSet::kTable42;  ///< fqe_features: table-4.2 | thesis-code
-  long long checkpoint_every = 10000;           ///< fqe_checkpoint_every (runtime only)
+  long long checkpoint_every = ope::fqe::FqeOptions{}.checkpoint_every;  ///< fqe_checkpoint_every (runtime only)
 };
 FqeSettings fqe_settings(const BenchmarkConfig& cfg);
 /// params.fqe_features (default table-4.2); ConfigError (eval.E131) on another value.
@@ -82,12 +104,25 @@ ope::fqe::FeatureSet fqe_feature_set(const BenchmarkConfig& cfg);
 struct FqeArtifact {
   ope::fqe::FqeModel model;
   ope::fqe::F1tenthFeatures features;
+  ope::fqe::F1tenthFqeInfo info;  ///< what it was trained for (target, reward, gamma, variant)
+  std::string map;                ///< map YAML it was trained on ("" = unknown)
 };
 std::string fqe_model_key(const BenchmarkInputs& in, const BenchmarkConfig& cfg, ope::fqe::Variant variant,
                           const std::string& reward, const std::string& target, std::uint64_t seed);
 std::string fqe_model_file(const BenchmarkInputs& in, const BenchmarkConfig& cfg, ope::fqe::Variant variant,
                            const std::string& reward, const std::string& target, std::uint64_t seed);
-/// The trained (or loaded / resumed) FQE model: once per key per process.
+/// Trains the FQE model of (variant, reward, target, seed) with the config's fqe_* settings and
+/// writes it to `path` in the train-fqe file format (checkpoints in <path>.ckpt; a killed training
+/// resumes from it). The service behind `train-fqe` and the grid's artifacts, so both write the
+/// same bytes for the same settings.
+std::shared_ptr<const FqeArtifact> train_fqe_model(const BenchmarkInputs& in, const BenchmarkConfig& cfg,
+                                                   ope::fqe::Variant variant, const std::string& reward,
+                                                   const std::string& target, std::uint64_t seed,
+                                                   const std::filesystem::path& path,
+                                                   const std::function<void(long long, double)>& on_step = {});
+/// The FQE model: the file `cfg.model` when set (trained for this target, reward, gamma and
+/// variant, else ConfigError), else trained (or loaded / resumed) in the store, once per key per
+/// process.
 std::shared_ptr<const FqeArtifact> fqe_model_artifact(const BenchmarkInputs& in, const BenchmarkConfig& cfg,
                                                       ope::fqe::Variant variant, const std::string& reward,
                                                       const std::string& target, std::uint64_t seed);

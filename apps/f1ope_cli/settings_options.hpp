@@ -1,0 +1,91 @@
+// Settings flags shared by the registry's front ends (`estimate`, `train-dynamics`, `train-fqe`):
+// the common settings of the method registry as flags (generated from eval::common_settings():
+// --gamma, --variant, --radius, --min-group, ...), `--set KEY=VALUE` for any setting with the keys
+// of a profile (`fqe_steps` or `params.fqe_steps`; top-level keys as they are), and `--profile`
+// to start from a benchmark profile's settings. Order: profile, flags, --set.
+#pragma once
+
+#include <CLI/CLI.hpp>
+#include <filesystem>
+#include <map>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "f1ope/core/error.hpp"
+#include "f1ope/eval/benchmark.hpp"
+#include "f1ope/eval/registry.hpp"
+
+namespace f1ope::cli {
+
+/// The executable's own path (/proc/self/exe), or "f1ope_cli".
+inline std::filesystem::path self_exe() {
+  std::error_code ec;
+  const std::filesystem::path p = std::filesystem::read_symlink("/proc/self/exe", ec);
+  return ec ? std::filesystem::path("f1ope_cli") : p;
+}
+
+/// A profile name resolves to profiles/<name>.yaml under the working directory, then under the
+/// source tree two levels above the executable (build/<dir>/f1ope_cli); a path is taken as is.
+/// ConfigError cli.E701 otherwise.
+inline std::filesystem::path resolve_profile(const std::string& name) {
+  namespace fs = std::filesystem;
+  if (fs::is_regular_file(name)) return name;
+  const std::vector<fs::path> candidates = {fs::path("profiles") / (name + ".yaml"),
+                                            self_exe().parent_path() / ".." / ".." / "profiles" / (name + ".yaml")};
+  for (const auto& c : candidates)
+    if (fs::is_regular_file(c)) return c;
+  F1OPE_THROW(ConfigError, "cli.E701", "--profile '", name, "': neither a file nor profiles/", name, ".yaml (tried ",
+              candidates[0].string(), ", ", candidates[1].string(), ")");
+}
+
+/// `--set KEY=VALUE` of a front end: a top-level key or `params.KEY` as given, a bare params key
+/// gets its prefix; an unknown key is ConfigError eval.E1503 naming the nearest valid key.
+inline void apply_setting(eval::BenchmarkConfig& cfg, const std::string& kv) {
+  const auto eq = kv.find('=');
+  if (eq == std::string::npos || eq == 0) F1OPE_THROW(ConfigError, "cli.E510", "--set '", kv, "': expected key=value");
+  const std::string key = kv.substr(0, eq);
+  bool common = false;
+  for (const auto& s : eval::common_settings()) common = common || s.key == key;
+  if (common || key.rfind("params.", 0) == 0) {
+    eval::apply_override(cfg, kv);
+  } else if (eval::is_param_key(key)) {
+    eval::apply_override(cfg, "params." + kv);
+  } else {
+    F1OPE_THROW(ConfigError, "eval.E1503", "--set '", key, "': not a setting of any registered method",
+                eval::did_you_mean(key, eval::known_setting_keys()), " (`f1ope_cli methods` lists every setting)");
+  }
+}
+
+struct SettingFlags {
+  std::string profile;
+  std::vector<std::string> sets;
+  std::shared_ptr<std::map<std::string, std::string>> flags = std::make_shared<std::map<std::string, std::string>>();
+
+  /// Adds --profile, the common-setting flags (when `common`) and --set.
+  void add_to(CLI::App* c, bool common) {
+    c->add_option("--profile", profile, "start from the settings of a benchmark profile (name or YAML path)");
+    if (common)
+      for (const auto& s : eval::common_settings()) {
+        std::string flag = "--" + s.key;
+        for (char& ch : flag)
+          if (ch == '_') ch = '-';
+        auto f = flags;
+        const std::string key = s.key;
+        c->add_option_function<std::string>(
+            flag, [f, key](const std::string& v) { (*f)[key] = v; },
+            s.doc + " (default " + (s.default_value.empty() ? "\"\"" : s.default_value) + ")");
+      }
+    c->add_option("--set", sets,
+                  "setting KEY=VALUE (repeatable; the keys of a profile, e.g. fqe_steps=2000; `f1ope_cli methods`)");
+  }
+
+  /// Profile, then the flags given, then --set.
+  void apply(eval::BenchmarkConfig& cfg) const {
+    if (!profile.empty()) cfg = eval::load_profile(resolve_profile(profile));
+    for (const auto& [k, v] : *flags) eval::apply_override(cfg, k + "=" + v);
+    for (const auto& kv : sets) apply_setting(cfg, kv);
+  }
+};
+
+}  // namespace f1ope::cli
