@@ -10,6 +10,7 @@
 // across runs, as the benchmark's <out>/models) unless --model FILE gives one.
 // IS extras: --diagnostics (per-step ESS / alive mass / hazard / survival) and --dump-weights
 // (cumulative log-ratios).
+#include <algorithm>
 #include <cmath>
 #include <iomanip>
 #include <iostream>
@@ -106,6 +107,20 @@ void run_estimate(const EstimateArgs& a) {
   cfg.world.clear();  // estimate: MB rollouts use the built-in sensors unless --world / --set world=
   a.settings.apply(cfg);
   eval::validate_settings(cfg);
+  for (std::string key : a.settings.sets) {  // one method: a --set it does not read is a mistake
+    key = key.substr(0, key.find('='));
+    if (key.rfind("params.", 0) == 0) key = key.substr(7);
+    if (!eval::is_param_key(key)) continue;  // a top-level key (validated by apply_override)
+    std::vector<std::string> reads;
+    for (const auto& s : method.settings)
+      if (s.param) reads.push_back(s.key);
+    if (std::find(reads.begin(), reads.end(), key) == reads.end() && key != method.seeds_setting) {
+      std::string list;
+      for (const auto& r : reads) list += (list.empty() ? "" : ", ") + r;
+      F1OPE_THROW(ConfigError, "cli.E1513", "--set ", key, ": not a setting of method ", method.name,
+                  eval::did_you_mean(key, reads), " (it reads: ", list.empty() ? "no params" : list, ")");
+    }
+  }
   const data::Reward reward = data::parse_reward(a.reward);
   const bool is_extras_wanted = !a.diagnostics.empty() || !a.dump_weights.empty();
   if (is_extras_wanted && method.family != eval::Family::kIs)

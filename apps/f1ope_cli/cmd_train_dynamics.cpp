@@ -50,8 +50,8 @@ void run_train_dynamics(const TrainDynamicsArgs& a) {
   in.artifacts = std::make_shared<eval::ArtifactStore>();
   const eval::MbSettings s = eval::mb_settings(cfg);
   std::cout << "train-dynamics: " << ope::mb::to_string(type) << " x" << ensemble << ", " << s.steps
-            << " steps, batch " << s.batch << ", on " << in.train.num_trajectories() << " trajectories (" << a.data
-            << ")\n";
+            << " steps, batch " << s.batch << ", on " << in.train.num_rows() - in.train.num_trajectories()
+            << " transitions of " << in.train.num_trajectories() << " trajectories (" << a.data << ")\n";
   ProgressBar bar("train " + ope::mb::to_string(type), s.steps, a.quiet);
   double last_loss = 0.0;
   const ope::mb::DynamicsModel model =

@@ -5,6 +5,8 @@
 // closed-form bound of the discounted lifetime return, and the eval file's trajectory counts.
 #include <gtest/gtest.h>
 
+#include <cstdlib>
+
 #include <algorithm>
 #include <cmath>
 #include <memory>
@@ -104,7 +106,9 @@ TEST(CliEstimateMb, ModelBasedEstimatesEveryEvalAgentDeterministically) {
   expect_all_eval_finite(fa, eval);
 
   // Same seed, one OpenMP thread -> byte-identical file; another seed -> some value changes.
-  r = test::run_cli(base("mb") + " --model " + f.model.string() + " --seed 3 --param threads=1 --out " + b.string());
+  setenv("OMP_NUM_THREADS", "1", 1);  // the child runs single-threaded
+  r = test::run_cli(base("mb") + " --model " + f.model.string() + " --seed 3 --out " + b.string());
+  unsetenv("OMP_NUM_THREADS");
   ASSERT_EQ(r.exit_code, 0) << r.err;
   EXPECT_EQ(read_file(a), read_file(b));
   r = test::run_cli(base("mb") + " --model " + f.model.string() + " --seed 4 --out " + c.string());
@@ -158,8 +162,8 @@ TEST(CliEstimateMb, SimulationBaselineGivesFiniteValuesAndBootstrapCi) {
       EXPECT_EQ(e.std, 0.0);
     }
   }
-  // worlds/sim.yaml holds the built-in defaults: same numbers with --world.
-  r = test::run_cli(base("simulation") + " --seed 2 --bootstrap 40 --world " +
+  // worlds/sim.yaml holds the built-in defaults: same numbers with it as the simulator's world.
+  r = test::run_cli(base("simulation") + " --seed 2 --bootstrap 40 --set sim_world=" +
                     test::source_path("worlds/sim.yaml").string() + " --out " + b.string());
   ASSERT_EQ(r.exit_code, 0) << r.err;
   EXPECT_EQ(read_file(a), read_file(b));
@@ -170,11 +174,11 @@ TEST(CliEstimateMb, NoStartGroupsNeededAndBootstrapMatchesANaiveLoop) {
   ASSERT_TRUE(f.ok) << f.error;
   const data::Dataset eval = data::read_dataset(f.dir / "ds" / "eval.h5");
   // Fewer than 1000 training trajectories start within 1 mm of an eval start, no fallback: the
-  // IS start grouping fails (cli.E508), model-based and simulation estimates do not need it.
+  // IS start grouping fails (ope.E020), model-based and simulation estimates do not need it.
   const std::string no_groups = " --radius 0.001 --min-group 1000 --group-fallback error";
   auto r = test::run_cli(base("tpdwis") + no_groups);
   EXPECT_NE(r.exit_code, 0);
-  EXPECT_NE(r.err.find("cli.E508"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("ope.E020"), std::string::npos) << r.err;
   for (const std::string method : {"mb", "simulation"}) {
     const std::string model = method == "mb" ? " --model " + f.model.string() : "";
     const fs::path a = f.dir / (method + "_nogroups.json"), b = f.dir / (method + "_groups.json");
@@ -240,18 +244,22 @@ TEST(CliEstimateMb, BadInput) {
   EXPECT_NE(r.err.find("eval.h5"), std::string::npos) << r.err;
   r = test::run_cli(base("mb"));
   EXPECT_EQ(r.exit_code, 2);
-  EXPECT_NE(r.err.find("cli.E542"), std::string::npos) << r.err;
-  r = test::run_cli(base("mb") + " --model " + f.model.string() + " --param horizons=5");
+  EXPECT_NE(r.err.find("eval.E1505"), std::string::npos) << r.err;
+  r = test::run_cli(base("mb") + " --model " + f.model.string() + " --set rollout_horizons=5");
   EXPECT_EQ(r.exit_code, 2);
-  EXPECT_NE(r.err.find("cli.E544"), std::string::npos) << r.err;
-  r = test::run_cli(base("mb") + " --model " + f.model.string() + " --param horizon=abc");
+  EXPECT_NE(r.err.find("did you mean 'rollout_horizon'"), std::string::npos) << r.err;
+  r = test::run_cli(base("mb") + " --model " + f.model.string() + " --set rollout_horizon=abc");
   EXPECT_EQ(r.exit_code, 2);
-  EXPECT_NE(r.err.find("cli.E543"), std::string::npos) << r.err;
-  r = test::run_cli(base("mb") + " --model " + f.model.string() + " --param horizon=0");
+  EXPECT_NE(r.err.find("eval.E1504"), std::string::npos) << r.err;
+  r = test::run_cli(base("mb") + " --model " + f.model.string() + " --set rollout_horizon=0");
   EXPECT_EQ(r.exit_code, 2);
-  EXPECT_NE(r.err.find("cli.E545"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("eval.E1504"), std::string::npos) << r.err;
+  // A model of another kind than the method's.
+  r = test::run_cli(base("adm5") + " --model " + f.model.string());
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.err.find("eval.E1508"), std::string::npos) << r.err;
   const fs::path bad_world = f.dir / "no_world.yaml";
-  r = test::run_cli(base("simulation") + " --world " + bad_world.string());
+  r = test::run_cli(base("simulation") + " --set sim_world=" + bad_world.string());
   EXPECT_NE(r.exit_code, 0);
   EXPECT_NE(r.err.find(bad_world.string()), std::string::npos) << r.err;
 }

@@ -220,7 +220,9 @@ TEST(CliEstimate, BadInputsFailWithIds) {
   const Fixture& f = fixture();
   auto r = test::run_cli(base_args(f) + " --method tpdwiss --all-eval");
   EXPECT_EQ(r.exit_code, 2);
-  EXPECT_NE(r.err.find("[f1ope.cli.E501] --method 'tpdwiss': unknown"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("[f1ope.eval.E1502] method 'tpdwiss' is not registered (did you mean 'tpdwis'?)"),
+            std::string::npos)
+      << r.err;
   r = test::run_cli(base_args(f) + " --method wis");
   EXPECT_EQ(r.exit_code, 2);
   EXPECT_NE(r.err.find("[f1ope.cli.E502]"), std::string::npos) << r.err;
@@ -237,10 +239,13 @@ TEST(CliEstimate, BadInputsFailWithIds) {
   EXPECT_NE(r.err.find("[f1ope.ope.E011]"), std::string::npos) << r.err;
   r = test::run_cli(base_args(f) + " --method wis --all-eval --logprob-clip 2");
   EXPECT_EQ(r.exit_code, 2);
-  EXPECT_NE(r.err.find("[f1ope.cli.E001] --logprob-clip"), std::string::npos) << r.err;
-  r = test::run_cli(base_args(f) + " --method wis --all-eval --param novalue");
+  EXPECT_NE(r.err.find("[f1ope.eval.E1506] setting 'logprob_clip'"), std::string::npos) << r.err;
+  r = test::run_cli(base_args(f) + " --method wis --all-eval --set novalue");
   EXPECT_EQ(r.exit_code, 2);
-  EXPECT_NE(r.err.find("[f1ope.cli.E510] --param 'novalue'"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("[f1ope.cli.E510] --set 'novalue'"), std::string::npos) << r.err;
+  r = test::run_cli(base_args(f) + " --method wis --all-eval --set fqe_stpes=3");
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.err.find("did you mean 'fqe_steps'"), std::string::npos) << r.err;
   r = test::run_cli("estimate --data " + f.train.string() + " --eval " + f.eval.string() +
                     " --reward speed --method wis --all-eval");
   EXPECT_EQ(r.exit_code, 2);

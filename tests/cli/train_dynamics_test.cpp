@@ -63,12 +63,17 @@ TEST(CliTrainDynamics, BadInput) {
   EXPECT_NE(r.err.find("ope.E101"), std::string::npos) << r.err;
   r = test::run_cli(base(dir / "x.bin") + " --ensemble 0");
   EXPECT_EQ(r.exit_code, 2);
-  EXPECT_NE(r.err.find("cli.E402"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("DynamicsTrainOptions::ensemble"), std::string::npos) << r.err;
   r = test::run_cli(base(dir / "x.bin", "dm-ll", "9", "16,abc"));
   EXPECT_EQ(r.exit_code, 2);
   r = test::run_cli(base(dir / "x.bin", "dm-ll", "9", "16,0"));
   EXPECT_EQ(r.exit_code, 2);
-  EXPECT_NE(r.err.find("cli.E401"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("[f1ope.eval.E1504] setting 'params.mb_hidden'"), std::string::npos) << r.err;
+  // --method takes a registered model-based name (kind and ensemble); a misspelt one names the nearest.
+  r = test::run_cli("train-dynamics --method adm55 --data " + train_file().string() + " --out " +
+                    (dir / "x.bin").string());
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.err.find("did you mean 'adm5'"), std::string::npos) << r.err;
   r = test::run_cli("train-dynamics --model am --data " + (dir / "missing.h5").string() + " --out " +
                     (dir / "x.bin").string());
   EXPECT_EQ(r.exit_code, 3);

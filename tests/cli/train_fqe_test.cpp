@@ -197,16 +197,17 @@ TEST(CliTrainFqe, EstimateRejectsMismatchedOrMissingModel) {
               std::string::npos)
         << r.err;
   }
-  r = test::run_cli("estimate --method dr-tpdwis --data " + f.train.string() + " --eval " + f.eval.string() +
-                    " --target '" + f.targets[0] + "' --reward progress --group-fallback nearest");
+  // The generic `fqe` needs a model file; `dr-*` without one trains its FQE-DD model in-process.
+  r = test::run_cli("estimate --method fqe --eval " + f.eval.string() + " --target '" + f.targets[0] +
+                    "' --reward progress");
   EXPECT_NE(r.exit_code, 0);
-  EXPECT_NE(r.err.find("cli.E540"), std::string::npos) << r.err;
-  r = test::run_cli(estimate_args(f, "fqe", f.targets[0], o) + " --param n_next_actions=3");
+  EXPECT_NE(r.err.find("eval.E1505"), std::string::npos) << r.err;
+  r = test::run_cli(estimate_args(f, "fqe", f.targets[0], o) + " --set dr_n_next_actions=3");
   EXPECT_NE(r.exit_code, 0);
-  EXPECT_NE(r.err.find("cli.E545"), std::string::npos) << r.err;
-  r = test::run_cli(estimate_args(f, "fqe", f.targets[0], o) + " --param n_actions=0");
+  EXPECT_NE(r.err.find("cli.E1513"), std::string::npos) << r.err;
+  r = test::run_cli(estimate_args(f, "fqe", f.targets[0], o) + " --set fqe_n_actions=0");
   EXPECT_NE(r.exit_code, 0);
-  EXPECT_NE(r.err.find("cli.E546"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("eval.E1504"), std::string::npos) << r.err;
   EXPECT_FALSE(fs::exists(o));
 }
 
@@ -319,7 +320,7 @@ TEST(CliTrainFqe, BootstrapCisForFqeAndDrAreSeededAndThreadIndependent) {
 TEST(CliTrainFqe, FqeDoesNotNeedStartGroups) {
   F1OPE_FIXTURE(f);
   // Fewer than 1000 training trajectories start within 1 mm of an eval start and there is no
-  // fallback: the start grouping of IS fails (cli.E508).
+  // fallback: the start grouping of IS fails (ope.E020).
   const auto no_groups = [&](const std::string& method, const fs::path& out) {
     std::string args = estimate_args(f, method, f.targets[0], out);
     args.replace(args.find("--group-fallback nearest"), 24, "--group-fallback error --radius 0.001 --min-group 1000");

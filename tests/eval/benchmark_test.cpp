@@ -15,6 +15,7 @@
 #include "f1ope/core/error.hpp"
 #include "f1ope/core/rng.hpp"
 #include "f1ope/eval/methods.hpp"
+#include "f1ope/eval/registry.hpp"
 #include "support/test_util.hpp"
 
 using namespace f1ope;
@@ -182,7 +183,8 @@ TEST(Benchmark, FamiliesSeedsAndSplitTargets) {
   EXPECT_THROW_MSG(make_grid(c, {"A"}), ConfigError, "mb_seeds");
   c.params.erase("mb_seeds");
   c.params["mb_stepz"] = "3";
-  EXPECT_THROW_MSG(make_grid(c, {"A"}), ConfigError, "eval.E130");
+  EXPECT_THROW_MSG(make_grid(c, {"A"}), ConfigError, "eval.E1503");
+  EXPECT_THROW_MSG(make_grid(c, {"A"}), ConfigError, "did you mean 'mb_steps'");
   BenchmarkConfig d;
   apply_override(d, "split_targets=true");
   EXPECT_TRUE(d.split_targets);
@@ -358,8 +360,11 @@ TEST(Benchmark, JobKeyStableAndSensitive) {
   c2.gamma = 0.98;
   EXPECT_NE(k, job_key(j, c2, "h"));
   c2 = c;
-  c2.params["x"] = "1";
+  c2.radius = 2.0;
   EXPECT_NE(k, job_key(j, c2, "h"));
+  c2 = c;
+  c2.params["fqe_steps"] = "5";  // a setting WIS does not read (registry.hpp)
+  EXPECT_EQ(k, job_key(j, c2, "h"));
   c2 = c;
   c2.variant = "thesis-code";
   EXPECT_NE(k, job_key(j, c2, "h"));
@@ -452,16 +457,18 @@ TEST(Benchmark, RegistryHasIsFamilyAndAcceptsNewMethods) {
   const auto names = benchmark_methods();
   for (const char* m : {"is", "pdis", "wis", "phwis", "hphwis", "pdwis-c", "pdwis-mean", "pdwis-zero", "tpdwis"})
     EXPECT_NE(std::find(names.begin(), names.end(), m), names.end()) << m;
-  register_benchmark_method("test-constant", [](const BenchmarkInputs&, const BenchmarkConfig&, const Job& j) {
-    return fake_result(j);
-  });
+  MethodInfo m;
+  m.name = "test-constant";
+  m.family = Family::kIs;
+  m.run = [](const BenchmarkInputs&, const BenchmarkConfig&, const Job& j) { return fake_result(j); };
+  register_method(m);
   BenchmarkConfig c = small_config();
   c.methods = {"test-constant"};
   ASSERT_EQ(make_grid(c).size(), 6u);
   const BenchmarkInputs in;
   const Job j{"test-constant", "progress", "all", 4};
   EXPECT_EQ(run_method(in, c, j).agents[1].mean, fake_result(j).agents[1].mean);
-  EXPECT_THROW_MSG(run_method(in, c, Job{"nope", "progress", "all", 0}), ConfigError, "eval.E113");
+  EXPECT_THROW_MSG(run_method(in, c, Job{"nope", "progress", "all", 0}), ConfigError, "eval.E1502");
 }
 
 TEST(Benchmark, AggregateOverSeedsMatchesHandValues) {
