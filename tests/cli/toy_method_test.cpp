@@ -61,7 +61,7 @@ struct CliRun {
 };
 
 // The CLI's subcommands on one argument vector, as main() runs them.
-CliRun cli(const std::vector<std::string>& args) {
+CliRun run_cli_in_process(const std::vector<std::string>& args) {
   CLI::App app{"f1ope_cli"};
   app.require_subcommand(1);
   auto reg = cli::command_registry();
@@ -96,7 +96,7 @@ std::string read(const fs::path& p) {
 }  // namespace
 
 TEST(ToyMethod, AppearsInMethods) {
-  const CliRun r = cli({"methods", "--json"});
+  const CliRun r = run_cli_in_process({"methods", "--json"});
   ASSERT_EQ(r.code, 0) << r.err;
   const auto j = nlohmann::json::parse(r.out);
   bool found = false;
@@ -116,7 +116,7 @@ TEST(ToyMethod, RunsInBenchmarkAndEstimate) {
   const fs::path root = test::temp_dir("toy_method");
   const fs::path out = root / "bm";
   // Benchmark grid with the toy and WIS; the dataset step builds a tiny dataset in-process.
-  CliRun r = cli({"benchmark", "--profile", test::source_path("profiles/quick.yaml").string(), "--quiet", "--out",
+  CliRun r = run_cli_in_process({"benchmark", "--profile", test::source_path("profiles/quick.yaml").string(), "--quiet", "--out",
                out.string(), "--set", "methods=toy-constant,wis", "--set", "rewards=progress", "--set",
                "world=" + test::source_path("worlds/real.yaml").string(), "--set",
                "map=" + test::source_path("maps/lab_circuit/lab_circuit.yaml").string(), "--set", "dataset_scale=0.02",
@@ -127,14 +127,14 @@ TEST(ToyMethod, RunsInBenchmarkAndEstimate) {
   const std::string report = read(out / "report.md");
   EXPECT_NE(report.find("| FQE | Toy(C) |"), std::string::npos) << report;
   // A misspelt setting of the toy is an error with the suggestion.
-  r = cli({"benchmark", "--profile", test::source_path("profiles/quick.yaml").string(), "--list-jobs", "--set",
+  r = run_cli_in_process({"benchmark", "--profile", test::source_path("profiles/quick.yaml").string(), "--list-jobs", "--set",
            "methods=toy-constant", "--set", "params.toy_ofset=1"});
   EXPECT_EQ(r.code, 2);
   EXPECT_NE(r.err.find("did you mean 'toy_offset'"), std::string::npos) << r.err;
 
   // estimate: same name (or display name), same setting key, same numbers as the grid's job.
   const fs::path est = root / "toy.json";
-  r = cli({"estimate", "--method", "Toy(C)", "--data", (out / "data" / "train.h5").string(), "--eval",
+  r = run_cli_in_process({"estimate", "--method", "Toy(C)", "--data", (out / "data" / "train.h5").string(), "--eval",
            (out / "data" / "eval.h5").string(), "--reward", "progress", "--all-eval", "--seed", "0", "--set",
            "toy_offset=2.5", "--out", est.string()});
   ASSERT_EQ(r.code, 0) << r.err;
