@@ -39,24 +39,6 @@ inline std::filesystem::path resolve_profile(const std::string& name) {
               candidates[0].string(), ", ", candidates[1].string(), ")");
 }
 
-/// `--set KEY=VALUE` of a front end: a top-level key or `params.KEY` as given, a bare params key
-/// gets its prefix; an unknown key is ConfigError eval.E1503 naming the nearest valid key.
-inline void apply_setting(eval::BenchmarkConfig& cfg, const std::string& kv) {
-  const auto eq = kv.find('=');
-  if (eq == std::string::npos || eq == 0) F1OPE_THROW(ConfigError, "cli.E510", "--set '", kv, "': expected key=value");
-  const std::string key = kv.substr(0, eq);
-  bool common = false;
-  for (const auto& s : eval::common_settings()) common = common || s.key == key;
-  if (common || key.rfind("params.", 0) == 0) {
-    eval::apply_override(cfg, kv);
-  } else if (eval::is_param_key(key)) {
-    eval::apply_override(cfg, "params." + kv);
-  } else {
-    F1OPE_THROW(ConfigError, "eval.E1503", "--set '", key, "': not a setting of any registered method",
-                eval::did_you_mean(key, eval::known_setting_keys()), " (`f1ope_cli methods` lists every setting)");
-  }
-}
-
 struct SettingFlags {
   std::string profile;
   std::vector<std::string> sets;
@@ -84,7 +66,7 @@ struct SettingFlags {
   void apply(eval::BenchmarkConfig& cfg) const {
     if (!profile.empty()) cfg = eval::load_profile(resolve_profile(profile));
     for (const auto& [k, v] : *flags) eval::apply_override(cfg, k + "=" + v);
-    for (const auto& kv : sets) apply_setting(cfg, kv);
+    for (const auto& kv : sets) eval::apply_setting(cfg, kv);
   }
 };
 

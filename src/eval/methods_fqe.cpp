@@ -41,7 +41,7 @@ ope::fqe::FeatureSet fqe_feature_set(const BenchmarkConfig& cfg) {
   try {
     return ope::fqe::parse_feature_set(detail::param_string(cfg, "fqe_features", "table-4.2"));
   } catch (const ConfigError& e) {
-    F1OPE_THROW(ConfigError, "eval.E131", "benchmark config 'params.fqe_features': ", e.what());
+    F1OPE_THROW(ConfigError, "eval.E1606", "benchmark config 'params.fqe_features': ", e.what());
   }
 }
 
@@ -178,7 +178,7 @@ std::shared_ptr<const FqeArtifact> fqe_model_artifact(const BenchmarkInputs& in,
     ope::fqe::check_f1tenth_fqe_matches(a->info, "model " + cfg.model, agent->name(), data::parse_reward(reward),
                                         cfg.gamma);
     if (a->info.variant != variant)
-      F1OPE_THROW(ConfigError, "eval.E1508", "model ", cfg.model, " is an FQE-", ope::fqe::to_string(a->info.variant),
+      F1OPE_THROW(ConfigError, "eval.E1509", "model ", cfg.model, " is an FQE-", ope::fqe::to_string(a->info.variant),
                   " model, the method needs FQE-", ope::fqe::to_string(variant));
     return a;
   }

@@ -301,6 +301,22 @@ void validate_settings(const BenchmarkConfig& cfg) {
   }
 }
 
+void apply_setting(BenchmarkConfig& cfg, const std::string& kv) {
+  const auto eq = kv.find('=');
+  if (eq == std::string::npos || eq == 0) F1OPE_THROW(ConfigError, "eval.E1500", "--set '", kv, "': expected key=value");
+  const std::string key = kv.substr(0, eq);
+  bool common = false;
+  for (const auto& s : common_settings()) common = common || s.key == key;
+  if (common || key.rfind("params.", 0) == 0) {
+    apply_override(cfg, kv);
+  } else if (is_param_key(key)) {
+    apply_override(cfg, "params." + kv);
+  } else {
+    F1OPE_THROW(ConfigError, "eval.E1503", "--set '", key, "': not a setting of any registered method",
+                did_you_mean(key, known_setting_keys()), " (`f1ope_cli methods` lists every setting)");
+  }
+}
+
 std::vector<std::string> known_setting_keys() {
   std::set<std::string> keys;
   for (const auto& s : common_settings()) keys.insert(s.key);

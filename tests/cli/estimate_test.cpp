@@ -242,7 +242,7 @@ TEST(CliEstimate, BadInputsFailWithIds) {
   EXPECT_NE(r.err.find("[f1ope.eval.E1506] setting 'logprob_clip'"), std::string::npos) << r.err;
   r = test::run_cli(base_args(f) + " --method wis --all-eval --set novalue");
   EXPECT_EQ(r.exit_code, 2);
-  EXPECT_NE(r.err.find("[f1ope.cli.E510] --set 'novalue'"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("[f1ope.eval.E1500] --set 'novalue'"), std::string::npos) << r.err;
   r = test::run_cli(base_args(f) + " --method wis --all-eval --set fqe_stpes=3");
   EXPECT_EQ(r.exit_code, 2);
   EXPECT_NE(r.err.find("did you mean 'fqe_steps'"), std::string::npos) << r.err;

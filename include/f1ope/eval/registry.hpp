@@ -91,6 +91,10 @@ SettingSpec common_setting(const std::string& key);
 /// (unknown: ConfigError eval.E1503 naming the nearest valid key) and every value against its
 /// declaration (type, range, choices: ConfigError eval.E1504 naming the key).
 void validate_settings(const BenchmarkConfig& cfg);
+/// `--set KEY=VALUE` of a front end (`estimate`, `train-*`, the Python package): a top-level key
+/// or `params.KEY` as apply_override takes it, a bare params key gets its prefix. ConfigError
+/// (eval.E1500) on a malformed pair, (eval.E1503) on an unknown key naming the nearest valid one.
+void apply_setting(BenchmarkConfig& cfg, const std::string& key_value);
 /// Every settings key (common keys and params keys without the prefix), sorted: the candidates of
 /// a "did you mean" for a key written without the `params.` prefix (`estimate --set`).
 std::vector<std::string> known_setting_keys();
