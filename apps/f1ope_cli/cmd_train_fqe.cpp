@@ -66,7 +66,8 @@ void run_train_fqe(const TrainFqeArgs& a) {
                           std::snprintf(buf, sizeof buf, "loss %.4g", loss);
                           bar.tick(step - shown, buf);
                           shown = step;
-                        });
+                        },
+                        /*keep_checkpoint=*/true);
   bar.finish();
   std::printf("wrote:   %s (checkpoint %s.ckpt)\n", a.out.c_str(), a.out.c_str());
 }

@@ -130,7 +130,8 @@ std::shared_ptr<const FqeArtifact> train_fqe_model(const BenchmarkInputs& in, co
                                                    ope::fqe::Variant variant, const std::string& reward,
                                                    const std::string& target, std::uint64_t seed,
                                                    const fs::path& path,
-                                                   const std::function<void(long long, double)>& on_step) {
+                                                   const std::function<void(long long, double)>& on_step,
+                                                   bool keep_checkpoint) {
   const FqeSettings s = fqe_settings(cfg);
   ope::fqe::FqeOptions opt;
   opt.variant = variant;
@@ -163,7 +164,7 @@ std::shared_ptr<const FqeArtifact> train_fqe_model(const BenchmarkInputs& in, co
                                 {"data", in.train_path.string()},
                                 {"map", track->yaml.string()}});
     std::error_code ec;
-    fs::remove(ckpt, ec);
+    if (!keep_checkpoint) fs::remove(ckpt, ec);
   }
   return a;
 }

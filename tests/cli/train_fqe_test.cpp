@@ -175,7 +175,7 @@ TEST(CliTrainFqe, EstimateRejectsMismatchedOrMissingModel) {
   F1OPE_FIXTURE(f);
   const fs::path o = f.dir / "never.json";
   // Each mismatch names the model file and the field (ope::fqe::check_f1tenth_fqe_matches).
-  const std::string file_field = "--model " + f.model.string() + ": field '";
+  const std::string file_field = "model " + f.model.string() + ": field '";
   auto r = test::run_cli(estimate_args(f, "fqe", f.targets[1], o));  // model trained for targets[0]
   EXPECT_NE(r.exit_code, 0);
   EXPECT_NE(r.err.find("ope.E123"), std::string::npos) << r.err;
@@ -262,7 +262,7 @@ TEST(CliTrainFqe, FeatureSetIsRecordedAndEstimateUsesIt) {
   EXPECT_NE(r.err.find(";features=thesis-code' differs from this run's"), std::string::npos) << r.err;
   r = test::run_cli(train_args(f, f.targets[0], 5, f.dir / "bad_features.model") + " --features raw");
   EXPECT_NE(r.exit_code, 0);
-  EXPECT_NE(r.err.find("ope.E124"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("[f1ope.eval.E1504] setting 'params.fqe_features': 'raw'"), std::string::npos) << r.err;
 }
 
 eval::AgentEstimateEntry read_entry(const fs::path& json, const std::string& target) {

@@ -113,13 +113,14 @@ std::string fqe_model_file(const BenchmarkInputs& in, const BenchmarkConfig& cfg
                            const std::string& reward, const std::string& target, std::uint64_t seed);
 /// Trains the FQE model of (variant, reward, target, seed) with the config's fqe_* settings and
 /// writes it to `path` in the train-fqe file format (checkpoints in <path>.ckpt; a killed training
-/// resumes from it). The service behind `train-fqe` and the grid's artifacts, so both write the
-/// same bytes for the same settings.
+/// resumes from it; removed after the save unless `keep_checkpoint`). The service behind `train-fqe`
+/// and the grid's artifacts, so both write the same bytes for the same settings.
 std::shared_ptr<const FqeArtifact> train_fqe_model(const BenchmarkInputs& in, const BenchmarkConfig& cfg,
                                                    ope::fqe::Variant variant, const std::string& reward,
                                                    const std::string& target, std::uint64_t seed,
                                                    const std::filesystem::path& path,
-                                                   const std::function<void(long long, double)>& on_step = {});
+                                                   const std::function<void(long long, double)>& on_step = {},
+                                                   bool keep_checkpoint = false);
 /// The FQE model: the file `cfg.model` when set (trained for this target, reward, gamma and
 /// variant, else ConfigError), else trained (or loaded / resumed) in the store, once per key per
 /// process.
