@@ -13,6 +13,9 @@ option(F1OPE_INSTALL "Generate the install target and package config" ${F1OPE_MA
 option(F1OPE_NATIVE "Compile with -march=native" ON)
 option(F1OPE_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
 option(F1OPE_WERROR "Treat warnings as errors" OFF)
+option(F1OPE_BUILD_CLI "Build the command-line tool f1ope_cli" ON)
+# The Python package (python/pyproject.toml) builds this same project with only this ON.
+option(F1OPE_BUILD_PYTHON "Build the Python extension module f1ope._core (nanobind, python/)" OFF)
 
 set(CMAKE_CXX_STANDARD 17)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)
@@ -23,6 +26,15 @@ if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
 endif()
 
 include(GNUInstallDirs)
+# pip builds get no launcher from .ci/common.sh: use ccache when present, so a reinstall into the
+# persistent build dir (python/pyproject.toml) and other clones share compiled objects.
+if(F1OPE_BUILD_PYTHON AND NOT CMAKE_CXX_COMPILER_LAUNCHER)
+  find_program(F1OPE_CCACHE_PROGRAM ccache)
+  if(F1OPE_CCACHE_PROGRAM)
+    set(CMAKE_CXX_COMPILER_LAUNCHER ${F1OPE_CCACHE_PROGRAM})
+    set(CMAKE_C_COMPILER_LAUNCHER ${F1OPE_CCACHE_PROGRAM})
+  endif()
+endif()
 list(APPEND CMAKE_MODULE_PATH ${PROJECT_SOURCE_DIR}/cmake)
 
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
@@ -73,7 +85,12 @@ add_library(f1ope INTERFACE)
 add_library(f1ope::f1ope ALIAS f1ope)
 target_link_libraries(f1ope INTERFACE f1ope_eval)
 
-add_subdirectory(apps)
+if(F1OPE_BUILD_CLI)
+  add_subdirectory(apps)
+endif()
+if(F1OPE_BUILD_PYTHON)
+  add_subdirectory(python)
+endif()
 if(F1OPE_BUILD_TESTS)
   enable_testing()
   add_subdirectory(tests)
@@ -90,7 +107,9 @@ if(F1OPE_INSTALL)
           ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}
           LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR}
           INCLUDES DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
-  install(TARGETS f1ope_cli RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+  if(F1OPE_BUILD_CLI)
+    install(TARGETS f1ope_cli RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+  endif()
   install(EXPORT f1opeTargets NAMESPACE f1ope:: DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/f1ope)
   configure_package_config_file(cmake/f1opeConfig.cmake.in
     ${PROJECT_BINARY_DIR}/f1opeConfig.cmake INSTALL_DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/f1ope)

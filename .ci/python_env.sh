@@ -4,7 +4,9 @@ set -euo pipefail
 F1OPE_ROOT="${F1OPE_ROOT:-$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)}"
 F1OPE_VENV="${F1OPE_VENV:-$F1OPE_ROOT/.venv}"
 f1ope_python_env() {
-  if ! python3 -c 'import venv, ensurepip' 2>/dev/null; then
+  # venv/ensurepip to create the venv, Python.h to build the extension module (python/).
+  if ! python3 -c 'import venv, ensurepip, os, sysconfig
+assert os.path.exists(os.path.join(sysconfig.get_paths()["include"], "Python.h"))' 2>/dev/null; then
     local sudo=""; [ "$(id -u)" -ne 0 ] && sudo="sudo"
     $sudo apt-get update -qq
     DEBIAN_FRONTEND=noninteractive $sudo apt-get install -y -qq --no-install-recommends python3-venv python3-dev
