@@ -5,6 +5,7 @@
 #include <nanobind/stl/string.h>
 #include <nanobind/stl/vector.h>
 
+#include <chrono>
 #include <optional>
 #include <string>
 #include <vector>
@@ -101,21 +102,27 @@ nb::dict is_estimate(const std::string& method, const Array2<double>& log_ratios
       F1OPE_THROW(ConfigError, "python.E1105", "bootstrap=", bootstrap,
                   " needs groups= (the CI resamples trajectories within start groups, §4.3.6)");
     is::EstimateResult r;
+    const auto t0 = std::chrono::steady_clock::now();
     {
       nb::gil_scoped_release unlocked;
       r = is::estimate(m, batch, opt);
     }
-    return result_dict(r);
+    nb::dict d = result_dict(r);
+    d["compute_seconds"] = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    return d;
   }
   const std::vector<ope::RowSet> rows = to_groups(*groups, static_cast<std::size_t>(batch.size()));
   std::optional<ope::BootstrapOptions> boot;
   if (bootstrap > 0) boot = ope::BootstrapOptions{bootstrap, seed, level};
   is::AgentEstimate a;
+  const auto t0 = std::chrono::steady_clock::now();
   {
     nb::gil_scoped_release unlocked;
     a = is::estimate_agent(m, batch, rows, opt, boot);
   }
+  const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   nb::dict d;
+  d["compute_seconds"] = seconds;  // the library call alone (bench/python_overhead.py)
   d["value"] = a.value;
   d["status"] = is::to_string(a.status);
   d["n_starts"] = a.n_starts;

@@ -96,3 +96,25 @@ def test_bad_model_file_raises_with_the_id(tmp_path: Path) -> None:
     with pytest.raises(f1ope.IoError) as e:
         ModelFile.load(p)
     assert e.value.id.startswith("nn.E05")
+
+
+def test_training_releases_the_gil(train: f1ope.Dataset) -> None:
+    import threading
+
+    started, done = threading.Event(), threading.Event()
+    result = {}
+
+    def work() -> None:
+        started.set()
+        result["model"] = train_dynamics("dm-ll", train, steps=150, batch=128, hidden=(64, 64), seed=1)
+        done.set()
+
+    t = threading.Thread(target=work)
+    t.start()
+    started.wait()
+    spins = 0
+    while not done.is_set():  # the main thread runs Python only while the training has released the GIL
+        spins += 1
+    t.join()
+    assert result["model"].type == "dm-ll"
+    assert spins > 10000
