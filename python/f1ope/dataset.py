@@ -21,8 +21,8 @@ class Dataset:
 
     @classmethod
     def load(cls, path: str | os.PathLike) -> "Dataset":
-        """Reads an f1ope HDF5 dataset; a missing or corrupt file raises :class:`f1ope.IoError`
-        (``data.E110``-``data.E118``)."""
+        """Reads an f1ope HDF5 dataset; a missing or corrupt file raises :class:`f1ope.IoError` whose
+        ``.id`` is the reader's documented id (docs/errors.md, module ``data``)."""
         return cls(_core.data.Dataset.load(os.fspath(path)))
 
     def save(self, path: str | os.PathLike, compression_level: int = 4) -> None:

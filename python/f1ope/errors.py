@@ -1,7 +1,7 @@
 """Exceptions raised by f1ope.
 
 Every error of the C++ library arrives as one of these classes. ``.id`` is the library's
-documented error id (e.g. ``"data.E111"``, listed with cause and fix in docs/errors.md),
+documented error id (``"<module>.E<nnn>"``, listed with cause and fix in docs/errors.md),
 ``.message`` the text after it; ``str(e)`` is the full ``[f1ope.<id>] <message>`` line that the CLI
 prints.
 """

@@ -29,7 +29,7 @@ class Map:
 
     @property
     def hash(self) -> str:
-        """The content hash datasets record (a changed map is refused: ``data.E621``)."""
+        """The content hash datasets record (a dataset refuses a changed map)."""
         return self._h.hash
 
     @property

@@ -100,7 +100,7 @@ def start_groups(train_starts: Any, eval_starts: Any, radius: float = 1.0, min_s
     """For each evaluation start (x, y), the training rows starting within ``radius`` m (§4.3.6).
 
     ``fallback="nearest"`` uses the ``min_size`` nearest starts when a group is too small;
-    ``"error"`` raises :class:`f1ope.EstimationError` (``ope.E020``), as the thesis code does.
+    ``"error"`` raises :class:`f1ope.EstimationError` naming the start, as the thesis code does.
     """
     return _ope.start_groups(np.asarray(train_starts, dtype=np.float64), np.asarray(eval_starts, dtype=np.float64),
                              float(radius), int(min_size), fallback)

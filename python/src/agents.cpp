@@ -164,7 +164,7 @@ void bind_agents(nb::module_& m) {
           },
           nb::arg("spec"), nb::arg("map").none() = nb::none(),
           "From a thesis agent name string or a YAML spec file; Pure Pursuit agents need the map of their raceline "
-          "(agents.E030 without it).")
+          "(a ConfigError without it).")
       .def_prop_ro("name", [](const AgentHandle& h) { return h.agent->name(); })
       .def_prop_ro("spec", [](const AgentHandle& h) { return spec_dict(h.agent->spec()); })
       .def(

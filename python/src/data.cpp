@@ -67,7 +67,7 @@ void bind_data(nb::module_& m) {
             }
             return DatasetHandle{ds, path};
           },
-          nb::arg("path"), "Reads an f1ope HDF5 dataset (data.E110-E118 on a missing, corrupt or foreign file).")
+          nb::arg("path"), "Reads an f1ope HDF5 dataset (IoError naming the file and field when it is missing, corrupt or foreign).")
       .def(
           "save",
           [](const DatasetHandle& h, const std::string& path, int compression_level) {
@@ -179,7 +179,7 @@ void bind_data(nb::module_& m) {
           },
           nb::arg("override_path") = "",
           "The map the dataset was collected on (or override_path), checked against the recorded content hash "
-          "(data.E621 when the map changed)")
+          "(a ConfigError when the map changed since the collection)")
       .def(
           "agent_names",
           [](const DatasetHandle& h, const std::string& role) { return h.ds->agent_names(data::parse_role(role)); },
@@ -192,7 +192,7 @@ void bind_data(nb::module_& m) {
             for (std::size_t k = 0; k < v.size(); ++k) out(static_cast<Eigen::Index>(k)) = v[k];
             return to_numpy(std::move(out));
           },
-          nb::arg("name"), "Trajectory numbers of an agent (data.E405 if unknown)");
+          nb::arg("name"), "Trajectory numbers of an agent (ConfigError if unknown)");
 }
 
 }  // namespace f1ope::python

@@ -56,7 +56,7 @@ void bind_map(nb::module_& m) {
           nb::arg("yaml"), "Loads a map_server YAML with its centerline and racelines (map.E1xx on bad files).")
       .def_prop_ro("yaml", [](const MapHandle& h) { return h.map->yaml.string(); })
       .def_prop_ro("hash", [](const MapHandle& h) { return map::track_map_hash(*h.map); },
-                   "Content hash a dataset records (data.E621 when it changed)")
+                   "Content hash a dataset records (a changed map is refused)")
       .def_prop_ro("raceline_names", [](const MapHandle& h) { return h.map->raceline_names(); })
       .def("raceline", [](const MapHandle& h, const std::string& name) { return raceline_dict(h.map->raceline(name)); },
            nb::arg("name"), "Raceline points x, y [m] and speed profile v [m/s]")

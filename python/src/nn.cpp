@@ -96,7 +96,7 @@ void bind_nn(nb::module_& m) {
             nb::gil_scoped_release unlocked;
             return nn::load_bundle(path);
           },
-          nb::arg("path"), "Reads a model file (nn.E051-E059 on a missing, foreign or corrupt file)")
+          nb::arg("path"), "Reads a model file (IoError naming the file when it is missing, foreign or corrupt)")
       .def(
           "save",
           [](const nn::ModelBundle& b, const std::string& path) {

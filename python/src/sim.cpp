@@ -60,7 +60,7 @@ void bind_sim(nb::module_& m) {
       "cone_terminated",
       [](const Array2<float>& scans) {
         if (scans.shape(1) != static_cast<std::size_t>(sim::kNumRays))
-          F1OPE_THROW(ShapeError, "python.E1109", "scans: expected N x 54, got ", scans.shape(0), "x", scans.shape(1));
+          F1OPE_THROW(ShapeError, "python.E1115", "scans: expected N x 54, got ", scans.shape(0), "x", scans.shape(1));
         const sim::ScansXf s = to_eigen<sim::ScansXf>(scans);
         Eigen::Matrix<bool, Eigen::Dynamic, 1> out = sim::cone_terminated(s).matrix();
         return to_numpy(std::move(out));
