@@ -19,6 +19,7 @@ from . import agents, metrics, models, ope, worlds  # noqa: E402
 from .agents import Agent, Rng  # noqa: E402
 from .dataset import Dataset  # noqa: E402
 from .maps import Map  # noqa: E402
+from .methods import estimate, methods  # noqa: E402
 from .models import DynamicsModel, ModelFile, train_dynamics  # noqa: E402
 from .worlds import World  # noqa: E402
 
@@ -36,5 +37,5 @@ def get_num_threads() -> int:
 
 
 __all__ = ["Error", "IoError", "ConfigError", "ShapeError", "EstimationError", "Dataset", "Map", "Agent", "Rng", "World", "DynamicsModel", "ModelFile",
-           "train_dynamics", "agents", "metrics", "models", "ope", "worlds",
+           "train_dynamics", "estimate", "methods", "agents", "metrics", "models", "ope", "worlds",
            "set_num_threads", "get_num_threads", "__version__"]

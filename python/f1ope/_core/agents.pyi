@@ -41,7 +41,7 @@ class Agent:
 
     def __init__(self, spec: str, map: f1ope._core.map.Map | None = None) -> None:
         """
-        From a thesis agent name string or a YAML spec file; Pure Pursuit agents need the map of their raceline (agents.E030 without it).
+        From a thesis agent name string or a YAML spec file; Pure Pursuit agents need the map of their raceline (a ConfigError without it).
         """
 
     @property

@@ -14,7 +14,7 @@ class Dataset:
     @staticmethod
     def load(path: str) -> Dataset:
         """
-        Reads an f1ope HDF5 dataset (data.E110-E118 on a missing, corrupt or foreign file).
+        Reads an f1ope HDF5 dataset (IoError naming the file and field when it is missing, corrupt or foreign).
         """
 
     def save(self, path: str, compression_level: int = 4) -> None:
@@ -92,11 +92,11 @@ class Dataset:
 
     def load_map(self, override_path: str = '') -> f1ope._core.map.Map:
         """
-        The map the dataset was collected on (or override_path), checked against the recorded content hash (data.E621 when the map changed)
+        The map the dataset was collected on (or override_path), checked against the recorded content hash (a ConfigError when the map changed since the collection)
         """
 
     def agent_names(self, role: str) -> list[str]:
         """Agents with role 'train' or 'eval', table order"""
 
     def agent_trajectories(self, name: str) -> NDArray[numpy.int64]:
-        """Trajectory numbers of an agent (data.E405 if unknown)"""
+        """Trajectory numbers of an agent (ConfigError if unknown)"""

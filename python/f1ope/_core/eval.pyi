@@ -1,5 +1,6 @@
 """Metrics, methods, benchmark"""
 
+from collections.abc import Sequence
 from typing import Annotated
 
 import numpy
@@ -16,3 +17,11 @@ def regret_at_1(truth: Annotated[NDArray[numpy.float64], dict(shape=(None,), dev
 
 def mae(truth: Annotated[NDArray[numpy.float64], dict(shape=(None,), device='cpu', writable=False)], estimate: Annotated[NDArray[numpy.float64], dict(shape=(None,), device='cpu', writable=False)]) -> float:
     """Mean absolute error (Eq. 5.5)."""
+
+def estimate(method: str, train: str, eval: str, targets: Sequence[str], reward: str, overrides: Sequence[str], seed: int, map: str, models: str) -> dict:
+    """
+    Estimates of target agents by a benchmark method (eval::run_method), one job per target
+    """
+
+def methods() -> list:
+    """Every method the benchmark dispatches, with its thesis family (§5.3)"""

@@ -20,7 +20,7 @@ class Map:
 
     @property
     def hash(self) -> str:
-        """Content hash a dataset records (data.E621 when it changed)"""
+        """Content hash a dataset records (a changed map is refused)"""
 
     @property
     def raceline_names(self) -> list[str]: ...

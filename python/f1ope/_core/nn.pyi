@@ -15,7 +15,7 @@ class ModelFile:
     @staticmethod
     def load(path: str) -> ModelFile:
         """
-        Reads a model file (nn.E051-E059 on a missing, foreign or corrupt file)
+        Reads a model file (IoError naming the file when it is missing, foreign or corrupt)
         """
 
     def save(self, path: str) -> None:
