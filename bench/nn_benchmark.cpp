@@ -24,7 +24,7 @@
 #include "f1ope/core/rng.hpp"
 #include "f1ope/nn/adam.hpp"
 #include "f1ope/nn/denormals.hpp"
-#include "f1ope/nn/detail/gemm.hpp"
+#include "nn/detail/gemm.hpp"
 #include "f1ope/nn/loss.hpp"
 #include "f1ope/nn/mlp.hpp"
 #include "f1ope/nn/parallel.hpp"

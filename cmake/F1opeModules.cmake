@@ -1,10 +1,18 @@
-# f1ope_add_module(<name> DEPS <lower modules...>)
-# Creates the static library f1ope_<name> from src/<name>/**.cpp (an empty stub TU when the module
-# is still header-only) with the public include directory, linked PUBLIC to its lower modules.
+# f1ope_add_module(<name> DEPS <lower modules...> [SOURCES <files...>] [EXCLUDE <files...>])
+# Creates the static library f1ope_<name> (exported as f1ope::<name>) from src/<name>/**.cpp, or
+# from the given SOURCES (paths relative to src/), minus EXCLUDE (an empty stub TU when the module
+# is still header-only), with the public include directory, linked PUBLIC to its lower modules.
 set(F1OPE_MODULE_TARGETS "" CACHE INTERNAL "")
 function(f1ope_add_module name)
-  cmake_parse_arguments(ARG "" "" "DEPS" ${ARGN})
-  file(GLOB_RECURSE _srcs CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/src/${name}/*.cpp)
+  cmake_parse_arguments(ARG "" "" "DEPS;SOURCES;EXCLUDE" ${ARGN})
+  if(ARG_SOURCES)
+    list(TRANSFORM ARG_SOURCES PREPEND ${PROJECT_SOURCE_DIR}/src/ OUTPUT_VARIABLE _srcs)
+  else()
+    file(GLOB_RECURSE _srcs CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/src/${name}/*.cpp)
+  endif()
+  foreach(_x IN LISTS ARG_EXCLUDE)
+    list(REMOVE_ITEM _srcs ${PROJECT_SOURCE_DIR}/src/${_x})
+  endforeach()
   if(NOT _srcs)
     set(_stub ${PROJECT_BINARY_DIR}/module_stubs/${name}_stub.cpp)
     file(WRITE ${_stub} "// header-only module ${name}\nnamespace f1ope { void module_stub_${name}() {} }\n")
@@ -16,6 +24,8 @@ function(f1ope_add_module name)
   target_include_directories(f1ope_${name} PUBLIC
     $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/include>
     $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
+  # Internal headers (e.g. src/nn/detail/, never installed) are included as "nn/detail/...".
+  target_include_directories(f1ope_${name} PRIVATE ${PROJECT_SOURCE_DIR}/src)
   target_compile_features(f1ope_${name} PUBLIC cxx_std_17)
   target_link_libraries(f1ope_${name} PRIVATE $<BUILD_INTERFACE:f1ope_build_flags>)
   foreach(dep IN LISTS ARG_DEPS)

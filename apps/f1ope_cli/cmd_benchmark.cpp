@@ -23,6 +23,7 @@
 
 #include "command_registry.hpp"
 #include "estimate_registry.hpp"
+#include "f1ope/core/data_dir.hpp"
 #include "f1ope/core/error.hpp"
 #include "f1ope/data/hdf5_io.hpp"
 #include "f1ope/data/protocol.hpp"
@@ -49,15 +50,13 @@ fs::path self_exe() {
 }
 
 // A profile name resolves to profiles/<name>.yaml under the working directory, then under the
-// source tree two levels above the executable (build/<dir>/f1ope_cli).
+// data directories (f1ope::data_dirs(): $F1OPE_DATA_DIR, <bin>/../share/f1ope, the build tree).
 fs::path resolve_profile(const std::string& name) {
   if (fs::is_regular_file(name)) return name;
-  const std::vector<fs::path> candidates = {fs::path("profiles") / (name + ".yaml"),
-                                            self_exe().parent_path() / ".." / ".." / "profiles" / (name + ".yaml")};
-  for (const auto& c : candidates)
-    if (fs::is_regular_file(c)) return c;
+  const fs::path p = resolve_data_path(fs::path("profiles") / (name + ".yaml"));
+  if (fs::is_regular_file(p)) return p;
   F1OPE_THROW(ConfigError, "cli.E701", "--profile '", name, "': neither a file nor profiles/", name,
-              ".yaml (tried ", candidates[0].string(), ", ", candidates[1].string(), ")");
+              ".yaml under the working directory or a data directory (F1OPE_DATA_DIR, <bin>/../share/f1ope)");
 }
 
 std::string shell_quote(const std::string& s) {

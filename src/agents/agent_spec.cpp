@@ -9,6 +9,7 @@
 #include <cstring>
 #include <set>
 
+#include "f1ope/core/data_dir.hpp"
 #include "f1ope/core/atomic_file.hpp"
 #include "f1ope/core/error.hpp"
 
@@ -319,7 +320,7 @@ AgentSpec parse_agent_spec_yaml(const std::string& text, const std::string& sour
 AgentSpec load_agent_spec(const std::filesystem::path& yaml) {
   std::string text;
   try {
-    text = read_file(yaml);
+    text = read_file(resolve_data_path(yaml));  // relative: the working directory, then the data dirs
   } catch (const IoError& e) {
     F1OPE_THROW(IoError, "agents.E010", yaml.string(), ": cannot read agent spec (", e.what(), ")");
   }

@@ -15,6 +15,7 @@
 #include <sstream>
 #include <thread>
 
+#include "f1ope/core/data_dir.hpp"
 #include "f1ope/agents/agent_spec.hpp"
 #include "f1ope/agents/stochastic_agent.hpp"
 #include "f1ope/core/error.hpp"
@@ -300,7 +301,7 @@ Registry& registry() {
 BenchmarkConfig load_profile(const fs::path& path) {
   YAML::Node root;
   try {
-    root = YAML::LoadFile(path.string());
+    root = YAML::LoadFile(resolve_data_path(path).string());  // relative: cwd, then the data dirs
   } catch (const std::exception& e) {
     F1OPE_THROW(IoError, "eval.E110", "cannot load profile ", path.string(), ": ", e.what());
   }
@@ -475,7 +476,7 @@ BenchmarkInputs load_inputs(const fs::path& dir, const std::string& map_path) {
 }
 
 std::string job_key(const Job& job, const BenchmarkConfig& cfg, const std::string& data_hash) {
-  return cache_key({"f1ope.benchmark.job.v1", version(), data_hash, method_config_text(cfg, job.method), job.reward,
+  return cache_key({"f1ope.benchmark.job.v1", code_identity_of(family_of(job.method)), data_hash, method_config_text(cfg, job.method), job.reward,
                     job.target, std::to_string(job.seed)});
 }
 

@@ -5,6 +5,7 @@
 #include <system_error>
 
 #include "f1ope/core/error.hpp"
+#include "f1ope/core/provenance.hpp"
 
 namespace f1ope::eval {
 
@@ -18,6 +19,21 @@ std::string cache_key(const std::vector<std::string>& parts) {
   }
   return hex64(h);
 }
+
+std::vector<std::string> code_parts_of(Family family) {
+  std::vector<std::string> parts = {"core", "map", "sim", "agents", "data", "ope_batch", "eval"};
+  switch (family) {
+    case Family::kSimulation: parts.insert(parts.end(), {"ope_mb"}); break;
+    case Family::kModelBased: parts.insert(parts.end(), {"nn", "ope_mb"}); break;
+    case Family::kFqe: parts.insert(parts.end(), {"nn", "ope_fqe"}); break;
+    case Family::kIs: parts.insert(parts.end(), {"ope_is"}); break;
+    case Family::kDr: parts.insert(parts.end(), {"nn", "ope_is", "ope_fqe", "ope_dr"}); break;
+    default: return source_parts();
+  }
+  return parts;
+}
+
+std::string code_identity_of(Family family) { return code_identity(code_parts_of(family)); }
 
 JobCache::JobCache(fs::path out_dir) : dir_(std::move(out_dir) / "jobs") {}
 

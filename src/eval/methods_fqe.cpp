@@ -46,7 +46,7 @@ std::string fqe_model_key(const BenchmarkInputs& in, const BenchmarkConfig& cfg,
                           const std::string& reward, const std::string& target, std::uint64_t seed) {
   const FqeSettings s = fqe_settings(cfg);
   const std::string map = !in.map_path.empty() ? in.map_path : in.eval.meta.map_path;
-  return cache_key({"f1ope.benchmark.fqe-model.v2", version(), in.train_hash, map, ope::fqe::to_string(variant), reward,
+  return cache_key({"f1ope.benchmark.fqe-model.v2", code_identity_of(Family::kFqe), in.train_hash, map, ope::fqe::to_string(variant), reward,
                     target, std::to_string(seed), std::to_string(s.steps), std::to_string(s.batch), detail::fmt17(s.lr),
                     detail::fmt17(s.weight_decay), detail::join_ints(s.hidden), detail::fmt17(s.tau),
                     detail::fmt17(cfg.gamma), ope::fqe::to_string(s.features)});

@@ -59,7 +59,7 @@ std::string dynamics_model_key(const BenchmarkInputs& in, const BenchmarkConfig&
   int ens = 1;
   kind_of(method, &type, &ens);
   const MbSettings s = mb_settings(cfg);
-  return cache_key({"f1ope.benchmark.mb-model.v1", version(), in.train_hash, ope::mb::to_string(type),
+  return cache_key({"f1ope.benchmark.mb-model.v1", code_identity_of(Family::kModelBased), in.train_hash, ope::mb::to_string(type),
                     std::to_string(ens), std::to_string(seed), std::to_string(s.steps), std::to_string(s.batch),
                     detail::fmt17(s.lr), detail::fmt17(s.weight_decay), detail::join_ints(s.hidden)});
 }
@@ -228,7 +228,7 @@ EstimatesFile run_simulation_job(const BenchmarkInputs& in, const BenchmarkConfi
   for (const std::string& name : targets) {
     const ope::mb::RolloutOptions o = rollout_options(in, cfg, name, job.seed);
     const std::string key =
-        cache_key({"sim-rollout", version(), in.data_hash, world_path, name, rollout_text(o)});
+        cache_key({"sim-rollout", code_identity_of(Family::kSimulation), in.data_hash, world_path, name, rollout_text(o)});
     const auto returns = store_of(in).get<Eigen::MatrixXd>(key, [&] {
       const auto agent = detail::make_target_agent(name, track);
       const auto est = ope::mb::estimate_simulation(*world, track, *agent, in.eval, o);

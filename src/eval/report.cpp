@@ -5,15 +5,18 @@
 #include <cstdio>
 #include <iomanip>
 #include <nlohmann/json.hpp>
+#include <omp.h>
 #include <sstream>
 
 #include "f1ope/core/atomic_file.hpp"
 #include "f1ope/core/error.hpp"
+#include "f1ope/core/provenance.hpp"
 #include "f1ope/core/version.hpp"
 #include "f1ope/data/dataset_map.hpp"
 #include "f1ope/data/protocol.hpp"
 #include "f1ope/data/render.hpp"
 #include "f1ope/map/track_map.hpp"
+#include "f1ope/nn/cpu_dispatch.hpp"
 #include "f1ope/ope/is/estimators.hpp"
 #include "f1ope/ope/trajectory_batch.hpp"
 
@@ -32,6 +35,33 @@ std::string fmt17(double v) {
   std::ostringstream os;
   os << std::setprecision(17) << v;
   return os.str();
+}
+
+// Where the results came from (core/provenance.hpp): code, build, kernel path, machine, run.
+ojson provenance_json(const ojson& config) {
+  const BuildInfo& b = build_info();
+  ojson p;
+  p["f1ope_version"] = b.version;
+  p["commit"] = b.commit;
+  p["source_hash"] = b.source_hash;
+  p["build_type"] = b.build_type;
+  p["compiler"] = b.compiler;
+  p["flags"] = b.flags;
+  p["simd_path"] = nn::kernel_path();
+  p["cpu_model"] = cpu_model();
+  p["threads"] = omp_get_max_threads();
+  p["date_utc"] = utc_timestamp();
+  p["command_line"] = command_line();
+  p["config_hash"] = cache_key({config.dump()});  // the effective profile (after --set overrides)
+  return p;
+}
+
+// First line of results.csv: the provenance that does not change between reruns of one build on
+// one machine (no date, no thread count), so two runs' files stay byte-comparable.
+std::string provenance_csv_comment(const ojson& p) {
+  return "# f1ope " + p["f1ope_version"].get<std::string>() + " commit " + p["commit"].get<std::string>() +
+         " build " + p["build_type"].get<std::string>() + " simd " + p["simd_path"].get<std::string>() + " cpu " +
+         p["cpu_model"].get<std::string>() + "\n";
 }
 
 ojson mean_std_json(const MeanStd& v) {
@@ -381,6 +411,7 @@ ReportFiles write_report(const std::filesystem::path& dir, const std::vector<Cel
   ojson j;
   j["format"] = "f1ope.benchmark.results.v1";
   j["f1ope_version"] = version();
+  j["provenance"] = provenance_json(config);
   j["config"] = config;
   j["data"] = {{"train", in.train_path.string()},
                {"eval", in.eval_path.string()},
@@ -389,7 +420,7 @@ ReportFiles write_report(const std::filesystem::path& dir, const std::vector<Cel
   j["composition"] = ojson::parse(data::composition_table_json(in.train.composition(), in.eval.composition()));
   ojson res = ojson::array();
   std::ostringstream csv;
-  csv << "method,reward,metric,mean,std,n\n";
+  csv << provenance_csv_comment(j["provenance"]) << "method,reward,metric,mean,std,n\n";
   for (const auto& c : cells) {
     ojson e;
     e["method"] = c.method;
@@ -524,6 +555,9 @@ ReportFiles write_report(const std::filesystem::path& dir, const std::vector<Cel
        << traj.trajectories << " trajectories, " << traj.terminations << " terminations (black dots).\n\n";
   md << image_link("Dataset trajectories on the map", "trajectories.png");
   md << "## Configuration\n\n```json\n" << config.dump(2) << "\n```\n";
+  md << "\n## Provenance\n\n";
+  for (const auto& [k, v] : j["provenance"].items())
+    md << "- " << k << ": `" << (v.is_string() ? v.get<std::string>() : v.dump()) << "`\n";
   if (!files.notes.empty()) {
     md << "\n## Notes\n\n";
     for (const auto& n : files.notes) md << "- " << n << "\n";

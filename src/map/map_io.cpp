@@ -14,6 +14,7 @@
 #include <sstream>
 
 #include "f1ope/core/atomic_file.hpp"
+#include "f1ope/core/data_dir.hpp"
 #include "f1ope/core/error.hpp"
 
 namespace fs = std::filesystem;
@@ -74,7 +75,8 @@ bool pnm_size(const fs::path& p, long* w, long* h) {
 
 }  // namespace
 
-MapMetadata load_map_metadata(const fs::path& yaml) {
+MapMetadata load_map_metadata(const fs::path& yaml_arg) {
+  const fs::path yaml = resolve_data_path(yaml_arg);  // relative: the working directory, then the data dirs
   std::error_code ec;
   if (!fs::exists(yaml, ec))
     F1OPE_THROW(IoError, "map.E101", "map YAML ", yaml.string(), ": file does not exist");

@@ -2,6 +2,7 @@
 
 #include <sstream>
 
+#include "f1ope/core/data_dir.hpp"
 #include "f1ope/core/error.hpp"
 #include "f1ope/core/hash.hpp"
 #include "f1ope/map/distance_field.hpp"
@@ -41,8 +42,8 @@ fs::path find_centerline_csv(const fs::path& yaml) {
 
 TrackMap load_track_map(const fs::path& yaml, const RacelineOptions& options) {
   TrackMap m;
-  m.yaml = yaml;
-  auto grid = std::make_shared<OccupancyGrid>(load_occupancy_grid(yaml));
+  m.yaml = resolve_data_path(yaml);  // relative: the working directory, then the data dirs
+  auto grid = std::make_shared<OccupancyGrid>(load_occupancy_grid(m.yaml));
   auto dist = std::make_shared<DistanceField>(compute_distance_field(*grid));
   m.grid = grid;
   m.dist = dist;

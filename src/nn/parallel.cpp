@@ -1,46 +1,12 @@
-// Feature-parallel phases of train_step_parallel (parallel.hpp) with the AVX-512 kernels. Every
-// phase is called by all threads of one OpenMP team; thread p of P owns the features
-// feature_part(dim, P, p) of every layer: the rows of its outputs, the columns of its weights
-// (inputs), their gradient and optimiser state, so most operands stay in the thread's own cache.
-// The batch is processed in panels of whole chunks; every output element is one fixed-order FMA
-// chain (detail::gemm; weight gradients accumulate over the panels in order), so the bits depend
-// neither on P nor on the panel width.
+// The compiled parts of nn/parallel.hpp: predict_parallel and the entry points of the
+// feature-parallel phases, which run on the selected kernel path (kernels/kernels.hpp).
 #include "f1ope/nn/parallel.hpp"
 
-#ifdef F1OPE_NN_FAST_GEMM
+#include "nn/kernels/kernels.hpp"
 
-namespace f1ope::nn::detail {
+namespace f1ope::nn {
 
-namespace {
-
-// Input of layer l within the panel (X's panel for l = 0, else the hidden output below) and its
-// leading dimension.
-const float* layer_input(const Eigen::Ref<const MatrixXf>& Xp, const DataParallelWorkspace& dp, int l,
-                         Eigen::Index* ld) {
-  if (l == 0) {
-    *ld = Xp.outerStride();
-    return Xp.data();
-  }
-  const MatrixXf& h = dp.hidden[static_cast<size_t>(l - 1)];
-  *ld = h.rows();
-  return h.data();
-}
-
-// Adam (+ Polyak) of the own parameter ranges of layer l: weight columns I, bias rows R.
-void update_layer(Mlp& net, DataParallelWorkspace& dp, const FusedUpdate& u, int l, int p, int P) {
-  const ParamSlot& sw = net.slots()[static_cast<size_t>(2 * l)];
-  const ParamSlot& sb = net.slots()[static_cast<size_t>(2 * l + 1)];
-  const FeatureRange I = feature_part(sw.cols, P, p), R = feature_part(sw.rows, P, p);
-  float* params = net.mutable_params().data();
-  auto update = [&](Eigen::Index off, Eigen::Index len) {
-    Adam::update_range(*u.scalars, params, dp.grad.data(), *u.state, off, len);
-    if (u.target.net) soft_update_range(*u.target.net, net, u.target.tau, off, len);
-  };
-  update(sw.offset + static_cast<Eigen::Index>(I.begin) * sw.rows, static_cast<Eigen::Index>(I.size()) * sw.rows);
-  update(sb.offset + R.begin, R.size());
-}
-
-}  // namespace
+namespace detail {
 
 FeatureRange feature_part(int dim, int parts, int p) {
   // Whole 16-feature blocks (one AVX-512 vector), spread evenly over the parts.
@@ -52,113 +18,66 @@ FeatureRange feature_part(int dim, int parts, int p) {
 
 void size_fused_workspace(const Mlp& net, const ChunkPlan& plan, int panel_chunks, DataParallelWorkspace& dp,
                           bool training) {
-  const int L = net.num_layers();
-  const Eigen::Index cols = std::min<Eigen::Index>(plan.n, panel_chunks * plan.chunk_cols);
-  dp.weights_t.resize(static_cast<size_t>(L));
-  dp.hidden.resize(static_cast<size_t>(L - 1));
-  // One padded leading dimension for all activations and deltas (the ReLU mask of a delta is the
-  // activation of the same layer): a stride of 256 floats maps an operand panel to a few L1 sets.
-  int rows = 0;
-  for (int l = 0; l < L; ++l) rows = std::max(rows, net.shape().layer_out(l));
-  rows += 16;
-  for (int l = 0; l < L; ++l) {
-    const int in = net.shape().layer_in(l), out = net.shape().layer_out(l);
-    if (l >= 1) dp.weights_t[static_cast<size_t>(l)].resize(in + 16, out);  // padded: no 256-float stride
-    if (l + 1 < L) dp.hidden[static_cast<size_t>(l)].resize(rows, cols);
-  }
-  // Deltas of two adjacent layers only (layer l in dz[l % 2]): a smaller cache footprint.
-  dp.dz.resize(training ? 2 : 0);
-  for (MatrixXf& d : dp.dz) d.resize(rows, cols);
-  if (!training) return;
-  dp.outs.resize(static_cast<size_t>(plan.num_chunks()));
-  for (int c = 0; c < plan.num_chunks(); ++c) {
-    dp.outs[static_cast<size_t>(c)].resize(net.output_dim(), plan.size(c));
-    dp.d_out[static_cast<size_t>(c)].resize(net.output_dim(), plan.size(c));
-  }
+  kernels().size_fused_workspace(net, plan, panel_chunks, dp, training);
 }
-
 void fused_transpose_own(const Mlp& net, DataParallelWorkspace& dp, int p, int P) {
-  // Rows I of W_l^T from the own weight columns (last written by this thread). No barrier: they
-  // are read only in the backward pass, after the forward barriers.
-  for (int l = 1; l < net.num_layers(); ++l) {
-    const FeatureRange I = feature_part(net.shape().layer_in(l), P, p);
-    const int out = net.shape().layer_out(l);
-    MatrixXf& wt = dp.weights_t[static_cast<size_t>(l)];
-    transpose(out, I.size(), net.weight(l).data() + static_cast<Eigen::Index>(I.begin) * out, wt.data() + I.begin,
-              wt.rows());
-  }
+  kernels().fused_transpose_own(net, dp, p, P);
 }
-
 void fused_forward_hidden(const Mlp& net, const Eigen::Ref<const MatrixXf>& Xp, DataParallelWorkspace& dp, int p,
                           int P) {
-  const int n = static_cast<int>(Xp.cols());
-  for (int l = 0; l + 1 < net.num_layers(); ++l) {
-    // Own output rows R of layer l: ReLU(W[R, :] x + b[R]).
-    const int out = net.shape().layer_out(l), in = net.shape().layer_in(l);
-    const FeatureRange R = feature_part(out, P, p);
-    Eigen::Index ld = 0;
-    const float* x = layer_input(Xp, dp, l, &ld);
-    MatrixXf& h = dp.hidden[static_cast<size_t>(l)];
-    gemm(R.size(), n, in, net.weight(l).data() + R.begin, out, x, 1, ld, h.data() + R.begin, h.rows(),
-         GemmEpilogue::kBiasRelu, net.bias(l).data() + R.begin);
-#pragma omp barrier
-  }
+  kernels().fused_forward_hidden(net, Xp, dp, p, P);
 }
-
 void fused_forward_top(const Mlp& net, const Eigen::Ref<const MatrixXf>& Xp, const DataParallelWorkspace& dp,
                        Eigen::Index col0, int ncols, float* out, Eigen::Index ld_out) {
-  const int l = net.num_layers() - 1;
-  const int rows = net.shape().layer_out(l), in = net.shape().layer_in(l);
-  Eigen::Index ld = 0;
-  const float* x = layer_input(Xp, dp, l, &ld) + col0 * ld;
-  gemm(rows, ncols, in, net.weight(l).data(), rows, x, 1, ld, out, ld_out, GemmEpilogue::kBias, net.bias(l).data());
+  kernels().fused_forward_top(net, Xp, dp, col0, ncols, out, ld_out);
 }
-
 void fused_backward_panel(Mlp& net, const Eigen::Ref<const MatrixXf>& Xp, DataParallelWorkspace& dp, bool first,
                           const FusedUpdate* last, int p, int P) {
-  const int n = static_cast<int>(Xp.cols());
-  const GemmEpilogue ep = first ? GemmEpilogue::kStore : GemmEpilogue::kAccumulate;
-  for (int l = net.num_layers() - 1; l >= 0; --l) {
-#pragma omp barrier
-    // dz[l] is complete (the loss, or every thread's rows from the layer above).
-    const ParamSlot& sw = net.slots()[static_cast<size_t>(2 * l)];
-    const ParamSlot& sb = net.slots()[static_cast<size_t>(2 * l + 1)];
-    const int out = sw.rows, in = sw.cols;
-    const FeatureRange I = feature_part(in, P, p), R = feature_part(out, P, p);
-    const MatrixXf& dz = dp.dz[static_cast<size_t>(l % 2)];
-    if (l >= 1) {
-      // Own rows of dL/dZ_{l-1} = (W_l^T dZ_l) through the ReLU of layer l-1.
-      const MatrixXf& wt = dp.weights_t[static_cast<size_t>(l)];
-      const MatrixXf& h = dp.hidden[static_cast<size_t>(l - 1)];
-      MatrixXf& below = dp.dz[static_cast<size_t>((l - 1) % 2)];  // same leading dimension as h
-      gemm(I.size(), n, out, wt.data() + I.begin, wt.rows(), dz.data(), 1, dz.rows(), below.data() + I.begin,
-           below.rows(), GemmEpilogue::kReluMask, h.data() + I.begin);
-    }
-    // Own weight columns: dL/dW[:, I] (+)= dZ x[I, :]^T, one FMA chain over the batch in order.
-    Eigen::Index ld = 0;
-    const float* x = layer_input(Xp, dp, l, &ld);
-    gemm(out, I.size(), n, dz.data(), dz.rows(), x + I.begin, ld, 1,
-         dp.grad.data() + sw.offset + static_cast<Eigen::Index>(I.begin) * out, out, ep);
-    // Own bias rows: dL/db[R] (+)= sum over the batch of dZ[R, :], columns in order.
-    auto gb = dp.grad.segment(sb.offset + R.begin, R.size());
-    if (first) gb.setZero();
-    for (int j = 0; j < n; ++j) gb += dz.col(j).segment(R.begin, R.size());
-    if (last) update_layer(net, dp, *last, l, p, P);  // while the gradient is hot
-  }
+  kernels().fused_backward_panel(net, Xp, dp, first, last, p, P);
 }
-
 void fused_zero_step(Mlp& net, DataParallelWorkspace& dp, const FusedUpdate& u, int p, int P) {
-  for (int l = 0; l < net.num_layers(); ++l) {
-    const ParamSlot& sw = net.slots()[static_cast<size_t>(2 * l)];
-    const ParamSlot& sb = net.slots()[static_cast<size_t>(2 * l + 1)];
-    const FeatureRange I = feature_part(sw.cols, P, p), R = feature_part(sw.rows, P, p);
-    dp.grad.segment(sw.offset + static_cast<Eigen::Index>(I.begin) * sw.rows, static_cast<Eigen::Index>(I.size()) * sw.rows)
-        .setZero();
-    dp.grad.segment(sb.offset + R.begin, R.size()).setZero();
-    update_layer(net, dp, u, l, p, P);
+  kernels().fused_zero_step(net, dp, u, p, P);
+}
+
+}  // namespace detail
+
+void predict_parallel(const Mlp& net, const Eigen::Ref<const MatrixXf>& X, Eigen::Ref<MatrixXf> out,
+                      DataParallelWorkspace& dp, int num_threads) {
+
+  const ChunkPlan plan = detail::prepare_chunks(net, X, dp);
+  if (out.rows() != net.output_dim() || out.cols() != X.cols())
+    F1OPE_THROW(ShapeError, "nn.E032", "predict_parallel: out is ", out.rows(), "x", out.cols(), ", expected ",
+                net.output_dim(), "x", X.cols());
+  const int nc = plan.num_chunks();
+  const int nt = num_threads > 0 ? num_threads : omp_get_max_threads();
+  Eigen::setNbThreads(1);
+  if (train_step_is_feature_parallel()) {
+    const int panel_chunks = static_cast<int>(std::max<Eigen::Index>(1, detail::kPanelCols / plan.chunk_cols));
+    const int npanels = (nc + panel_chunks - 1) / panel_chunks;
+    detail::size_fused_workspace(net, plan, panel_chunks, dp, false);
+#pragma omp parallel num_threads(nt)
+    {
+      ScopedFlushDenormals ftz;
+      const int p = omp_get_thread_num(), P = omp_get_num_threads();
+      for (int q = 0; q < npanels; ++q) {
+        const int c0 = q * panel_chunks, c1 = std::min(nc, c0 + panel_chunks);
+        const Eigen::Index col0 = plan.begin(c0);
+        const auto Xp = X.middleCols(col0, plan.begin(c1 - 1) + plan.size(c1 - 1) - col0);
+        detail::fused_forward_hidden(net, Xp, dp, p, P);
+#pragma omp for schedule(static)
+        for (int c = c0; c < c1; ++c)
+          detail::fused_forward_top(net, Xp, dp, plan.begin(c) - col0, static_cast<int>(plan.size(c)),
+                                    out.data() + plan.begin(c) * out.outerStride(), out.outerStride());
+      }
+    }
+    return;
+  }  // feature-parallel; below: chunk-parallel
+#pragma omp parallel for num_threads(nt) schedule(static)
+  for (int c = 0; c < nc; ++c) {
+    ScopedFlushDenormals ftz;
+    out.middleCols(plan.begin(c), plan.size(c)) = forward(net, X.middleCols(plan.begin(c), plan.size(c)),
+                                                          dp.ws[static_cast<size_t>(c)]);
   }
 }
 
-}  // namespace f1ope::nn::detail
-
-#endif  // F1OPE_NN_FAST_GEMM
+}  // namespace f1ope::nn

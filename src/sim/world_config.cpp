@@ -7,6 +7,7 @@
 #include <set>
 #include <sstream>
 
+#include "f1ope/core/data_dir.hpp"
 #include "f1ope/core/atomic_file.hpp"
 #include "f1ope/core/error.hpp"
 #include "f1ope/core/math.hpp"
@@ -319,7 +320,7 @@ WorldConfig parse_world_config(const std::string& yaml_text, const std::string& 
 WorldConfig load_world_config(const std::filesystem::path& yaml) {
   std::string text;
   try {
-    text = read_file(yaml);
+    text = read_file(resolve_data_path(yaml));  // relative: the working directory, then the data dirs
   } catch (const IoError& e) {
     F1OPE_THROW(IoError, "sim.E100", yaml.string(), ": cannot read world file (", e.what(), ")");
   }

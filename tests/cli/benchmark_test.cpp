@@ -153,7 +153,8 @@ TEST(CliBenchmark, ResultsMatchEstimateCommandAndJobsCount) {
   EXPECT_NE(md.find("| TPDWIS | "), std::string::npos) << md;
   EXPECT_NE(md.find("Nr. Trajectories"), std::string::npos) << md;
   const std::string csv = read_file(o1 / "results.csv");
-  EXPECT_EQ(count_lines(csv), 1 + 4 * 3);
+  EXPECT_EQ(csv.rfind("# f1ope ", 0), 0u) << csv;  // the provenance comment line
+  EXPECT_EQ(count_lines(csv), 2 + 4 * 3);
 }
 
 TEST(CliBenchmark, Errors) {

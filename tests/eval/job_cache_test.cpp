@@ -1,13 +1,18 @@
-// Job cache of the benchmark runner: key stability
-// and sensitivity, atomic per-job result files.
+// Job cache of the benchmark runner: key stability and sensitivity, atomic per-job result files,
+// and the code identity in every key (a changed implementation invalidates exactly its jobs).
 #include "f1ope/eval/job_cache.hpp"
 
 #include <gtest/gtest.h>
 
 #include <fstream>
+#include <map>
+#include <set>
 
 #include "f1ope/core/atomic_file.hpp"
 #include "f1ope/core/error.hpp"
+#include "f1ope/core/provenance.hpp"
+#include "f1ope/core/version.hpp"
+#include "f1ope/eval/benchmark.hpp"
 #include "support/test_util.hpp"
 
 using namespace f1ope;
@@ -63,4 +68,50 @@ TEST(JobCache, StoreLoadRoundTripAndCorruptFiles) {
   EXPECT_FALSE(cache.has("k2"));
   cache.store("k2", f);
   EXPECT_TRUE(cache.has("k2"));
+}
+
+namespace {
+// One job per family (two for IS) with the quick profile's settings.
+std::map<std::string, std::string> job_keys() {
+  BenchmarkConfig cfg;
+  std::map<std::string, std::string> keys;
+  for (const char* m : {"simulation", "nm-mse", "fqe-l2", "wis", "tpdwis", "dr-wis"})
+    keys[m] = job_key(Job{m, "progress", "all", 0}, cfg, "00ff");
+  return keys;
+}
+
+// Methods whose job key changes when the source hash of `part` changes.
+std::set<std::string> invalidated_by(const std::string& part) {
+  const auto before = job_keys();
+  override_source_hash_for_testing(part, "0123456789abcdef");
+  const auto after = job_keys();
+  override_source_hash_for_testing(part, "");
+  EXPECT_EQ(job_keys(), before) << "restoring " << part;
+  std::set<std::string> changed;
+  for (const auto& [m, k] : before)
+    if (after.at(m) != k) changed.insert(m);
+  return changed;
+}
+}  // namespace
+
+TEST(JobCache, ChangedMethodImplementationInvalidatesExactlyItsJobs) {
+  using S = std::set<std::string>;
+  EXPECT_EQ(invalidated_by("ope_is"), (S{"wis", "tpdwis", "dr-wis"}));
+  EXPECT_EQ(invalidated_by("ope_mb"), (S{"simulation", "nm-mse"}));
+  EXPECT_EQ(invalidated_by("ope_fqe"), (S{"fqe-l2", "dr-wis"}));
+  EXPECT_EQ(invalidated_by("ope_dr"), (S{"dr-wis"}));
+  EXPECT_EQ(invalidated_by("nn"), (S{"nm-mse", "fqe-l2", "dr-wis"}));
+  const S all{"simulation", "nm-mse", "fqe-l2", "wis", "tpdwis", "dr-wis"};
+  for (const char* shared : {"core", "map", "sim", "agents", "data", "ope_batch", "eval"})
+    EXPECT_EQ(invalidated_by(shared), all) << shared;
+}
+
+TEST(JobCache, CodeIdentityNamesTheBuiltSources) {
+  // Every part has a 16-hex-digit hash of its sources at build time; the identity lists exactly
+  // the requested parts, in the fixed part order, and rejects unknown parts.
+  for (const std::string& p : source_parts()) EXPECT_EQ(source_hash(p).size(), 16u) << p;
+  EXPECT_EQ(code_identity({"nn", "core"}),
+            std::string("f1ope ") + version() + " core:" + source_hash("core") + " nn:" + source_hash("nn"));
+  EXPECT_THROW(code_identity({"no_such_part"}), ConfigError);
+  EXPECT_EQ(code_parts_of(Family::kOther), source_parts());
 }

@@ -11,6 +11,9 @@
 
 #include "data/synthetic_dataset.hpp"
 #include "f1ope/core/atomic_file.hpp"
+#include "f1ope/core/provenance.hpp"
+#include "f1ope/core/version.hpp"
+#include "f1ope/nn/cpu_dispatch.hpp"
 #include "support/test_util.hpp"
 
 using namespace f1ope;
@@ -202,6 +205,17 @@ TEST(Report, WritesResultsJsonCsvMarkdownAndEveryPlot) {
   EXPECT_EQ(j["data"]["hash"], "00ff");
   EXPECT_EQ(j["composition"]["train"]["trajectories"], 7);  // small_dataset: 7 trajectories
   ASSERT_EQ(j["results"].size(), 4u);
+  // Provenance: code, build, kernel path, machine and run.
+  const auto& prov = j["provenance"];
+  EXPECT_EQ(prov["f1ope_version"], version());
+  EXPECT_EQ(prov["commit"], build_info().commit);
+  EXPECT_EQ(prov["source_hash"], build_info().source_hash);
+  EXPECT_EQ(prov["simd_path"], nn::kernel_path());
+  EXPECT_EQ(prov["cpu_model"], cpu_model());
+  EXPECT_GE(prov["threads"].get<int>(), 1);
+  EXPECT_EQ(prov["date_utc"].get<std::string>().size(), 20u);
+  EXPECT_FALSE(prov["command_line"].get<std::string>().empty());
+  EXPECT_EQ(prov["config_hash"].get<std::string>().size(), 16u);
   EXPECT_EQ(j["results"][1]["method"], "tpdwis");
   EXPECT_DOUBLE_EQ(j["results"][1]["spearman"]["mean"].get<double>(), 0.9);
   EXPECT_DOUBLE_EQ(j["results"][1]["mae"]["std"].get<double>(), 0.25);
@@ -209,10 +223,16 @@ TEST(Report, WritesResultsJsonCsvMarkdownAndEveryPlot) {
   EXPECT_DOUBLE_EQ(j["results"][0]["per_seed"][0]["estimates"]["A"]["mean"].get<double>(), 1.25);
 
   const std::string csv = read_file(dir / "results.csv");
-  EXPECT_EQ(csv.substr(0, csv.find('\n')), "method,reward,metric,mean,std,n");
+  // A provenance comment line (no date, no thread count: byte-comparable between reruns), then the header.
+  const std::string first = csv.substr(0, csv.find('\n'));
+  EXPECT_EQ(first.rfind("# f1ope " + std::string(version()) + " commit " + build_info().commit + " build ", 0), 0u)
+      << first;
+  EXPECT_NE(first.find(std::string(" simd ") + nn::kernel_path() + " cpu "), std::string::npos) << first;
+  const std::string rest = csv.substr(first.size() + 1);
+  EXPECT_EQ(rest.substr(0, rest.find('\n')), "method,reward,metric,mean,std,n");
   EXPECT_NE(csv.find("tpdwis,progress,spearman,0.90000000000000002,0.10000000000000001,2\n"), std::string::npos) << csv;
   EXPECT_NE(csv.find("wis,lifetime,mae,0.5,0.25,2\n"), std::string::npos) << csv;
-  EXPECT_EQ(std::count(csv.begin(), csv.end(), '\n'), 1 + 4 * 3);
+  EXPECT_EQ(std::count(csv.begin(), csv.end(), '\n'), 2 + 4 * 3);
 
   const std::string md = read_file(dir / "report.md");
   EXPECT_NE(md.find("### Table 1: reward `progress`"), std::string::npos) << md;

@@ -2,7 +2,7 @@
 // every epilogue, both B layouts and shapes around the 32 x 12 register blocks and the 256-deep
 // k panel; every C entry is one fixed-order chain over k, so a column computed alone equals the
 // same column inside a wide product bit for bit.
-#include "f1ope/nn/detail/gemm.hpp"
+#include "nn/detail/gemm.hpp"
 
 #include <gtest/gtest.h>
 

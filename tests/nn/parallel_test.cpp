@@ -11,7 +11,7 @@
 
 #include "f1ope/core/error.hpp"
 #include "f1ope/nn/adam.hpp"
-#include "f1ope/nn/detail/gemm.hpp"
+#include "nn/detail/gemm.hpp"
 #include "f1ope/nn/loss.hpp"
 #include "support/test_util.hpp"
 

@@ -10,7 +10,7 @@
 
 #include "f1ope/core/error.hpp"
 #include "f1ope/core/rng.hpp"
-#include "f1ope/nn/detail/gemm.hpp"
+#include "nn/detail/gemm.hpp"
 #include "f1ope/ope/mb/delta_head.hpp"
 #include "support/test_util.hpp"
 
@@ -322,13 +322,13 @@ MatrixXf naive_predict(const DynamicsModel& m, const MatrixXf& states, const Mat
 }
 
 void expect_same_as_unchunked(const MatrixXf& got, const MatrixXf& naive, const std::string& what) {
-#ifdef F1OPE_NN_FAST_GEMM
-  // The project's GEMM sums every output element in one k-ordered FMA chain, independent of the
-  // column count, so the chunked result equals the unchunked one exactly.
-  EXPECT_EQ(got, naive) << what;
-#else
-  EXPECT_TRUE(got.isApprox(naive, 1e-5f)) << what;  // Eigen's products may depend on the column count
-#endif
+  if (f1ope::nn::detail::gemm_is_vectorized()) {
+    // The project's GEMM sums every output element in one k-ordered FMA chain, independent of the
+    // column count, so the chunked result equals the unchunked one exactly.
+    EXPECT_EQ(got, naive) << what;
+  } else {
+    EXPECT_TRUE(got.isApprox(naive, 1e-5f)) << what;  // Eigen's products may depend on the column count
+  }
 }
 
 TEST(DynamicsModel, ParallelPredictIsBitIdenticalForAnyThreadCountAndMatchesNaiveAverage) {

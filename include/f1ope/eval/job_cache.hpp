@@ -1,7 +1,9 @@
 // On-disk job cache of `f1ope_cli benchmark` (issue 8): one result file per job,
 // `<out>/jobs/<key>.json`, written atomically (core/atomic_file.hpp), so a killed run leaves
 // either a complete result or none. The key is a 64-bit FNV-1a hash (hex) over the job's inputs:
-// dataset file content hashes, method configuration, seed and the f1ope version.
+// dataset file content hashes, method configuration, seed and the identity of the code the job's
+// family runs (code_identity_of: the source hashes of exactly those library parts), so a rerun
+// after a code change recomputes the jobs (and models) whose code changed and reuses the rest.
 #pragma once
 
 #include <cstdint>
@@ -11,12 +13,20 @@
 #include <string_view>
 
 #include "f1ope/core/hash.hpp"  // fnv1a64, hex64, hash_file_content
+#include "f1ope/eval/method_names.hpp"
 #include "f1ope/eval/metrics.hpp"
 
 namespace f1ope::eval {
 
 /// Key of a job: hash over the length-prefixed parts (so ("ab","c") != ("a","bc")).
 std::string cache_key(const std::vector<std::string>& parts);
+
+/// The library parts (core/provenance.hpp) whose code a family's results depend on: every family
+/// the common pipeline (core, map, sim, agents, data, ope_batch, eval), plus Simulation ope_mb;
+/// Model-based nn, ope_mb; FQE nn, ope_fqe; IS ope_is; DR nn, ope_is, ope_fqe, ope_dr; Other all.
+std::vector<std::string> code_parts_of(Family family);
+/// code_identity(code_parts_of(family)): the part of every cache key that names the code.
+std::string code_identity_of(Family family);
 
 /// Directory `<out>/jobs` of per-job results (EstimatesFile JSON, eval/metrics.hpp).
 class JobCache {

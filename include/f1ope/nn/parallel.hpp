@@ -19,24 +19,18 @@
 #include "f1ope/core/error.hpp"
 #include "f1ope/nn/adam.hpp"
 #include "f1ope/nn/denormals.hpp"
-#include "f1ope/nn/detail/gemm.hpp"
+#include "f1ope/nn/cpu_dispatch.hpp"
 #include "f1ope/nn/mlp.hpp"
 
-/// 1: train_step_parallel / predict_parallel run feature-parallel over the whole batch (the
-/// threads split each layer's features); 0: chunk-parallel (each thread runs whole chunks through
-/// the network, then a fixed-order reduction fused with Adam). Both are bit-identical for any
-/// thread count but differ from each other in the last bits. Feature-parallel is faster with
-/// AVX-512 (measured on a 2-core Xeon VM: 637-643 vs 565-630 steps/s), chunk-parallel with AVX2
-/// (2-core EPYC Zen 3 VM, 512 KB L2 per core, dynamics MLP: 389-452 vs 356-441 steps/s; see
-/// docs/nn_performance.md). Fixed per build, never by the machine at run time.
-#ifndef F1OPE_NN_FEATURE_PARALLEL
-#if defined(F1OPE_NN_FAST_GEMM) && defined(__AVX512F__)
-#define F1OPE_NN_FEATURE_PARALLEL 1
-#else
-#define F1OPE_NN_FEATURE_PARALLEL 0
-#endif
-#endif
-
+/// Two organisations of train_step_parallel / predict_parallel, chosen at run time by the kernel
+/// path (nn/cpu_dispatch.hpp): feature-parallel over the whole batch (the threads split each
+/// layer's features; the AVX-512 path) or chunk-parallel (each thread runs whole chunks through the
+/// network, then a fixed-order reduction fused with Adam; the AVX2 and portable paths). Both are
+/// bit-identical for any thread count but differ from each other in the last bits. Feature-parallel
+/// is faster with AVX-512 (measured on a 2-core Xeon VM: 637-643 vs 565-630 steps/s),
+/// chunk-parallel with AVX2 (2-core EPYC Zen 3 VM, 512 KB L2 per core, dynamics MLP: 389-452 vs
+/// 356-441 steps/s; see docs/nn_performance.md). Nothing here depends on the includer's compiler
+/// flags.
 namespace f1ope::nn {
 
 /// Fixed partition of `n` batch columns into chunks of `chunk_cols` (the last may be shorter).
@@ -125,7 +119,6 @@ struct PolyakTarget {
   float tau = 1.0f;
 };
 
-#ifdef F1OPE_NN_FAST_GEMM
 namespace detail {
 /// Features [begin, end) of a layer dimension owned by part p of P: whole 16-feature blocks
 /// spread evenly (a part may be empty).
@@ -146,9 +139,10 @@ struct FusedUpdate {
 /// and deltas stay in the two cores' caches.
 inline constexpr Eigen::Index kPanelCols = 256;
 
-// Phases of train_step_parallel (src/nn/parallel.cpp). Sizing runs serially before the region;
-// the others are called by every thread p of a team of P, and the forward/backward ones contain
-// the team's barriers.
+// Phases of the feature-parallel train_step_parallel (src/nn/kernels/fused.inc, dispatched to the
+// selected vector kernel path; only called when train_step_is_feature_parallel()). Sizing runs
+// serially before the region; the others are called by every thread p of a team of P, and the
+// forward/backward ones contain the team's barriers.
 void size_fused_workspace(const Mlp& net, const ChunkPlan& plan, int panel_chunks, DataParallelWorkspace& dp,
                           bool training = true);
 void fused_transpose_own(const Mlp& net, DataParallelWorkspace& dp, int p, int P);
@@ -163,7 +157,6 @@ void fused_backward_panel(Mlp& net, const Eigen::Ref<const MatrixXf>& Xp, DataPa
 /// Empty batch: zero gradient, then the update.
 void fused_zero_step(Mlp& net, DataParallelWorkspace& dp, const FusedUpdate& u, int p, int P);
 }  // namespace detail
-#endif
 
 /// Forward + loss + backward of `net` on X (`input x n`), split into chunks run in parallel on
 /// `num_threads` OpenMP threads (0 = omp default). `loss_fn(out_chunk, col_begin, n, d_out_chunk)`
@@ -202,9 +195,6 @@ struct TrainSlot {
   PolyakTarget target{};
 };
 
-/// True when train_step_parallel runs feature-parallel (F1OPE_NN_FEATURE_PARALLEL), false when
-/// chunk-parallel: the weight gradients are then sums of per-chunk chains in chunk order.
-constexpr bool train_step_is_feature_parallel() { return F1OPE_NN_FEATURE_PARALLEL != 0; }
 
 namespace detail {
 inline void check_train_slot(const TrainSlot& s) {
@@ -247,47 +237,48 @@ double train_step_joint(const std::array<TrainSlot, N>& slots, const Eigen::Ref<
     }
     slots[0].dp->losses[static_cast<size_t>(c)] = loss_fn(outs, plan.begin(c), plan.n, d);
   };
-#if F1OPE_NN_FEATURE_PARALLEL
-  const int panel_chunks = static_cast<int>(std::max<Eigen::Index>(1, kPanelCols / plan.chunk_cols));
-  const int npanels = (nc + panel_chunks - 1) / panel_chunks;
-  std::array<FusedUpdate, N> fu;
-  for (std::size_t i = 0; i < N; ++i) {
-    size_fused_workspace(*slots[i].net, plan, panel_chunks, *slots[i].dp);
-    fu[i] = FusedUpdate{&sc[i], slots[i].state, slots[i].target};
-  }
-#pragma omp parallel num_threads(nt)
-  {
-    ScopedFlushDenormals ftz;
-    const int p = omp_get_thread_num(), P = omp_get_num_threads();
-    for (const TrainSlot& s : slots) fused_transpose_own(*s.net, *s.dp, p, P);
-    for (int q = 0; q < npanels; ++q) {
-      const int c0 = q * panel_chunks, c1 = std::min(nc, c0 + panel_chunks);
-      const Eigen::Index col0 = plan.begin(c0);
-      const auto Xp = X.middleCols(col0, plan.begin(c1 - 1) + plan.size(c1 - 1) - col0);
-      for (const TrainSlot& s : slots) fused_forward_hidden(*s.net, Xp, *s.dp, p, P);
-#pragma omp for schedule(static) nowait
-      for (int c = c0; c < c1; ++c) {
-        const auto uc = static_cast<size_t>(c);
-        const Eigen::Index cc = plan.begin(c) - col0;
-        std::array<const MatrixXf*, N> outs;
-        for (std::size_t i = 0; i < N; ++i) {
-          DataParallelWorkspace& dp = *slots[i].dp;
-          fused_forward_top(*slots[i].net, Xp, dp, cc, static_cast<int>(plan.size(c)), dp.outs[uc].data(),
-                            slots[i].net->output_dim());
-          outs[i] = &dp.outs[uc];
-        }
-        chunk_loss(c, outs);
-        for (const TrainSlot& s : slots)
-          s.dp->dz[static_cast<size_t>((s.net->num_layers() - 1) % 2)].block(0, cc, s.net->output_dim(), plan.size(c)) =
-              s.dp->d_out[uc];
-      }
-      for (std::size_t i = 0; i < N; ++i)
-        fused_backward_panel(*slots[i].net, Xp, *slots[i].dp, q == 0, q + 1 == npanels ? &fu[i] : nullptr, p, P);
+  if (train_step_is_feature_parallel()) {
+    const int panel_chunks = static_cast<int>(std::max<Eigen::Index>(1, kPanelCols / plan.chunk_cols));
+    const int npanels = (nc + panel_chunks - 1) / panel_chunks;
+    std::array<FusedUpdate, N> fu;
+    for (std::size_t i = 0; i < N; ++i) {
+      size_fused_workspace(*slots[i].net, plan, panel_chunks, *slots[i].dp);
+      fu[i] = FusedUpdate{&sc[i], slots[i].state, slots[i].target};
     }
-    if (npanels == 0)
-      for (std::size_t i = 0; i < N; ++i) fused_zero_step(*slots[i].net, *slots[i].dp, fu[i], p, P);
-  }
-#else
+#pragma omp parallel num_threads(nt)
+    {
+      ScopedFlushDenormals ftz;
+      const int p = omp_get_thread_num(), P = omp_get_num_threads();
+      for (const TrainSlot& s : slots) fused_transpose_own(*s.net, *s.dp, p, P);
+      for (int q = 0; q < npanels; ++q) {
+        const int c0 = q * panel_chunks, c1 = std::min(nc, c0 + panel_chunks);
+        const Eigen::Index col0 = plan.begin(c0);
+        const auto Xp = X.middleCols(col0, plan.begin(c1 - 1) + plan.size(c1 - 1) - col0);
+        for (const TrainSlot& s : slots) fused_forward_hidden(*s.net, Xp, *s.dp, p, P);
+#pragma omp for schedule(static) nowait
+        for (int c = c0; c < c1; ++c) {
+          const auto uc = static_cast<size_t>(c);
+          const Eigen::Index cc = plan.begin(c) - col0;
+          std::array<const MatrixXf*, N> outs;
+          for (std::size_t i = 0; i < N; ++i) {
+            DataParallelWorkspace& dp = *slots[i].dp;
+            fused_forward_top(*slots[i].net, Xp, dp, cc, static_cast<int>(plan.size(c)), dp.outs[uc].data(),
+                              slots[i].net->output_dim());
+            outs[i] = &dp.outs[uc];
+          }
+          chunk_loss(c, outs);
+          for (const TrainSlot& s : slots)
+            s.dp->dz[static_cast<size_t>((s.net->num_layers() - 1) % 2)].block(0, cc, s.net->output_dim(), plan.size(c)) =
+                s.dp->d_out[uc];
+        }
+        for (std::size_t i = 0; i < N; ++i)
+          fused_backward_panel(*slots[i].net, Xp, *slots[i].dp, q == 0, q + 1 == npanels ? &fu[i] : nullptr, p, P);
+      }
+      if (npanels == 0)
+        for (std::size_t i = 0; i < N; ++i) fused_zero_step(*slots[i].net, *slots[i].dp, fu[i], p, P);
+    }
+    return sum_losses(*slots[0].dp);
+  }  // feature-parallel; below: chunk-parallel
 #pragma omp parallel num_threads(nt)
   {
     ScopedFlushDenormals ftz;
@@ -317,7 +308,6 @@ double train_step_joint(const std::array<TrainSlot, N>& slots, const Eigen::Ref<
       }
     }
   }
-#endif
   return sum_losses(*slots[0].dp);
 }
 }  // namespace detail
@@ -328,7 +318,7 @@ double train_step_joint(const std::array<TrainSlot, N>& slots, const Eigen::Ref<
 /// gradient afterwards. The loss function may read networks the step updates (e.g. the target
 /// network of a Bellman target): all chunks finish before any parameter changes.
 ///
-/// With F1OPE_NN_FEATURE_PARALLEL (the AVX-512 builds) the step runs feature-parallel over the
+/// When train_step_is_feature_parallel() (the AVX-512 path) the step runs feature-parallel over the
 /// whole batch: thread p of P owns the features
 /// detail::feature_part(dim, P, p) of every layer, i.e.
 /// the rows of the layer outputs it computes, the weight columns (inputs) whose gradient, Adam
@@ -366,42 +356,7 @@ double train_step_parallel_pair(Mlp& a, Mlp& b, const Eigen::Ref<const MatrixXf>
 /// (0 = omp default), organised like train_step_parallel (feature-parallel over batch panels with
 /// the AVX-512 kernels, else chunk-parallel forward()). Every entry equals forward()'s bit for bit,
 /// for any thread count. Used for the Bellman targets of FQE. Throws ShapeError on wrong shapes.
-inline void predict_parallel(const Mlp& net, const Eigen::Ref<const MatrixXf>& X, Eigen::Ref<MatrixXf> out,
-                             DataParallelWorkspace& dp, int num_threads = 0) {
-  const ChunkPlan plan = detail::prepare_chunks(net, X, dp);
-  if (out.rows() != net.output_dim() || out.cols() != X.cols())
-    F1OPE_THROW(ShapeError, "nn.E032", "predict_parallel: out is ", out.rows(), "x", out.cols(), ", expected ",
-                net.output_dim(), "x", X.cols());
-  const int nc = plan.num_chunks();
-  const int nt = num_threads > 0 ? num_threads : omp_get_max_threads();
-  Eigen::setNbThreads(1);
-#if F1OPE_NN_FEATURE_PARALLEL
-  const int panel_chunks = static_cast<int>(std::max<Eigen::Index>(1, detail::kPanelCols / plan.chunk_cols));
-  const int npanels = (nc + panel_chunks - 1) / panel_chunks;
-  detail::size_fused_workspace(net, plan, panel_chunks, dp, false);
-#pragma omp parallel num_threads(nt)
-  {
-    ScopedFlushDenormals ftz;
-    const int p = omp_get_thread_num(), P = omp_get_num_threads();
-    for (int q = 0; q < npanels; ++q) {
-      const int c0 = q * panel_chunks, c1 = std::min(nc, c0 + panel_chunks);
-      const Eigen::Index col0 = plan.begin(c0);
-      const auto Xp = X.middleCols(col0, plan.begin(c1 - 1) + plan.size(c1 - 1) - col0);
-      detail::fused_forward_hidden(net, Xp, dp, p, P);
-#pragma omp for schedule(static)
-      for (int c = c0; c < c1; ++c)
-        detail::fused_forward_top(net, Xp, dp, plan.begin(c) - col0, static_cast<int>(plan.size(c)),
-                                  out.data() + plan.begin(c) * out.outerStride(), out.outerStride());
-    }
-  }
-#else
-#pragma omp parallel for num_threads(nt) schedule(static)
-  for (int c = 0; c < nc; ++c) {
-    ScopedFlushDenormals ftz;
-    out.middleCols(plan.begin(c), plan.size(c)) = forward(net, X.middleCols(plan.begin(c), plan.size(c)),
-                                                          dp.ws[static_cast<size_t>(c)]);
-  }
-#endif
-}
+void predict_parallel(const Mlp& net, const Eigen::Ref<const MatrixXf>& X, Eigen::Ref<MatrixXf> out,
+                      DataParallelWorkspace& dp, int num_threads = 0);
 
 }  // namespace f1ope::nn

@@ -1,13 +1,7 @@
-#include "f1ope/nn/detail/gemm.hpp"
-
-#include <algorithm>
-#include <array>
-#include <utility>
-#include <vector>
-
-#include "f1ope/nn/detail/simd.hpp"
-
-namespace f1ope::nn::detail {
+// GEMM kernels of one instruction-set variant (included by kernels/variant_*.cpp inside its
+// target region; see kernels/kernels.hpp). Every C element is one sequential FMA chain over k.
+namespace f1ope::nn::F1OPE_NN_ISA_NS::detail {
+using namespace ::f1ope::nn::detail;
 
 namespace {
 
@@ -192,7 +186,7 @@ void gemm_simd(int M, int N, int K, const float* a, std::ptrdiff_t lda, const fl
 }  // namespace
 
 void gemm(int M, int N, int K, const float* a, std::ptrdiff_t lda, const float* b, std::ptrdiff_t b_k,
-          std::ptrdiff_t b_j, float* c, std::ptrdiff_t ldc, GemmEpilogue ep, const float* aux) {
+          std::ptrdiff_t b_j, float* c, std::ptrdiff_t ldc, GemmEpilogue ep, const float* aux = nullptr) {
   if (M <= 0 || N <= 0) return;
 #ifdef F1OPE_NN_FAST_GEMM
   if (b_k == 1)
@@ -239,12 +233,4 @@ void transpose(int rows, int cols, const float* in, float* out, std::ptrdiff_t l
       out[i * ldo + j] = in[static_cast<std::ptrdiff_t>(j) * rows + i];
 }
 
-bool gemm_is_vectorized() {
-#ifdef F1OPE_NN_FAST_GEMM
-  return true;
-#else
-  return false;
-#endif
-}
-
-}  // namespace f1ope::nn::detail
+}  // namespace f1ope::nn::F1OPE_NN_ISA_NS::detail

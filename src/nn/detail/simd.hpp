@@ -1,18 +1,16 @@
-// Vector operations of the nn kernels (internal; included by src/nn/*.cpp only). One type, Simd,
-// over AVX-512 or AVX2 + FMA (exactly when F1OPE_NN_FAST_GEMM is defined): the GEMM register
+// Vector operations of the nn kernels (internal, not installed; included by the kernel variants
+// src/nn/kernels/variant_*.cpp inside their target region). One type, Simd, over AVX-512
+// (F1OPE_NN_AVX512) or AVX2 + FMA (F1OPE_NN_FAST_GEMM alone), in the variant's own namespace
+// F1OPE_NN_ISA_NS so that the variants never share an inline definition: the GEMM register
 // blocks, Adam and the Polyak update are written once against it. Every lane does the same IEEE
 // operation whatever the vector width, and a range's masked tail runs the same arithmetic as its
 // body, so an entry's result never depends on where a range (a thread's share) starts or ends.
-#pragma once
-
-#include "f1ope/nn/detail/gemm.hpp"
+// No include guard: included once per variant TU.
 
 #ifdef F1OPE_NN_FAST_GEMM
-#include <immintrin.h>
+namespace f1ope::nn::F1OPE_NN_ISA_NS::detail {
 
-namespace f1ope::nn::detail {
-
-#if defined(__AVX512F__)
+#if defined(F1OPE_NN_AVX512)
 struct Simd {
   using V = __m512;
   using Mask = __mmask16;
@@ -66,5 +64,5 @@ struct Simd {
 };
 #endif
 
-}  // namespace f1ope::nn::detail
+}  // namespace f1ope::nn::F1OPE_NN_ISA_NS::detail
 #endif

@@ -1,20 +1,15 @@
-// Single-threaded float GEMM kernels for the MLP core (internal). Eigen's general product packs
+// Single-threaded float GEMM kernels for the MLP core (internal, not installed). Eigen's general product packs
 // both operands on every call, which costs a large share of the time on the small shapes of a
 // training step (256 x 256 x 128 per chunk); these kernels read the operands in place, keep a
 // 32 x 12 block of C in AVX-512 registers (16 x 6 with AVX2 + FMA) and fuse the layer epilogues
 // (bias, ReLU, ReLU mask) into the store. Every C element is one sequential FMA chain over
 // k = 0..K-1, so the result depends neither on M, N, the block position, the batch split nor the
-// vector width (AVX-512 and AVX2 give the same bits). Without AVX2 + FMA a portable scalar
-// fallback with the same summation order is used.
+// vector width (AVX-512 and AVX2 give the same bits). On a CPU without AVX2 + FMA a portable
+// scalar fallback with the same summation order is used. The variant is chosen at run time
+// (kernels/kernels.hpp); these entry points dispatch to it.
 #pragma once
 
 #include <cstddef>
-
-#if defined(__AVX512F__) || (defined(__AVX2__) && defined(__FMA__))
-/// Defined when the vector kernels (AVX-512, or AVX2 + FMA) are compiled in; mlp.cpp and the fused
-/// step then use them instead of Eigen's general product (the portable path keeps Eigen's products).
-#define F1OPE_NN_FAST_GEMM 1
-#endif
 
 namespace f1ope::nn::detail {
 
@@ -37,7 +32,7 @@ void gemm(int M, int N, int K, const float* a, std::ptrdiff_t lda, const float* 
 /// out (cols x rows, col-major, leading dimension ldo >= cols) = in^T, in rows x cols col-major.
 void transpose(int rows, int cols, const float* in, float* out, std::ptrdiff_t ldo);
 
-/// True when the vector kernels (AVX-512 or AVX2 + FMA) are compiled in.
+/// True when the selected kernel path is vectorised (AVX-512 or AVX2 + FMA).
 bool gemm_is_vectorized();
 
 }  // namespace f1ope::nn::detail
