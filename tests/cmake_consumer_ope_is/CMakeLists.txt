@@ -1,0 +1,17 @@
+# A downstream project that needs only the importance-sampling estimators: it asks for the ope_is
+# component, which pulls in Eigen (and OpenMP) and nothing else (no OpenCV, yaml-cpp, HDF5).
+cmake_minimum_required(VERSION 3.25)
+project(f1ope_consumer_ope_is LANGUAGES CXX)
+find_package(f1ope CONFIG REQUIRED COMPONENTS ope_is)
+foreach(_heavy f1ope::data f1ope::map f1ope::f1ope)
+  if(TARGET ${_heavy})
+    message(FATAL_ERROR "find_package(f1ope COMPONENTS ope_is) loaded ${_heavy}")
+  endif()
+endforeach()
+foreach(_pkg OpenCV yaml-cpp HDF5)
+  if(${_pkg}_FOUND)
+    message(FATAL_ERROR "find_package(f1ope COMPONENTS ope_is) looked for ${_pkg}")
+  endif()
+endforeach()
+add_executable(consumer_ope_is main.cpp)
+target_link_libraries(consumer_ope_is PRIVATE f1ope::ope_is)
