@@ -4,6 +4,7 @@ foreach(_b IN LISTS _benches)
   get_filename_component(_name ${_b} NAME_WE)
   add_executable(${_name} ${_b})
   target_link_libraries(${_name} PRIVATE f1ope::f1ope benchmark::benchmark f1ope_build_flags)
+  target_include_directories(${_name} PRIVATE ${PROJECT_SOURCE_DIR}/src)  # internal headers (nn/detail/)
   target_compile_definitions(${_name} PRIVATE
     F1OPE_SOURCE_DIR="${PROJECT_SOURCE_DIR}" F1OPE_SHARED_DIR="${PROJECT_SOURCE_DIR}/../shared")
 endforeach()

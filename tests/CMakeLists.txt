@@ -23,6 +23,7 @@ foreach(_t IN LISTS _tests)
     set(_lib f1ope)
   endif()
   add_executable(${_name} ${_t})
+  target_include_directories(${_name} PRIVATE ${PROJECT_SOURCE_DIR}/src)  # internal headers (nn/detail/)
   target_link_libraries(${_name} PRIVATE ${_lib} f1ope_test_util GTest::gtest_main
     nlohmann_json::nlohmann_json)
   if(_module STREQUAL "cli")
@@ -62,6 +63,15 @@ endforeach()
 endforeach()
 file(WRITE ${_labels_file} "${_content}")
 set_property(DIRECTORY APPEND PROPERTY TEST_INCLUDE_FILES ${_labels_file})
+
+# The nn kernel variants keep their wide instructions to themselves (only checkable when the
+# library's baseline has no AVX, i.e. the portable build).
+if(NOT F1OPE_NATIVE AND CMAKE_SYSTEM_PROCESSOR MATCHES "x86_64|AMD64")
+  add_test(NAME nn.kernel_variants_isolated
+    COMMAND ${CMAKE_COMMAND} "-DOBJECTS=$<TARGET_OBJECTS:f1ope_nn>" -DOBJDUMP=${CMAKE_OBJDUMP}
+      -P ${CMAKE_CURRENT_SOURCE_DIR}/nn/kernel_variants_check.cmake)
+  set_tests_properties(nn.kernel_variants_isolated PROPERTIES LABELS "nn;portable")
+endif()
 
 # Packaging tests: install into a prefix inside the build tree, then (a) a consumer built without
 # -march against the installed package that checks TPDWIS, an MLP step and a lidar scan against the

@@ -15,6 +15,7 @@
 
 #include "command_registry.hpp"
 #include "f1ope/agents/stochastic_agent.hpp"
+#include "f1ope/core/data_dir.hpp"
 #include "f1ope/core/atomic_file.hpp"
 #include "f1ope/core/error.hpp"
 #include "f1ope/core/progress.hpp"
@@ -297,7 +298,7 @@ void build(const BuildArgs& a) {
   po.scale = a.scale;
   const data::CollectionPlan plan = data::make_collection_plan(po);
   data::DatasetMetadata meta;
-  meta.world_yaml = read_file(a.world);
+  meta.world_yaml = read_file(resolve_data_path(a.world));
   meta.map_path = a.map;
   meta.map_hash = map::track_map_hash(*tm);
   meta.seed = a.seed;

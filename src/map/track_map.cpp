@@ -27,7 +27,8 @@ std::vector<std::string> TrackMap::raceline_names() const {
   return n;
 }
 
-fs::path find_centerline_csv(const fs::path& yaml) {
+fs::path find_centerline_csv(const fs::path& yaml_arg) {
+  const fs::path yaml = resolve_data_path(yaml_arg);  // relative: the working directory, then the data dirs
   const fs::path dir = yaml.parent_path();
   const std::string stem = yaml.stem().string();
   const fs::path a = dir / (stem + "_centerline.csv");

@@ -1,0 +1,37 @@
+# ctest nn.kernel_variants_isolated (portable builds only, tests/CMakeLists.txt): in the AVX2 and
+# AVX-512 kernel variants of libf1ope_nn, no function outside the variant's own namespace (an
+# inline function or template of Eigen, the standard library or f1ope's headers, which the linker
+# may pick for every caller) uses a vector register wider than the baseline's xmm.
+# -DOBJECTS=<;-list of the nn object files> -DOBJDUMP=<objdump>
+set(_bad "")
+set(_checked 0)
+foreach(_o IN LISTS OBJECTS)
+  if(NOT _o MATCHES "variant_(avx2|avx512)")
+    continue()
+  endif()
+  set(_ns "isa_${CMAKE_MATCH_1}")
+  math(EXPR _checked "${_checked} + 1")
+  execute_process(COMMAND ${OBJDUMP} -d -C --no-show-raw-insn ${_o} OUTPUT_VARIABLE _asm RESULT_VARIABLE _rc)
+  if(NOT _rc EQUAL 0)
+    message(FATAL_ERROR "objdump failed on ${_o}")
+  endif()
+  string(REPLACE "\n" ";" _lines "${_asm}")
+  set(_fn "")
+  foreach(_l IN LISTS _lines)
+    if(_l MATCHES "^[0-9a-f]+ <(.*)>:$")
+      set(_fn "${CMAKE_MATCH_1}")
+    elseif(_l MATCHES "%[yz]mm" AND NOT _fn MATCHES "${_ns}" AND NOT _fn MATCHES "^\\.")
+      list(APPEND _bad "${_o}: ${_fn}")
+      set(_fn "${_ns}")  # report each function once
+    endif()
+  endforeach()
+endforeach()
+if(_checked EQUAL 0)
+  message(FATAL_ERROR "no kernel variant objects among ${OBJECTS}")
+endif()
+if(_bad)
+  list(REMOVE_DUPLICATES _bad)
+  list(JOIN _bad "\n  " _txt)
+  message(FATAL_ERROR "functions outside the variant namespaces use AVX registers:\n  ${_txt}")
+endif()
+message(STATUS "${_checked} kernel variant objects: wide vector registers only inside their namespaces")
