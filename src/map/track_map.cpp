@@ -41,9 +41,10 @@ fs::path find_centerline_csv(const fs::path& yaml_arg) {
   return {};
 }
 
-TrackMap load_track_map(const fs::path& yaml, const RacelineOptions& options) {
+TrackMap load_track_map(const fs::path& yaml_arg, const RacelineOptions& options) {
   TrackMap m;
-  m.yaml = resolve_data_path(yaml);  // relative: the working directory, then the data dirs
+  const fs::path yaml = resolve_data_path(yaml_arg);  // relative: the working directory, then the data dirs
+  m.yaml = yaml;
   auto grid = std::make_shared<OccupancyGrid>(load_occupancy_grid(m.yaml));
   auto dist = std::make_shared<DistanceField>(compute_distance_field(*grid));
   m.grid = grid;
