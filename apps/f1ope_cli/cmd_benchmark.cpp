@@ -26,6 +26,7 @@
 #include "f1ope/core/error.hpp"
 #include "f1ope/data/hdf5_io.hpp"
 #include "f1ope/data/protocol.hpp"
+#include "f1ope/data/ground_truth.hpp"
 #include "f1ope/eval/benchmark.hpp"
 #include "f1ope/eval/job_cache.hpp"
 #include "f1ope/eval/report.hpp"
@@ -177,6 +178,9 @@ void run_benchmark(const BenchmarkArgs& a) {
     build_dataset(cfg, data_dir, a.jobs, a.quiet);
   }
   eval::BenchmarkInputs inputs = eval::load_inputs(data_dir, cfg.map);
+  // Before any work: the ground truth must be of the profile's gamma (scores would be meaningless).
+  data::check_ground_truth_gamma(data::read_ground_truth(inputs.ground_truth_path).gamma,
+                                 inputs.ground_truth_path.string(), cfg.gamma, "benchmark");
   inputs.artifacts = std::make_shared<eval::ArtifactStore>(out / "models");
   const eval::JobCache cache(out);
   auto keys_of = [&](const std::vector<eval::Job>& js) {

@@ -32,6 +32,7 @@
 #include "f1ope/core/error.hpp"
 #include "f1ope/data/dataset.hpp"
 #include "f1ope/data/dataset_map.hpp"
+#include "f1ope/data/dataset_set.hpp"
 #include "f1ope/data/hdf5_io.hpp"
 #include "f1ope/eval/benchmark.hpp"
 #include "f1ope/eval/metrics.hpp"
@@ -162,6 +163,10 @@ void run_estimate(const EstimateArgs& a) {
   // Methods without IS inputs (mb, simulation, fqe) read only --eval; --data is then not needed.
   const data::Dataset train = uses_is_inputs ? data::read_dataset(a.data) : data::Dataset{};
   const data::Dataset eval = data::read_dataset(a.eval);
+  if (uses_is_inputs) {
+    data::check_same_collection({{a.data, &train.meta}, {a.eval, &eval.meta}});
+    train.require_log_probs("estimate --method " + a.method);
+  }
   std::vector<std::string> targets = a.targets;
   if (a.all_eval) {
     targets = eval.agent_names(data::AgentRole::kEval);

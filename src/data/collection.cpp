@@ -41,19 +41,6 @@ double arc_diff(double a, double b, double length) {
   return d;
 }
 
-void copy_row(const sim::ObservationBatch& src, Eigen::Index i, sim::ObservationBatch& dst, Eigen::Index j) {
-  dst.scans.row(j) = src.scans.row(i);
-  dst.x[j] = src.x[i];
-  dst.y[j] = src.y[i];
-  dst.theta[j] = src.theta[i];
-  dst.vx[j] = src.vx[i];
-  dst.vy[j] = src.vy[i];
-  dst.omega[j] = src.omega[i];
-  dst.prev_steer[j] = src.prev_steer[i];
-  dst.prev_speed[j] = src.prev_speed[i];
-  dst.timestep[j] = src.timestep[i];
-}
-
 void shrink(EpisodeLog& log, Eigen::Index n) {
   auto& o = log.obs;
   o.scans.conservativeResize(n, sim::kNumRays);
@@ -155,7 +142,7 @@ EpisodeLog run_episode(sim::World& world, const agents::StochasticAgent& agent, 
     one.timestep[0] = static_cast<int>(t);
     one.prev_steer[0] = prev_steer;
     one.prev_speed[0] = prev_speed;
-    copy_row(one, 0, log.obs, t);
+    log.obs.set_row(t, one, 0);
     const auto& s = world.true_state();
     log.true_pose.row(t) << s[sim::kX], s[sim::kY], wrap_to_2pi(s[sim::kYaw]);
     log.t_state[t] = world.stamps().t_pose;
@@ -169,6 +156,8 @@ EpisodeLog run_episode(sim::World& world, const agents::StochasticAgent& agent, 
     if (sim::cone_terminated(one.scans.row(0).data(), world.config().cone)) {
       log.end = EpisodeEnd::kConeSafety;
       log.t_action[t] = world.stamps().t_observe;  // never emitted: the car brakes at the tick
+      prev_steer = steer;  // the final observation's previous action is the last command
+      prev_speed = speed;
       ++t;
       break;
     }
@@ -183,6 +172,14 @@ EpisodeLog run_episode(sim::World& world, const agents::StochasticAgent& agent, 
     }
   }
   shrink(log, t);
+  // The observation after the last action (Minari's final observation). After a cone stop the
+  // command was never executed, so this is the state at the same tick. Observing after the
+  // episode cannot change its rows, and every episode has its own seed.
+  log.final_obs.resize(1);
+  world.observe(log.final_obs, 0);
+  log.final_obs.timestep[0] = static_cast<int>(t);
+  log.final_obs.prev_steer[0] = prev_steer;
+  log.final_obs.prev_speed[0] = prev_speed;
   return log;
 }
 
@@ -346,6 +343,7 @@ const char* episode_end_name(EpisodeEnd end) {
     case EpisodeEnd::kConeSafety: return "cone";
     case EpisodeEnd::kCollision: return "collision";
     case EpisodeEnd::kIntervention: return "intervention";
+    case EpisodeEnd::kTerminal: return "terminal";
   }
   return "unknown";
 }

@@ -8,6 +8,7 @@
 #include <unordered_map>
 
 #include "f1ope/core/error.hpp"
+#include "f1ope/core/hash.hpp"
 
 namespace f1ope::data {
 
@@ -63,6 +64,26 @@ void Dataset::resize(Eigen::Index n) {
   t_state.resize(n);
   t_action.resize(n);
   true_pose.resize(n, 3);
+  if (latency.size() > 0) latency.resize(n);
+  for (auto& [topic, drops] : message_drops) drops = Eigen::VectorXi::Zero(n);
+}
+
+std::string collection_id_of(const DatasetMetadata& meta) {
+  std::uint64_t h = fnv1a64("f1ope.collection.v1");
+  for (const std::string& part : {std::to_string(meta.seed), meta.world_yaml, meta.map_hash, meta.map_path,
+                                  meta.created_by}) {
+    h = fnv1a64(std::to_string(part.size()) + ":", h);  // length-prefixed: no ambiguous joins
+    h = fnv1a64(part, h);
+  }
+  return hex64(h);
+}
+
+void Dataset::require_log_probs(const std::string& what) const {
+  if (!has_log_probs)
+    F1OPE_THROW(ConfigError, "data.E1707", what, ": the ", meta.split.empty() ? std::string("") : meta.split + " ",
+                "dataset has no behaviour log-probs (its file has no /log_probs: the import could not take them "
+                "from a topic or recompute them from the behaviour agent's spec); the importance-sampling and "
+                "doubly-robust methods need them, the model-based, FQE and Simulation methods do not");
 }
 
 Dataset Dataset::from_episodes(const std::vector<EpisodeLog>& episodes, std::vector<AgentRecord> agents,
@@ -99,12 +120,20 @@ Dataset Dataset::from_episodes(const std::vector<EpisodeLog>& episodes, std::vec
     if (ep.t_state.size() != t) bad("t_state", ep.t_state.size());
     if (ep.t_action.size() != t) bad("t_action", ep.t_action.size());
     if (ep.true_pose.rows() != t) bad("true_pose", ep.true_pose.rows());
+    if (ep.final_obs.size() != 0 && ep.final_obs.size() != 1) bad("final_obs", ep.final_obs.size());
+    if (ep.final_obs.size() != episodes.front().final_obs.size())
+      F1OPE_THROW(ShapeError, "data.E404", "episode ", e, " (agent '", ep.agent_name,
+                  "'): final_obs recorded for some episodes only (all or none)");
+    if (ep.latency.size() != 0 && ep.latency.size() != t) bad("latency", ep.latency.size());
     if (agent_of.find(ep.agent_name) == agent_of.end())
       F1OPE_THROW(ConfigError, "data.E403", "episode ", e, ": agent '", ep.agent_name,
                   "' is not in the agents table");
     n += t;
   }
+  ds.latency.resize(n);
   ds.resize(n);
+  const bool final_obs = !episodes.empty() && episodes.front().final_obs.size() == 1;
+  if (final_obs) ds.final_obs.resize(static_cast<Eigen::Index>(episodes.size()));
   ds.trajectories.reserve(episodes.size());
   Eigen::Index row = 0;
   for (size_t e = 0; e < episodes.size(); ++e) {
@@ -141,6 +170,11 @@ Dataset Dataset::from_episodes(const std::vector<EpisodeLog>& episodes, std::vec
     ds.t_state.segment(row, t) = ep.t_state;
     ds.t_action.segment(row, t) = ep.t_action;
     ds.true_pose.middleRows(row, t) = ep.true_pose;
+    if (ep.latency.size() == t)
+      ds.latency.segment(row, t) = ep.latency;
+    else
+      ds.latency.segment(row, t) = ep.t_action - ep.t_state;
+    if (final_obs) ds.final_obs.set_row(static_cast<Eigen::Index>(e), ep.final_obs, 0);
     row += t;
   }
   return ds;
@@ -168,6 +202,15 @@ sim::ObservationBatch TrajectoryView::observations() const {
   b.prev_steer = prev_steer();
   b.prev_speed = prev_speed();
   b.timestep = timestep();
+  return b;
+}
+
+sim::ObservationBatch TrajectoryView::final_observation() const {
+  if (!ds->has_final_observations())
+    F1OPE_THROW(ShapeError, "data.E407", "trajectory ", index, ": the dataset records no final observations");
+  sim::ObservationBatch b;
+  b.resize(1);
+  b.set_row(0, ds->final_obs, index);
   return b;
 }
 
@@ -266,6 +309,21 @@ bool Dataset::validate(std::string* error) const {
       !rows_ok("start_index", start_index.size()) || !rows_ok("timestamps/state", t_state.size()) ||
       !rows_ok("timestamps/action", t_action.size()) || !rows_ok("true_pose", true_pose.rows()))
     return fail(err.str());
+  if (latency.size() != 0 && !rows_ok("timestamps/latency", latency.size())) return fail(err.str());
+  for (const auto& [topic, drops] : message_drops) {
+    if (topic.empty()) return fail("message_drops: empty topic role name");
+    if (!rows_ok(("message_drops/" + topic).c_str(), drops.size())) return fail(err.str());
+    if ((drops.array() < 0).any()) return fail("message_drops/" + topic + ": negative count");
+  }
+  const Eigen::Index nf = final_obs.size();
+  if (nf != 0 && nf != num_trajectories())
+    return fail("final_observations has " + std::to_string(nf) + " rows, expected 0 or one per trajectory (" +
+                std::to_string(num_trajectories()) + ")");
+  if (nf != 0 && (final_obs.scans.rows() != nf || final_obs.y.size() != nf || final_obs.theta.size() != nf ||
+                  final_obs.vx.size() != nf || final_obs.vy.size() != nf || final_obs.omega.size() != nf ||
+                  final_obs.prev_steer.size() != nf || final_obs.prev_speed.size() != nf ||
+                  final_obs.timestep.size() != nf))
+    return fail("final_observations: fields have different row counts");
   std::set<std::string> names;
   for (const AgentRecord& a : agents) {
     if (a.name.empty()) return fail("agents table: empty agent name");

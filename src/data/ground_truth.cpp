@@ -1,10 +1,13 @@
 #include "f1ope/data/ground_truth.hpp"
 
 #include <cmath>
+#include <iomanip>
+#include <sstream>
 #include <nlohmann/json.hpp>
 
 #include "f1ope/core/atomic_file.hpp"
 #include "f1ope/core/error.hpp"
+#include "f1ope/data/hdf5_io.hpp"
 
 namespace f1ope::data {
 
@@ -46,6 +49,8 @@ GroundTruth compute_ground_truth(const Dataset& ds, const GroundTruthOptions& op
     F1OPE_THROW(ConfigError, "data.E301", "ground truth: min_trajectories = ", options.min_trajectories,
                 " must be >= 1");
   GroundTruth gt;
+  gt.gamma = options.gamma;
+  gt.collection_id = ds.meta.collection_id.empty() ? collection_id_of(ds.meta) : ds.meta.collection_id;
   for (Reward r : kAllRewards) {
     const Eigen::VectorXd ret = trajectory_returns(ds, r, options.gamma);
     auto& per_agent = gt[reward_name(r)];
@@ -64,6 +69,8 @@ GroundTruth compute_ground_truth(const Dataset& ds, const GroundTruthOptions& op
 
 std::string ground_truth_json(const GroundTruth& gt) {
   nlohmann::json j = nlohmann::json::object();
+  if (gt.gamma) j["gamma"] = *gt.gamma;
+  if (!gt.collection_id.empty()) j["collection_id"] = gt.collection_id;
   for (const auto& [reward, agents] : gt) {
     nlohmann::json ja = nlohmann::json::object();
     for (const auto& [agent, s] : agents) ja[agent] = {{"mean", s.mean}, {"std", s.std}, {"n", s.n}};
@@ -87,6 +94,18 @@ GroundTruth read_ground_truth(const std::filesystem::path& path) {
   if (!j.is_object()) F1OPE_THROW(IoError, "data.E302", "ground truth ", path.string(), ": top level must be an object");
   GroundTruth gt;
   for (auto it = j.begin(); it != j.end(); ++it) {
+    if (it.key() == "gamma") {
+      if (!it.value().is_number() || !(it.value().get<double>() > 0.0 && it.value().get<double>() <= 1.0))
+        F1OPE_THROW(IoError, "data.E302", "ground truth ", path.string(), ": \"gamma\" must be a number in (0, 1]");
+      gt.gamma = it.value().get<double>();
+      continue;
+    }
+    if (it.key() == "collection_id") {
+      if (!it.value().is_string())
+        F1OPE_THROW(IoError, "data.E302", "ground truth ", path.string(), ": \"collection_id\" must be a string");
+      gt.collection_id = it.value().get<std::string>();
+      continue;
+    }
     if (!it.value().is_object())
       F1OPE_THROW(IoError, "data.E302", "ground truth ", path.string(), ": '", it.key(), "' must be an object");
     for (auto at = it.value().begin(); at != it.value().end(); ++at) {
@@ -99,11 +118,31 @@ GroundTruth read_ground_truth(const std::filesystem::path& path) {
       ReturnStats s;
       s.mean = v["mean"].get<double>();
       s.std = v["std"].get<double>();
+      if (!std::isfinite(s.mean) || !std::isfinite(s.std))
+        F1OPE_THROW(IoError, "data.E302", "ground truth ", path.string(), ": '", where, "' is not finite");
       s.n = v.contains("n") && v["n"].is_number_integer() ? v["n"].get<long long>() : 0;
       gt[it.key()][at.key()] = s;
     }
   }
   return gt;
+}
+
+void check_ground_truth_gamma(const std::optional<double>& recorded, const std::string& ground_truth_path,
+                              double gamma, const std::string& what) {
+  if (!recorded) {
+    print_warning_once("[f1ope.data.E1714] " + what + ": ground truth " + ground_truth_path +
+                       " records no gamma (written by an older f1ope): the check that it was computed with the "
+                       "estimates' gamma is off; recompute it with f1ope_cli ground-truth --gamma G");
+    return;
+  }
+  if (std::abs(*recorded - gamma) > 1e-12) {
+    std::ostringstream os;
+    os << std::setprecision(17) << what << ": the estimates use gamma = " << gamma << " but ground truth "
+       << ground_truth_path << " was computed with gamma = " << *recorded
+       << "; scores against it would be meaningless: recompute it (f1ope_cli ground-truth --data eval.h5 --gamma "
+       << gamma << " --out ...) or estimate with gamma = " << *recorded;
+    F1OPE_THROW(ConfigError, "data.E1704", os.str());
+  }
 }
 
 }  // namespace f1ope::data

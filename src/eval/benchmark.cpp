@@ -21,6 +21,8 @@
 #include "f1ope/core/progress.hpp"
 #include "f1ope/core/version.hpp"
 #include "f1ope/data/dataset_map.hpp"
+#include "f1ope/data/dataset_set.hpp"
+#include "f1ope/data/ground_truth.hpp"
 #include "f1ope/data/hdf5_io.hpp"
 #include "f1ope/eval/method_names.hpp"
 #include "f1ope/eval/methods.hpp"
@@ -267,6 +269,7 @@ EstimatesFile run_is_job(ope::is::Method m, const BenchmarkInputs& in, const Ben
   std::optional<ope::BootstrapOptions> boot;
   if (cfg.bootstrap > 0) boot = ope::BootstrapOptions{cfg.bootstrap, job.seed, 0.95};
 
+  in.train.require_log_probs("benchmark --method " + job.method);
   EstimatesFile file = make_estimates_file(job.method, cfg.variant, job.reward, cfg.gamma, cfg.bootstrap, job.seed);
   for (const TargetInputs& t : targets) {
     const std::string& name = t.name;
@@ -467,6 +470,10 @@ BenchmarkInputs load_inputs(const fs::path& dir, const std::string& map_path) {
                   " (needs train.h5, eval.h5, ground_truth.json)");
   in.train = data::read_dataset(in.train_path);
   in.eval = data::read_dataset(in.eval_path);
+  // One collection: same build (collection id) and map for train, eval and the ground truth.
+  data::check_same_collection({{in.train_path.string(), &in.train.meta}, {in.eval_path.string(), &in.eval.meta}});
+  data::check_ground_truth_collection(data::read_ground_truth(in.ground_truth_path), in.ground_truth_path.string(),
+                                      in.eval.meta, in.eval_path.string());
   in.map_path = map_path;
   in.train_hash = hash_file_content(in.train_path);
   in.data_hash = cache_key({in.train_hash, hash_file_content(in.eval_path),
@@ -607,7 +614,7 @@ std::vector<CellResult> aggregate(const std::vector<Job>& jobs, const std::vecto
       dst.insert(dst.end(), results[i].agents.begin(), results[i].agents.end());
     }
   }
-  std::map<std::string, std::vector<std::pair<std::string, double>>> gt;
+  std::map<std::string, GroundTruthColumn> gt;  // pair_with_ground_truth checks its gamma
   for (CellResult& c : cells) {
     auto git = gt.find(c.reward);
     if (git == gt.end()) git = gt.emplace(c.reward, read_ground_truth(ground_truth, c.reward)).first;

@@ -1,5 +1,7 @@
 #include "f1ope/eval/metrics.hpp"
 
+#include "f1ope/data/ground_truth.hpp"
+
 
 #include <algorithm>
 #include <cmath>
@@ -10,6 +12,7 @@
 
 #include "f1ope/core/atomic_file.hpp"
 #include "f1ope/core/error.hpp"
+#include "f1ope/data/ground_truth.hpp"
 
 namespace f1ope::eval {
 
@@ -193,17 +196,24 @@ EstimatesFile read_estimates(const std::filesystem::path& path) {
   return f;
 }
 
-std::vector<std::pair<std::string, double>> read_ground_truth(const std::filesystem::path& path,
-                                                              const std::string& reward) {
+GroundTruthColumn read_ground_truth(const std::filesystem::path& path, const std::string& reward) {
   const Json j = parse_json_file(path, "eval.E012", "ground-truth file");
   if (!j.is_object()) F1OPE_THROW(IoError, "eval.E012", "ground-truth file ", path.string(), ": top level must be an object");
   if (!j.contains(reward) || !j[reward].is_object()) {
     std::string have;
-    for (auto it = j.begin(); it != j.end(); ++it) have += (have.empty() ? "" : ", ") + it.key();
+    for (auto it = j.begin(); it != j.end(); ++it)
+      if (it.value().is_object()) have += (have.empty() ? "" : ", ") + it.key();
     F1OPE_THROW(ConfigError, "eval.E013", "ground-truth file ", path.string(), ": no reward '", reward,
                 "' (present: ", have, ")");
   }
-  std::vector<std::pair<std::string, double>> out;
+  GroundTruthColumn out;
+  out.path = path.string();
+  if (j.contains("gamma")) {
+    if (!j["gamma"].is_number())
+      F1OPE_THROW(IoError, "eval.E012", "ground-truth file ", path.string(), ": \"gamma\" must be a number");
+    out.gamma = j["gamma"].get<double>();
+  }
+  if (j.contains("collection_id") && j["collection_id"].is_string()) out.collection_id = j["collection_id"].get<std::string>();
   const Json& r = j[reward];
   for (auto it = r.begin(); it != r.end(); ++it) {
     const Json& e = it.value();
@@ -213,6 +223,11 @@ std::vector<std::pair<std::string, double>> read_ground_truth(const std::filesys
     out.emplace_back(it.key(), e["mean"].get<double>());
   }
   return out;
+}
+
+Paired pair_with_ground_truth(const GroundTruthColumn& truth, const EstimatesFile& est) {
+  data::check_ground_truth_gamma(truth.gamma, truth.path, est.gamma, "scoring " + est.method);
+  return pair_with_ground_truth(static_cast<const std::vector<std::pair<std::string, double>>&>(truth), est);
 }
 
 Paired pair_with_ground_truth(const std::vector<std::pair<std::string, double>>& truth, const EstimatesFile& est) {

@@ -11,6 +11,7 @@
 #include <Eigen/Core>
 #include <array>
 #include <cstdint>
+#include <map>
 #include <string>
 #include <vector>
 
@@ -21,7 +22,11 @@
 namespace f1ope::data {
 
 /// Version of the on-disk layout written by write_dataset (file attribute `schema_version`).
-constexpr int kSchemaVersion = 1;
+/// Version 2 (docs/dataset.md): checksummed metadata, fixed-length strings, collection id, final
+/// observations, optional latency / message-drop columns. Version 1 files are read compatibly.
+constexpr int kSchemaVersion = 2;
+/// Oldest layout version read_dataset still reads.
+constexpr int kOldestSchemaVersion = 1;
 /// Default discount of every return in the benchmark (§5.1).
 constexpr double kDefaultGamma = 0.99;
 
@@ -79,7 +84,16 @@ struct DatasetMetadata {
   std::string f1ope_version;    ///< library version that wrote the file
   std::string created_by;       ///< command line / tool that produced it
   std::string composition_json; ///< Table 3.4-style composition (may be empty)
+  /// Identity of the collection run the file belongs to: train.h5, eval.h5 and ground_truth.json
+  /// of one `dataset build` share it, so a mixed set is refused (check_same_collection). Empty:
+  /// unknown (older files); write_dataset then derives it (collection_id_of).
+  std::string collection_id;
 };
+
+/// The collection id write_dataset records when meta.collection_id is empty: FNV-1a 64 (hex) of
+/// the seed, the world YAML text, the map hash, the map path and created_by — the inputs that make
+/// two files one collection. Both splits of one build (same meta except `split`) get the same id.
+std::string collection_id_of(const DatasetMetadata& meta);
 
 /// Table 3.4 composition of a dataset.
 struct Composition {
@@ -120,6 +134,8 @@ struct TrajectoryView {
   auto t_state() const;
   auto t_action() const;
   auto true_pose() const;
+  /// The observation after the last action (1 row); ShapeError (data.E407) when not recorded.
+  sim::ObservationBatch final_observation() const;
   /// A copy of the trajectory's observations as a batch.
   sim::ObservationBatch observations() const;
 };
@@ -142,6 +158,21 @@ class Dataset {
   Eigen::VectorXd t_state;        ///< [s] timestamp of the state estimate used at t
   Eigen::VectorXd t_action;       ///< [s] timestamp at which action t was emitted
   PosesX true_pose;               ///< N x 3 ground-truth (x, y, theta), diagnostics only
+  /// N: [s] command stamp - observation stamp of each step (imported logs; the collection stores
+  /// t_action - t_state). Empty = not recorded. NaN = unknown for that row.
+  Eigen::VectorXd latency;
+  /// Per topic role (e.g. "scan", "pose", "odom", "command"): N counts of messages of that topic
+  /// lost between step t-1 and step t (imported logs). Empty map = not recorded.
+  std::map<std::string, Eigen::VectorXi> message_drops;
+  /// False when the file has no behaviour log-probs (an import without them): `log_probs` is then
+  /// NaN and require_log_probs refuses the IS and DR methods; MB, FQE and Simulation still run.
+  bool has_log_probs = true;
+
+  // --- per-trajectory final observation (M rows, or 0 = not recorded) ---
+  /// The observation after each trajectory's last action (s_{T+1}; Minari's last observation).
+  /// Kept apart from the N transition rows, so estimators never see it. Row i belongs to
+  /// trajectory i; its timestep is length, its previous action the last command.
+  sim::ObservationBatch final_obs;
 
   // --- tables ---
   std::vector<AgentRecord> agents;
@@ -157,6 +188,11 @@ class Dataset {
 
   Eigen::Index num_rows() const { return obs.size(); }
   Eigen::Index num_trajectories() const { return static_cast<Eigen::Index>(trajectories.size()); }
+  /// True when final_obs holds one row per trajectory.
+  bool has_final_observations() const { return final_obs.size() > 0 && final_obs.size() == num_trajectories(); }
+  /// Throws ConfigError (data.E1707) naming `what` (e.g. "estimate --method tpdwis") when the
+  /// dataset has no behaviour log-probs (has_log_probs false).
+  void require_log_probs(const std::string& what) const;
   TrajectoryView trajectory(Eigen::Index i) const;
 
   /// Row of the agents table with that name, or -1.

@@ -16,6 +16,7 @@ enum class EpisodeEnd : int {
   kConeSafety = 1,    ///< Eq. 3.5 safety cone on the observed rays
   kCollision = 2,     ///< the car body hit the map
   kIntervention = 3,  ///< operator intervention flag
+  kTerminal = 4,      ///< terminated, cause not recorded (files without trajectories/end_reason)
 };
 
 struct EpisodeLog {
@@ -26,6 +27,11 @@ struct EpisodeLog {
   Eigen::VectorXd t_state;         ///< [s] T timestamps of the state estimate used at step t
   Eigen::VectorXd t_action;        ///< [s] T timestamps at which action t was emitted
   Eigen::Matrix<double, Eigen::Dynamic, 3, Eigen::RowMajor> true_pose;  ///< T x 3 ground-truth (x, y, theta), for diagnostics
+  /// 1 row: the observation after the last action (s_T of a T-row episode), or 0 rows when not
+  /// recorded. Timestep T, previous action = the last absolute command.
+  sim::ObservationBatch final_obs;
+  /// T: [s] command stamp - observation stamp (empty: from_episodes uses t_action - t_state).
+  Eigen::VectorXd latency;
   EpisodeEnd end = EpisodeEnd::kTruncated;
   int start_index = 0;             ///< which of the 10 start points (§3.3)
   std::string agent_name;          ///< thesis-style agent name string

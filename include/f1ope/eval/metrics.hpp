@@ -100,8 +100,13 @@ EstimatesFile read_estimates(const std::filesystem::path& path);
 /// Ground-truth means of one reward, file order. Throws IoError (eval.E012) on a missing or
 /// unparsable file, ConfigError (eval.E013) when the reward is absent (listing those present),
 /// IoError (eval.E014) on an agent without a numeric "mean".
-std::vector<std::pair<std::string, double>> read_ground_truth(const std::filesystem::path& path,
-                                                              const std::string& reward);
+/// What the file records with it: the discount (absent in older files) and the collection id.
+struct GroundTruthColumn : std::vector<std::pair<std::string, double>> {
+  std::string path;             ///< the file it was read from (for messages)
+  std::optional<double> gamma;  ///< discount the returns were computed with; empty: not recorded
+  std::string collection_id;    ///< collection of the eval data it was computed from; empty: unknown
+};
+GroundTruthColumn read_ground_truth(const std::filesystem::path& path, const std::string& reward);
 
 /// Pairs ground truth and estimates over the ground-truth agents present in the estimates (GT
 /// order). Estimates with a null mean (overflow) throw EstimationError (eval.E015) naming the agent.
@@ -111,5 +116,8 @@ struct Paired {
   std::vector<std::string> missing;  ///< GT agents absent from the estimates
 };
 Paired pair_with_ground_truth(const std::vector<std::pair<std::string, double>>& truth, const EstimatesFile& est);
+/// The scorers' entry: as above after checking that the ground truth's gamma is the estimates'
+/// gamma (data::check_ground_truth_gamma: ConfigError data.E1704 when they differ).
+Paired pair_with_ground_truth(const GroundTruthColumn& truth, const EstimatesFile& est);
 
 }  // namespace f1ope::eval

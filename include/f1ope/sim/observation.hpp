@@ -34,6 +34,13 @@ struct ObservationBatch {
     x.resize(n); y.resize(n); theta.resize(n); vx.resize(n); vy.resize(n); omega.resize(n);
     prev_steer.resize(n); prev_speed.resize(n); timestep.resize(n);
   }
+  /// Copies row i of src into row j of this batch (every field).
+  void set_row(Eigen::Index j, const ObservationBatch& src, Eigen::Index i) {
+    scans.row(j) = src.scans.row(i);
+    x[j] = src.x[i]; y[j] = src.y[i]; theta[j] = src.theta[i]; vx[j] = src.vx[i]; vy[j] = src.vy[i];
+    omega[j] = src.omega[i]; prev_steer[j] = src.prev_steer[i]; prev_speed[j] = src.prev_speed[i];
+    timestep[j] = src.timestep[i];
+  }
   /// The rows `rows` of this batch, in that order (Eigen indexed views).
   template <typename Rows>
   ObservationBatch select_rows(const Rows& rows) const {
