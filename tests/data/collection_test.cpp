@@ -68,6 +68,15 @@ TEST(Collection, ProtocolLogsConsistentRows) {
     }
     EXPECT_EQ(log.t_action[t], log.t_state[t]);  // sim: no latency
   }
+  // The final observation (after the last action, Minari's last observation): the state one
+  // tick after the last row, timestep T, previous action = the last command.
+  const Eigen::Index T = log.length();
+  ASSERT_EQ(log.final_obs.size(), 1);
+  EXPECT_EQ(log.final_obs.timestep[0], T);
+  EXPECT_EQ(log.final_obs.prev_steer[0], log.abs_actions(T - 1, 0));
+  EXPECT_EQ(log.final_obs.prev_speed[0], log.abs_actions(T - 1, 1));
+  const double moved = std::hypot(log.final_obs.x[0] - log.obs.x[T - 1], log.final_obs.y[0] - log.obs.y[T - 1]);
+  EXPECT_NEAR(moved, 0.05 * log.obs.vx[T - 1], 0.05) << "one 20 Hz tick of driving";
   // Logged log-probs are the agent's exact density of the logged deltas (independent call).
   agents::LogProbsX lp;
   agent->log_prob(log.obs, log.delta_actions, &lp);
@@ -96,6 +105,8 @@ TEST(Collection, DeterministicAndThreadCountIndependent) {
       EXPECT_TRUE(a[i].log_prob == b[i].log_prob);
       EXPECT_TRUE(a[i].t_action == b[i].t_action);
       EXPECT_TRUE(a[i].true_pose == b[i].true_pose);
+      EXPECT_TRUE(a[i].final_obs.scans == b[i].final_obs.scans);
+      EXPECT_TRUE(a[i].final_obs.x == b[i].final_obs.x);
     }
   }
 }
@@ -115,6 +126,11 @@ TEST(Collection, ConeTerminationEndsAtFirstViolatingRow) {
     const Eigen::Index T = log.length();
     EXPECT_TRUE(sim::cone_terminated(log.obs.scans.row(T - 1).data()));
     for (Eigen::Index t = 0; t + 1 < T; ++t) EXPECT_FALSE(sim::cone_terminated(log.obs.scans.row(t).data())) << t;
+    // The stop command was never executed: the final observation is the state at the same tick.
+    ASSERT_EQ(log.final_obs.size(), 1);
+    EXPECT_EQ(log.final_obs.x[0], log.obs.x[T - 1]);
+    EXPECT_EQ(log.final_obs.timestep[0], T);
+    EXPECT_EQ(log.final_obs.prev_speed[0], log.abs_actions(T - 1, 1));
   }
   EXPECT_GT(ended, 0);
 }

@@ -92,3 +92,41 @@ TEST(GroundTruth, BadInputs) {
   EXPECT_THROW_MSG(data::read_ground_truth(d / "b.json"), IoError, "'lifetime/agentA' needs numeric");
   EXPECT_THROW_MSG(data::read_ground_truth(d / "none.json"), IoError, "none.json");
 }
+
+TEST(GroundTruth, RecordsGammaAndCollection) {
+  data::Dataset ds = test::small_dataset();
+  ds.meta.collection_id = "c0ffee";
+  data::GroundTruthOptions o;
+  o.gamma = 0.95;
+  const data::GroundTruth gt = data::compute_ground_truth(ds, o);
+  ASSERT_TRUE(gt.gamma.has_value());
+  EXPECT_EQ(*gt.gamma, 0.95);
+  EXPECT_EQ(gt.collection_id, "c0ffee");
+  const auto p = test::temp_dir("gtmeta") / "gt.json";
+  data::write_ground_truth(p, gt);
+  const data::GroundTruth back = data::read_ground_truth(p);
+  EXPECT_EQ(back.gamma, gt.gamma);
+  EXPECT_EQ(back.collection_id, "c0ffee");
+  EXPECT_EQ(back.size(), 4u);  // gamma/collection_id are not rewards
+  // A dataset without an id gets the one write_dataset would record.
+  ds.meta.collection_id.clear();
+  EXPECT_EQ(data::compute_ground_truth(ds).collection_id, data::collection_id_of(ds.meta));
+}
+
+TEST(GroundTruthBadInput, GammaMismatchIsRefused) {
+  // `benchmark --set gamma=0.5` against a gamma-0.99 ground truth.
+  EXPECT_THROW_MSG(data::check_ground_truth_gamma(0.99, "data/ground_truth.json", 0.5, "benchmark"), ConfigError,
+                   "[f1ope.data.E1704] benchmark: the estimates use gamma = 0.5 but ground truth "
+                   "data/ground_truth.json was computed with gamma = 0.98999999999999999");
+  EXPECT_NO_THROW(data::check_ground_truth_gamma(0.99, "gt.json", 0.99, "score"));
+  // An older file without gamma: a warning, the check is off.
+  testing::internal::CaptureStderr();
+  EXPECT_NO_THROW(data::check_ground_truth_gamma(std::nullopt, "old_gt.json", 0.5, "score"));
+  EXPECT_NE(testing::internal::GetCapturedStderr().find("[f1ope.data.E1714] score: ground truth old_gt.json records no gamma"),
+            std::string::npos);
+  const auto d = test::temp_dir("gtgamma");
+  write_file_atomically(d / "g.json", "{\"gamma\": 1.5, \"lifetime\": {}}");
+  EXPECT_THROW_MSG(data::read_ground_truth(d / "g.json"), IoError, "\"gamma\" must be a number in (0, 1]");
+  write_file_atomically(d / "n.json", "{\"lifetime\": {\"a\": {\"mean\": 1e999, \"std\": 0}}}");
+  EXPECT_THROW(data::read_ground_truth(d / "n.json"), IoError);
+}

@@ -6,6 +6,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdlib>
 #include <cstring>
@@ -715,7 +716,7 @@ std::vector<std::pair<haddr_t, haddr_t>> chunk_ranges(const fs::path& p) {
 // mutant of the metadata bytes (and of the agents' string chunks) must either load data
 // identical to the original or fail with an f1ope error id; each runs in a child process, so a
 // crash is reported with its offset instead of ending the test. F1OPE_H5_MUTANTS=all flips every
-// such byte (the default: 150 evenly spread).
+// such byte, F1OPE_H5_MUTANTS=K flips K evenly spread ones (default 150).
 TEST(Hdf5IoBadInput, OneByteCorruptionNeverCrashesOrLies) {
   const data::Dataset original = small_with_final_obs();
   const fs::path dir = test::temp_dir("h5mut");
@@ -749,7 +750,8 @@ TEST(Hdf5IoBadInput, OneByteCorruptionNeverCrashesOrLies) {
   ASSERT_GT(candidates.size(), 1000u);
   const char* env = std::getenv("F1OPE_H5_MUTANTS");
   const bool all = env && std::string(env) == "all";
-  const size_t count = all ? candidates.size() : 150;
+  const size_t asked = env && !all ? static_cast<size_t>(std::strtoul(env, nullptr, 10)) : 0;
+  const size_t count = all ? candidates.size() : std::clamp<size_t>(asked > 0 ? asked : 150, 1, candidates.size());
   int identical = 0, refused = 0;
   std::map<std::string, int> ids;
   for (size_t m = 0; m < count; ++m) {
