@@ -22,6 +22,7 @@
 #include "f1ope/data/collection.hpp"
 #include "f1ope/data/dataset.hpp"
 #include "f1ope/data/ground_truth.hpp"
+#include "f1ope/data/dataset_set.hpp"
 #include "f1ope/data/hdf5_io.hpp"
 #include "f1ope/data/protocol.hpp"
 #include "f1ope/data/render.hpp"
@@ -134,7 +135,20 @@ void info(const std::vector<std::string>& files, double gamma, bool agents_table
               << "created by:    " << m.created_by << "\n"
               << "seed:          " << m.seed << "\n"
               << "map:           " << m.map_path << " (hash " << m.map_hash << ")\n"
-              << "world:         " << std::count(m.world_yaml.begin(), m.world_yaml.end(), '\n') << " lines of YAML\n\n";
+              << "world:         " << std::count(m.world_yaml.begin(), m.world_yaml.end(), '\n') << " lines of YAML\n"
+              << "collection:    " << (m.collection_id.empty() ? std::string("(not recorded)") : m.collection_id) << "\n"
+              << "extras:        " << (sets.back().has_final_observations() ? "final observations" : "no final observations")
+              << (sets.back().has_log_probs ? "" : ", no behaviour log-probs")
+              << (sets.back().latency.size() ? ", latency" : "")
+              << (sets.back().message_drops.empty() ? "" : ", message drops") << "\n\n";
+  }
+  // Files shown together should be one collection (same build and map): say so when not.
+  std::vector<data::SetMember> members;
+  for (size_t i = 0; i < sets.size(); ++i) members.push_back({files[i], &sets[i].meta});
+  try {
+    data::check_same_collection(members);
+  } catch (const ConfigError& e) {
+    std::cerr << "warning: " << e.what() << "\n";
   }
   print_composition(labels, comps, std::cout);
   if (agents_table)

@@ -207,7 +207,9 @@ sim::ObservationBatch TrajectoryView::observations() const {
 
 sim::ObservationBatch TrajectoryView::final_observation() const {
   if (!ds->has_final_observations())
-    F1OPE_THROW(ShapeError, "data.E407", "trajectory ", index, ": the dataset records no final observations");
+    F1OPE_THROW(ShapeError, "data.E1706", "trajectory ", index,
+                ": the dataset records no final observations (a schema-1 file or an import without them: "
+                "rebuild or re-import)");
   sim::ObservationBatch b;
   b.resize(1);
   b.set_row(0, ds->final_obs, index);

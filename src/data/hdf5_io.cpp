@@ -720,7 +720,7 @@ void emit_warnings(const ReadOptions& opt, const Reader& r, const Dataset& ds, c
                   std::to_string(ds.meta.schema_version) +
                   "): the check that train/eval/ground truth come from one collection is off for this file");
   if (!ds.has_log_probs)
-    emit(opt, "[f1ope.data.E1713] " + file + "no behaviour log-probs (/log_probs absent): the importance-sampling "
+    emit(opt, "[f1ope.data.E1713] " + file + "no behaviour log-probs (/log_probs absent or all NaN): the importance-sampling "
                   "and doubly-robust methods will refuse this dataset");
 }
 
@@ -942,6 +942,8 @@ Dataset read_dataset(const fs::path& path, const ReadOptions& options) {
     ds.actions_absolute.col(1) = ds.obs.prev_speed + ds.actions.col(1);
   }
   ds.has_log_probs = r.read_float("/log_probs", n, 2, ds.log_probs.data(), false);
+  // All-NaN log-probs are the other way writers mark them absent (a partly NaN column is refused).
+  if (ds.has_log_probs && n > 0 && ds.log_probs.array().isNaN().all()) ds.has_log_probs = false;
   if (!ds.has_log_probs) ds.log_probs.setConstant(std::numeric_limits<double>::quiet_NaN());
   for (Reward rw : kAllRewards) r.read_float(std::string("/rewards/") + reward_name(rw), n, 0, ds.rewards[rw].data());
   const double nan = std::numeric_limits<double>::quiet_NaN();

@@ -465,7 +465,14 @@ TEST(Hdf5Io, ImporterFieldsRoundTrip) {
   EXPECT_EQ(b.message_drops.at("pose").sum(), b.num_rows());
   EXPECT_TRUE(any_contains(w, "[f1ope.data.E1713]"));
   EXPECT_THROW_MSG(b.require_log_probs("estimate --method tpdwis"), ConfigError, "[f1ope.data.E1707] estimate --method tpdwis");
-  EXPECT_NO_THROW(a.meta.split.size());
+  // The other way to mark them absent: an all-NaN /log_probs column (a partly NaN one is refused).
+  a.has_log_probs = true;
+  data::write_dataset(p, a);
+  EXPECT_FALSE(data::read_dataset(p, opt).has_log_probs);
+  a.log_probs.setConstant(-1.0);
+  a.log_probs(3, 1) = std::numeric_limits<double>::quiet_NaN();
+  data::write_dataset(p, a);
+  EXPECT_THROW_MSG(data::read_dataset(p, opt), IoError, "/log_probs[3, 1] = nan is not finite");
 }
 
 TEST(Hdf5Io, MissingOptionalFieldsAreOneWarning) {

@@ -134,7 +134,7 @@ struct TrajectoryView {
   auto t_state() const;
   auto t_action() const;
   auto true_pose() const;
-  /// The observation after the last action (1 row); ShapeError (data.E407) when not recorded.
+  /// The observation after the last action (1 row); ShapeError (data.E1706) when not recorded.
   sim::ObservationBatch final_observation() const;
   /// A copy of the trajectory's observations as a batch.
   sim::ObservationBatch observations() const;
