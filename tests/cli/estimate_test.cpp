@@ -251,4 +251,20 @@ TEST(CliEstimate, BadInputsFailWithIds) {
   EXPECT_NE(r.err.find("[f1ope.cli.E511] --method tpdwis needs --data"), std::string::npos) << r.err;
 }
 
+TEST(CliEstimateBadInput, MixedTrainEvalSetIsRefused) {
+  // An interrupted rebuild: a train.h5 of another collection (seed 1) beside this eval.h5.
+  const Fixture& f = fixture();
+  data::Dataset other = f.train_ds;
+  other.meta.seed = 1;
+  other.meta.collection_id.clear();  // write_dataset derives it from the metadata
+  const fs::path train1 = f.dir / "train_seed1.h5";
+  data::write_dataset(train1, other);
+  const auto r = test::run_cli("estimate --data " + train1.string() + " --eval " + f.eval.string() +
+                               " --reward progress --method tpdwis --all-eval --out " + (f.dir / "mixed.json").string());
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.err.find("[f1ope.data.E1702]"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("collection ids differ"), std::string::npos) << r.err;
+  EXPECT_FALSE(fs::exists(f.dir / "mixed.json"));
+}
+
 }  // namespace

@@ -106,4 +106,22 @@ TEST(CliScore, ErrorsAreReported) {
   EXPECT_NE(r.err.find("[f1ope.cli.E602]"), std::string::npos) << r.err;
 }
 
+TEST(CliScoreBadInput, GammaOfTheGroundTruthIsChecked) {
+  Files f;
+  write(f.dir / "gt99.json", R"({"gamma": 0.99, "progress": {"a": {"mean": 1, "std": 0, "n": 5},
+                                  "b": {"mean": 5, "std": 0, "n": 5}}})");
+  write(f.dir / "e05.json", R"({"format": "f1ope.estimates.v1", "method": "tpdwis", "reward": "progress",
+                                "gamma": 0.5, "agents": {"a": {"mean": 2}, "b": {"mean": 1}}})");
+  auto r = f1ope::test::run_cli("score --estimates " + (f.dir / "e05.json").string() + " --ground-truth " +
+                                (f.dir / "gt99.json").string());
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.err.find("[f1ope.data.E1704] scoring tpdwis: the estimates use gamma = 0.5"), std::string::npos) << r.err;
+  // Same gamma: scored.
+  write(f.dir / "e99.json", R"({"format": "f1ope.estimates.v1", "method": "tpdwis", "reward": "progress",
+                                "gamma": 0.99, "agents": {"a": {"mean": 2}, "b": {"mean": 1}}})");
+  r = f1ope::test::run_cli("score --estimates " + (f.dir / "e99.json").string() + " --ground-truth " +
+                           (f.dir / "gt99.json").string());
+  EXPECT_EQ(r.exit_code, 0) << r.err;
+}
+
 }  // namespace

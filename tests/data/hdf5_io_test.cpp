@@ -11,6 +11,7 @@
 #include <cstdlib>
 #include <cstring>
 #include <fstream>
+#include <functional>
 #include <limits>
 #include <map>
 
@@ -286,18 +287,27 @@ TEST(Hdf5IoBadInput, WrongShapeIsNamed) {
   EXPECT_THROW_MSG(data::read_dataset(q), IoError, "data.E115");
 }
 
+namespace {
+/// Reads `n` values of a dataset, lets `edit` change them and writes them back.
+template <typename T>
+void edit_dataset(const fs::path& p, const char* path, hid_t mem_type, size_t n,
+                  const std::function<void(std::vector<T>&)>& edit) {
+  RawFile f(p);
+  hid_t d = H5Dopen2(f.id, path, H5P_DEFAULT);
+  std::vector<T> v(n);
+  ASSERT_GE(H5Dread(d, mem_type, H5S_ALL, H5S_ALL, H5P_DEFAULT, v.data()), 0);
+  edit(v);
+  ASSERT_GE(H5Dwrite(d, mem_type, H5S_ALL, H5S_ALL, H5P_DEFAULT, v.data()), 0);
+  H5Dclose(d);
+}
+}  // namespace
+
 TEST(Hdf5IoBadInput, InconsistentContents) {
   const fs::path p = write_small("h5incons");
-  {
-    RawFile f(p);
-    hid_t d = H5Dopen2(f.id, "/trajectories/length", H5P_DEFAULT);
-    std::vector<std::int64_t> len(7);
-    H5Dread(d, H5T_NATIVE_INT64, H5S_ALL, H5S_ALL, H5P_DEFAULT, len.data());
+  edit_dataset<std::int64_t>(p, "/trajectories/length", H5T_NATIVE_INT64, 7, [](std::vector<std::int64_t>& len) {
     len[0] += 1;
     len[1] -= 1;
-    H5Dwrite(d, H5T_NATIVE_INT64, H5S_ALL, H5S_ALL, H5P_DEFAULT, len.data());
-    H5Dclose(d);
-  }
+  });
   EXPECT_THROW_MSG(data::read_dataset(p), IoError, "data.E118");
 }
 
@@ -669,15 +679,7 @@ TEST(Hdf5IoBadInput, NanRewardOrStartPoseIsRefused) {
 
 TEST(Hdf5IoBadInput, FlagOtherThanZeroOrOneIsRefused) {
   const fs::path p = write_small("h5flag");
-  {
-    RawFile f(p);
-    hid_t d = H5Dopen2(f.id, "/timeouts", H5P_DEFAULT);
-    std::vector<std::uint8_t> v(56);
-    H5Dread(d, H5T_NATIVE_UINT8, H5S_ALL, H5S_ALL, H5P_DEFAULT, v.data());
-    v[4] = 2;
-    H5Dwrite(d, H5T_NATIVE_UINT8, H5S_ALL, H5S_ALL, H5P_DEFAULT, v.data());
-    H5Dclose(d);
-  }
+  edit_dataset<std::uint8_t>(p, "/timeouts", H5T_NATIVE_UINT8, 56, [](std::vector<std::uint8_t>& v) { v[4] = 2; });
   EXPECT_THROW_MSG(data::read_dataset(p), IoError, "/timeouts[4] = 2: a flag must be 0 or 1");
 }
 

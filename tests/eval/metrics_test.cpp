@@ -149,4 +149,27 @@ TEST(Metrics, GroundTruthAndPairing) {
                    "[f1ope.eval.E015] estimate of agent 'a' is not finite (status overflow)");
 }
 
+TEST(MetricsBadInput, ScoringChecksTheGroundTruthGamma) {
+  // `benchmark --set gamma=0.5` scored against a gamma-0.99 ground truth must be refused.
+  const auto dir = f1ope::test::temp_dir("gtgamma");
+  write(dir / "gt.json", R"({"gamma": 0.99, "collection_id": "c1",
+                              "progress": {"a": {"mean": 1.0, "std": 1, "n": 5}, "b": {"mean": 2.0, "std": 1, "n": 5}}})");
+  const GroundTruthColumn gt = read_ground_truth(dir / "gt.json", "progress");
+  ASSERT_TRUE(gt.gamma.has_value());
+  EXPECT_EQ(*gt.gamma, 0.99);
+  EXPECT_EQ(gt.collection_id, "c1");
+  EXPECT_EQ(gt.size(), 2u);
+  EstimatesFile e;
+  e.method = "tpdwis";
+  e.agents.push_back({"a", 1.5, 0, {}, {}, 0, 0, "ok", {}});
+  e.agents.push_back({"b", 2.5, 0, {}, {}, 0, 0, "ok", {}});
+  e.gamma = 0.99;
+  EXPECT_EQ(pair_with_ground_truth(gt, e).agents.size(), 2u);
+  e.gamma = 0.5;
+  EXPECT_THROW_MSG(pair_with_ground_truth(gt, e), f1ope::ConfigError,
+                   "[f1ope.data.E1704] scoring tpdwis: the estimates use gamma = 0.5 but ground truth");
+  EXPECT_THROW_MSG(read_ground_truth(dir / "none.json", "lifetime"), f1ope::IoError, "none.json");
+  EXPECT_THROW_MSG(read_ground_truth(dir / "gt.json", "lifetime"), f1ope::ConfigError, "(present: progress)");
+}
+
 }  // namespace
