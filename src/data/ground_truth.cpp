@@ -1,8 +1,7 @@
 #include "f1ope/data/ground_truth.hpp"
 
+#include <charconv>
 #include <cmath>
-#include <iomanip>
-#include <sstream>
 #include <nlohmann/json.hpp>
 
 #include "f1ope/core/atomic_file.hpp"
@@ -136,12 +135,15 @@ void check_ground_truth_gamma(const std::optional<double>& recorded, const std::
     return;
   }
   if (std::abs(*recorded - gamma) > 1e-12) {
-    std::ostringstream os;
-    os << std::setprecision(17) << what << ": the estimates use gamma = " << gamma << " but ground truth "
-       << ground_truth_path << " was computed with gamma = " << *recorded
-       << "; scores against it would be meaningless: recompute it (f1ope_cli ground-truth --data eval.h5 --gamma "
-       << gamma << " --out ...) or estimate with gamma = " << *recorded;
-    F1OPE_THROW(ConfigError, "data.E1704", os.str());
+    auto shortest = [](double v) {  // shortest round-trip text: 0.99, not 0.98999999999999999
+      char buf[32];
+      const auto res = std::to_chars(buf, buf + sizeof buf, v);
+      return std::string(buf, res.ptr);
+    };
+    F1OPE_THROW(ConfigError, "data.E1704", what, ": the estimates use gamma = ", shortest(gamma), " but ground truth ",
+                ground_truth_path, " was computed with gamma = ", shortest(*recorded),
+                "; scores against it would be meaningless: recompute it (f1ope_cli ground-truth --data eval.h5 "
+                "--gamma ", shortest(gamma), " --out ...) or estimate with gamma = ", shortest(*recorded));
   }
 }
 

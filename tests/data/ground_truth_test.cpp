@@ -117,7 +117,7 @@ TEST(GroundTruthBadInput, GammaMismatchIsRefused) {
   // `benchmark --set gamma=0.5` against a gamma-0.99 ground truth.
   EXPECT_THROW_MSG(data::check_ground_truth_gamma(0.99, "data/ground_truth.json", 0.5, "benchmark"), ConfigError,
                    "[f1ope.data.E1704] benchmark: the estimates use gamma = 0.5 but ground truth "
-                   "data/ground_truth.json was computed with gamma = 0.98999999999999999");
+                   "data/ground_truth.json was computed with gamma = 0.99; ");
   EXPECT_NO_THROW(data::check_ground_truth_gamma(0.99, "gt.json", 0.99, "score"));
   // An older file without gamma: a warning, the check is off.
   testing::internal::CaptureStderr();
