@@ -841,72 +841,74 @@ DatasetMetadata read_metadata(const fs::path& path) {
 
 Dataset read_dataset(const fs::path& path) { return read_dataset(path, ReadOptions{}); }
 
-Dataset read_dataset(const fs::path& path, const ReadOptions& options) {
-  silence_hdf5();
-  Reader r(path);
-  const int version = r.check_schema();
-  ReadNotes notes;
-  Dataset ds;
-  ds.meta = read_meta(r, version, notes);
-  const long long n = static_cast<long long>(r.rows_of_2d("/actions", 2));
-  const auto ni = static_cast<size_t>(n);
+namespace {
 
-  // --- trajectory index: trajectories/length is required, the rest can be derived ---
+/// Per-row id columns as the file has them (absent: derived from the trajectory index).
+struct RowIds {
+  bool tid = false, aid = false, sid = false;
+  std::vector<std::int64_t> trajectory_id, agent_id, start_index;
+};
+
+/// The trajectory index (trajectories/length required, everything else derivable), the flags
+/// and the per-row ids of n rows. Returns each row's trajectory by the index (-1: none).
+Eigen::VectorXi read_index(Reader& r, long long n, Dataset& ds, ReadNotes& notes) {
   const long long nt = static_cast<long long>(r.rows_of("/trajectories/length"));
   const auto nti = static_cast<size_t>(nt);
-  std::vector<std::int64_t> length, start, traj_agent, traj_start_idx, traj_end, row_tid, row_aid, row_sid;
+  std::vector<std::int64_t> length, start, agent, start_idx, end;
   r.read_int_range("/trajectories/length", nt, 1, n, &length);
   if (!r.read_int_range("/trajectories/start", nt, 0, n, &start, false)) {
     start.assign(nti, 0);
     for (size_t i = 1; i < nti; ++i) start[i] = start[i - 1] + length[i - 1];
   }
-  const bool have_row_tid = r.read_int_range("/trajectory_id", n, 0, INT32_MAX, &row_tid, false);
-  const bool have_row_aid = r.read_int_range("/agent_id", n, 0, INT32_MAX, &row_aid, false);
-  const bool have_row_sid = r.read_int_range("/start_index", n, 0, INT32_MAX, &row_sid, false);
-  if (!r.read_int_range("/trajectories/agent_id", nt, 0, INT32_MAX, &traj_agent, false)) {
-    if (!have_row_aid)
-      r.fail("data.E114", "missing dataset /trajectories/agent_id (or the per-row /agent_id): each trajectory's agent");
-    traj_agent.assign(nti, 0);
+  RowIds rows;
+  rows.tid = r.read_int_range("/trajectory_id", n, 0, INT32_MAX, &rows.trajectory_id, false);
+  rows.aid = r.read_int_range("/agent_id", n, 0, INT32_MAX, &rows.agent_id, false);
+  rows.sid = r.read_int_range("/start_index", n, 0, INT32_MAX, &rows.start_index, false);
+  // A per-trajectory value from the per-row column at the trajectory's first row.
+  auto from_rows = [&](const std::vector<std::int64_t>& col, std::vector<std::int64_t>* out) {
+    out->assign(nti, 0);
     for (size_t i = 0; i < nti; ++i)
-      if (start[i] >= 0 && start[i] < n) traj_agent[i] = row_aid[static_cast<size_t>(start[i])];
+      if (start[i] >= 0 && start[i] < n) (*out)[i] = col[static_cast<size_t>(start[i])];
+  };
+  if (!r.read_int_range("/trajectories/agent_id", nt, 0, INT32_MAX, &agent, false)) {
+    if (!rows.aid)
+      r.fail("data.E114", "missing dataset /trajectories/agent_id (or the per-row /agent_id): each trajectory's agent");
+    from_rows(rows.agent_id, &agent);
   }
-  if (!r.read_int_range("/trajectories/start_index", nt, 0, INT32_MAX, &traj_start_idx, false)) {
-    traj_start_idx.assign(nti, 0);
-    if (have_row_sid) {
-      for (size_t i = 0; i < nti; ++i)
-        if (start[i] >= 0 && start[i] < n) traj_start_idx[i] = row_sid[static_cast<size_t>(start[i])];
+  if (!r.read_int_range("/trajectories/start_index", nt, 0, INT32_MAX, &start_idx, false)) {
+    if (rows.sid) {
+      from_rows(rows.start_index, &start_idx);
     } else {
+      start_idx.assign(nti, 0);
       notes.missing("/trajectories/start_index (all 0: every trajectory counts as one start point)");
     }
   }
-  std::vector<std::uint8_t> traj_terminal, terminals, timeouts;
+  std::vector<std::uint8_t> terminal, terminals, timeouts;
   r.read_flag("/terminals", n, &terminals);
   r.read_flag("/timeouts", n, &timeouts);
-  const bool have_terminal = r.read_flag("/trajectories/terminal", nt, &traj_terminal, false);
-  const bool have_end = r.read_int_range("/trajectories/end_reason", nt, 0, 4, &traj_end, false);
+  const bool have_terminal = r.read_flag("/trajectories/terminal", nt, &terminal, false);
+  const bool have_end = r.read_int_range("/trajectories/end_reason", nt, 0, 4, &end, false);
+  if (!have_end) notes.missing("/trajectories/end_reason (4 = terminated, cause not recorded)");
   for (size_t i = 0; i < nti; ++i) {
     TrajectoryInfo t;
     t.start = start[i];
     t.length = length[i];
     t.termination = t.length - 1;
-    t.agent_id = static_cast<int>(traj_agent[i]);
-    t.start_index = static_cast<int>(traj_start_idx[i]);
+    t.agent_id = static_cast<int>(agent[i]);
+    t.start_index = static_cast<int>(start_idx[i]);
     const Eigen::Index last = t.start + t.length - 1;
     const bool flagged = last >= 0 && last < n && terminals[static_cast<size_t>(last)] != 0;
-    t.terminal = have_terminal ? traj_terminal[i] != 0 : (have_end ? traj_end[i] != 0 : flagged);
-    t.end = have_end ? static_cast<EpisodeEnd>(traj_end[i])
-                     : (t.terminal ? EpisodeEnd::kTerminal : EpisodeEnd::kTruncated);
+    t.terminal = have_terminal ? terminal[i] != 0 : (have_end ? end[i] != 0 : flagged);
+    t.end = have_end ? static_cast<EpisodeEnd>(end[i]) : (t.terminal ? EpisodeEnd::kTerminal : EpisodeEnd::kTruncated);
     ds.trajectories.push_back(t);
   }
-  if (!have_end) notes.missing("/trajectories/end_reason (4 = terminated, cause not recorded)");
-
-  // --- per-row columns ---
   ds.resize(n);
-  for (size_t i = 0; i < ni; ++i) {
-    ds.terminals(static_cast<Eigen::Index>(i)) = terminals[i];
-    ds.timeouts(static_cast<Eigen::Index>(i)) = timeouts[i];
+  for (size_t k = 0; k < static_cast<size_t>(n); ++k) {
+    ds.terminals(static_cast<Eigen::Index>(k)) = terminals[k];
+    ds.timeouts(static_cast<Eigen::Index>(k)) = timeouts[k];
   }
-  // Per-row ids: from the file when present (validate checks them against the index), else derived.
+  // Per-row ids from the index; the file's own columns, when present, replace them (validate
+  // then checks that they agree with the index).
   ds.trajectory_id.setConstant(-1);
   ds.agent_id.setConstant(-1);
   ds.start_index.setConstant(-1);
@@ -917,18 +919,22 @@ Dataset read_dataset(const fs::path& path, const ReadOptions& options) {
     ds.agent_id.segment(t.start, t.length).setConstant(t.agent_id);
     ds.start_index.segment(t.start, t.length).setConstant(t.start_index);
   }
-  const Eigen::VectorXi index_tid = ds.trajectory_id;  // from the index; -1 outside every trajectory
-  for (size_t k = 0; k < ni; ++k) {
+  const Eigen::VectorXi index_tid = ds.trajectory_id;
+  for (size_t k = 0; k < static_cast<size_t>(n); ++k) {
     const auto e = static_cast<Eigen::Index>(k);
-    if (have_row_tid) ds.trajectory_id(e) = static_cast<int>(row_tid[k]);
-    if (have_row_aid) ds.agent_id(e) = static_cast<int>(row_aid[k]);
-    if (have_row_sid) ds.start_index(e) = static_cast<int>(row_sid[k]);
+    if (rows.tid) ds.trajectory_id(e) = static_cast<int>(rows.trajectory_id[k]);
+    if (rows.aid) ds.agent_id(e) = static_cast<int>(rows.agent_id[k]);
+    if (rows.sid) ds.start_index(e) = static_cast<int>(rows.start_index[k]);
   }
-  auto local_step = [&](Eigen::Index row) {
-    const int tr = index_tid(row);
-    return tr < 0 ? 0 : static_cast<int>(row - ds.trajectories[static_cast<size_t>(tr)].start);
-  };
-  read_observations(r, "/observations", n, ds.obs, notes, local_step);
+  return index_tid;
+}
+
+/// Observations, actions, log-probs, rewards and the optional per-row extras of n rows.
+/// `step_of(row)`: the row's step within its trajectory (for a missing timestep).
+void read_rows(Reader& r, long long n, Dataset& ds, ReadNotes& notes,
+               const std::function<int(Eigen::Index)>& step_of) {
+  const auto ni = static_cast<size_t>(n);
+  read_observations(r, "/observations", n, ds.obs, notes, step_of);
   std::vector<std::int64_t> ts;
   if (r.read_int_range("/timestep", n, 0, INT32_MAX, &ts, false)) {
     for (size_t k = 0; k < ni; ++k)
@@ -944,9 +950,9 @@ Dataset read_dataset(const fs::path& path, const ReadOptions& options) {
   ds.has_log_probs = r.read_float("/log_probs", n, 2, ds.log_probs.data(), false);
   // All-NaN log-probs are the other way writers mark them absent (a partly NaN column is refused).
   if (ds.has_log_probs && n > 0 && ds.log_probs.array().isNaN().all()) ds.has_log_probs = false;
-  if (!ds.has_log_probs) ds.log_probs.setConstant(std::numeric_limits<double>::quiet_NaN());
-  for (Reward rw : kAllRewards) r.read_float(std::string("/rewards/") + reward_name(rw), n, 0, ds.rewards[rw].data());
   const double nan = std::numeric_limits<double>::quiet_NaN();
+  if (!ds.has_log_probs) ds.log_probs.setConstant(nan);
+  for (Reward rw : kAllRewards) r.read_float(std::string("/rewards/") + reward_name(rw), n, 0, ds.rewards[rw].data());
   const bool have_ts = r.read_float("/timestamps/state", n, 0, ds.t_state.data(), false);
   const bool have_ta = r.read_float("/timestamps/action", n, 0, ds.t_action.data(), false);
   if (!have_ts) ds.t_state.setConstant(nan);
@@ -967,53 +973,77 @@ Dataset read_dataset(const fs::path& path, const ReadOptions& options) {
     ds.true_pose.setConstant(nan);
     notes.missing("/true_pose (diagnostics only; NaN)");
   }
+}
 
-  // --- agents table: names required ---
+/// The agents table: names required, family/parameters/role optional.
+void read_agents(Reader& r, Dataset& ds, ReadNotes& notes) {
   const long long na = static_cast<long long>(r.rows_of("/agents/name"));
   const std::vector<std::string> names = r.read_strings("/agents/name", na);
-  const bool have_fam = r.exists("/agents/family"), have_par = r.exists("/agents/parameters"),
-             have_role = r.exists("/agents/role");
-  const std::vector<std::string> fams = have_fam ? r.read_strings("/agents/family", na) : std::vector<std::string>(),
-                                 params = have_par ? r.read_strings("/agents/parameters", na) : std::vector<std::string>(),
-                                 roles = have_role ? r.read_strings("/agents/role", na) : std::vector<std::string>();
-  if (!have_fam) notes.missing("/agents/family (empty: counted as neither FTG nor PP)");
-  if (!have_par) notes.missing("/agents/parameters (\"{}\")");
+  auto column = [&](const char* path, const std::string& absent_note) {
+    if (r.exists(path)) return r.read_strings(path, na);
+    notes.missing(absent_note);
+    return std::vector<std::string>();
+  };
   const AgentRole default_role = ds.meta.split == "eval" ? AgentRole::kEval : AgentRole::kTrain;
-  if (!have_role) notes.missing(std::string("/agents/role (all '") + role_name(default_role) + "', from the split)");
+  const std::vector<std::string> fams = column("/agents/family", "/agents/family (empty: counted as neither FTG nor PP)"),
+                                 params = column("/agents/parameters", "/agents/parameters (\"{}\")"),
+                                 roles = column("/agents/role", std::string("/agents/role (all '") +
+                                                                    role_name(default_role) + "', from the split)");
   for (long long a = 0; a < na; ++a) {
     const auto k = static_cast<size_t>(a);
     AgentRecord rec;
     rec.name = names[k];
-    rec.family = have_fam ? fams[k] : "";
-    rec.parameters_json = have_par ? params[k] : "{}";
+    rec.family = fams.empty() ? "" : fams[k];
+    rec.parameters_json = params.empty() ? "{}" : params[k];
     rec.role = default_role;
-    if (have_role) {
+    if (!roles.empty()) {
       if (roles[k] != "train" && roles[k] != "eval")
         r.fail("data.E118", "/agents/role[" + std::to_string(a) + "] is \"" + roles[k] + "\", expected train or eval");
       rec.role = parse_role(roles[k]);
     }
     ds.agents.push_back(std::move(rec));
   }
+}
 
-  // --- final observations (schema 2; optional) ---
-  if (r.exists("/final_observations")) {
-    read_observations(r, "/final_observations", nt, ds.final_obs, notes,
-                      [&](Eigen::Index i) { return static_cast<int>(length[static_cast<size_t>(i)]); });
-  } else {
-    notes.missing("/final_observations (each trajectory's observation after its last action; Minari export "
-                  "needs it: rebuild or re-import the dataset)");
-  }
-
-  std::string err;
-  if (!ds.validate(&err)) r.fail("data.E118", "inconsistent contents: " + err);
-  // Values the estimators read must be finite (a NaN reward or start pose would poison every estimate).
+/// Values the estimators read must be finite (a NaN reward or start pose would poison every estimate).
+void require_finite_inputs(Reader& r, const Dataset& ds) {
   require_finite_obs(r, "/observations", ds.obs, ds, false);
   require_finite(r, "/actions", ds.actions, ds, false);
   require_finite(r, "/actions_absolute", ds.actions_absolute, ds, false);
   if (ds.has_log_probs) require_finite(r, "/log_probs", ds.log_probs, ds, false);
   for (Reward rw : kAllRewards) require_finite(r, std::string("/rewards/") + reward_name(rw), ds.rewards[rw], ds, false);
   if (ds.has_final_observations()) require_finite_obs(r, "/final_observations", ds.final_obs, ds, true);
+}
+
+}  // namespace
+
+Dataset read_dataset(const fs::path& path, const ReadOptions& options) {
+  silence_hdf5();
+  Reader r(path);
+  const int version = r.check_schema();
+  ReadNotes notes;
+  Dataset ds;
+  ds.meta = read_meta(r, version, notes);
+  const long long n = static_cast<long long>(r.rows_of_2d("/actions", 2));
+  const Eigen::VectorXi index_tid = read_index(r, n, ds, notes);
+  const Eigen::Index nt = ds.num_trajectories();
+  read_rows(r, n, ds, notes, [&](Eigen::Index row) {
+    const int tr = index_tid(row);
+    return tr < 0 || tr >= nt ? 0 : static_cast<int>(row - ds.trajectories[static_cast<size_t>(tr)].start);
+  });
+  read_agents(r, ds, notes);
+  if (r.exists("/final_observations")) {  // schema 2; optional
+    read_observations(r, "/final_observations", nt, ds.final_obs, notes,
+                      [&](Eigen::Index i) { return static_cast<int>(ds.trajectories[static_cast<size_t>(i)].length); });
+  } else {
+    notes.missing("/final_observations (each trajectory's observation after its last action; Minari export "
+                  "needs it: rebuild or re-import the dataset)");
+  }
+  std::string err;
+  if (!ds.validate(&err)) r.fail("data.E118", "inconsistent contents: " + err);
+  require_finite_inputs(r, ds);
   emit_warnings(options, r, ds, notes);
   return ds;
 }
+
 }  // namespace f1ope::data
