@@ -221,15 +221,19 @@ TEST(Hdf5IoBadInput, ForeignHdf5File) {
                                                        ": not an f1ope dataset");
 }
 
+namespace {
+/// Overwrites the root attribute schema_version of a written file.
+void set_schema_version(const fs::path& p, int v) {
+  RawFile f(p);
+  hid_t a = H5Aopen(f.id, "schema_version", H5P_DEFAULT);
+  ASSERT_GE(H5Awrite(a, H5T_NATIVE_INT, &v), 0);
+  H5Aclose(a);
+}
+}  // namespace
+
 TEST(Hdf5IoBadInput, WrongSchemaVersion) {
   const fs::path p = write_small("h5ver");
-  {
-    RawFile f(p);
-    hid_t a = H5Aopen(f.id, "schema_version", H5P_DEFAULT);
-    const int v = 3;
-    H5Awrite(a, H5T_NATIVE_INT, &v);
-    H5Aclose(a);
-  }
+  set_schema_version(p, 3);
   EXPECT_THROW_MSG(data::read_dataset(p), IoError, "[f1ope.data.E113]");
   EXPECT_THROW_MSG(data::read_dataset(p), IoError, "unsupported schema_version 3");
   EXPECT_THROW_MSG(data::read_dataset(p), IoError, "update f1ope");
@@ -531,12 +535,9 @@ TEST(Hdf5Io, EmptyMapHashWarnsThatTheMapCheckIsOff) {
 TEST(Hdf5Io, Version1FileReadsCompatibly) {
   // A schema-1 file: no collection id, no final observations, variable-length strings.
   const fs::path p = write_small("h5v1");
+  set_schema_version(p, 1);
   {
     RawFile f(p);
-    hid_t a = H5Aopen(f.id, "schema_version", H5P_DEFAULT);
-    const int v = 1;
-    H5Awrite(a, H5T_NATIVE_INT, &v);
-    H5Aclose(a);
     ASSERT_GE(H5Adelete(f.id, "collection_id"), 0);
     ASSERT_GE(H5Ldelete(f.id, "/agents/name", H5P_DEFAULT), 0);
     hid_t t = H5Tcopy(H5T_C_S1);
