@@ -24,6 +24,7 @@
 #include "f1ope/core/atomic_file.hpp"
 #include "f1ope/core/error.hpp"
 #include "f1ope/data/dataset.hpp"
+#include "f1ope/data/dataset_set.hpp"
 #include "f1ope/eval/benchmark.hpp"
 #include "f1ope/eval/methods.hpp"
 #include "f1ope/eval/metrics.hpp"
@@ -131,6 +132,8 @@ void run_estimate(const EstimateArgs& a) {
   eval::BenchmarkInputs in =
       eval::load_dataset_inputs(method.needs.training_data ? fs::path(a.data) : fs::path(), a.eval, a.map);
   in.artifacts = std::make_shared<eval::ArtifactStore>(a.models);
+  if (method.needs.training_data) data::check_same_collection({{a.data, &in.train.meta}, {a.eval, &in.eval.meta}});
+  if (method.needs.start_groups) in.train.require_log_probs("estimate --method " + method.name);
   std::vector<std::string> targets = a.targets;
   if (a.all_eval) {
     targets = in.eval.agent_names(data::AgentRole::kEval);

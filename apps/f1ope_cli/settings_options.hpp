@@ -12,31 +12,23 @@
 #include <string>
 #include <vector>
 
+#include "f1ope/core/data_dir.hpp"
 #include "f1ope/core/error.hpp"
 #include "f1ope/eval/benchmark.hpp"
 #include "f1ope/eval/registry.hpp"
 
 namespace f1ope::cli {
 
-/// The executable's own path (/proc/self/exe), or "f1ope_cli".
-inline std::filesystem::path self_exe() {
-  std::error_code ec;
-  const std::filesystem::path p = std::filesystem::read_symlink("/proc/self/exe", ec);
-  return ec ? std::filesystem::path("f1ope_cli") : p;
-}
-
 /// A profile name resolves to profiles/<name>.yaml under the working directory, then under the
-/// source tree two levels above the executable (build/<dir>/f1ope_cli); a path is taken as is.
-/// ConfigError cli.E701 otherwise.
+/// data directories (f1ope::data_dirs(): $F1OPE_DATA_DIR, <bin>/../share/f1ope, the build tree); a
+/// path is taken as is. ConfigError cli.E701 otherwise.
 inline std::filesystem::path resolve_profile(const std::string& name) {
   namespace fs = std::filesystem;
   if (fs::is_regular_file(name)) return name;
-  const std::vector<fs::path> candidates = {fs::path("profiles") / (name + ".yaml"),
-                                            self_exe().parent_path() / ".." / ".." / "profiles" / (name + ".yaml")};
-  for (const auto& c : candidates)
-    if (fs::is_regular_file(c)) return c;
-  F1OPE_THROW(ConfigError, "cli.E701", "--profile '", name, "': neither a file nor profiles/", name, ".yaml (tried ",
-              candidates[0].string(), ", ", candidates[1].string(), ")");
+  const fs::path p = resolve_data_path(fs::path("profiles") / (name + ".yaml"));
+  if (fs::is_regular_file(p)) return p;
+  F1OPE_THROW(ConfigError, "cli.E701", "--profile '", name, "': neither a file nor profiles/", name,
+              ".yaml under the working directory or a data directory (F1OPE_DATA_DIR, <bin>/../share/f1ope)");
 }
 
 struct SettingFlags {

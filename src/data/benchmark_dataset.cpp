@@ -7,6 +7,7 @@
 #include <vector>
 
 #include "f1ope/core/atomic_file.hpp"
+#include "f1ope/core/data_dir.hpp"
 #include "f1ope/core/progress.hpp"
 #include "f1ope/core/version.hpp"
 #include "f1ope/data/collection.hpp"
@@ -47,7 +48,7 @@ BenchmarkDatasetSummary build_benchmark_dataset(const BenchmarkDatasetOptions& a
   po.scale = a.scale;
   const CollectionPlan plan = make_collection_plan(po);
   DatasetMetadata meta;
-  meta.world_yaml = read_file(a.world);
+  meta.world_yaml = read_file(resolve_data_path(a.world));
   meta.map_path = a.map;
   meta.map_hash = map::track_map_hash(*tm);
   meta.seed = a.seed;

@@ -28,6 +28,7 @@ EstimatesFile run_is_job(ope::is::Method m, const BenchmarkInputs& in, const Ben
   opt.mean_t_start = cfg.t_start;
   std::optional<ope::BootstrapOptions> boot;
   if (cfg.bootstrap > 0) boot = ope::BootstrapOptions{cfg.bootstrap, job.seed, cfg.level};
+  in.train.require_log_probs("benchmark --method " + job.method);
   EstimatesFile file =
       make_estimates_file(job.method, cfg.variant, job.reward, cfg.gamma, cfg.bootstrap, job.seed, cfg.level);
   for (const TargetInputs& t : prepare_targets(in, cfg, job)) {

@@ -2,6 +2,7 @@
 
 #include <sstream>
 
+#include "f1ope/core/data_dir.hpp"
 #include "f1ope/core/error.hpp"
 #include "f1ope/core/hash.hpp"
 #include "f1ope/map/distance_field.hpp"
@@ -26,7 +27,8 @@ std::vector<std::string> TrackMap::raceline_names() const {
   return n;
 }
 
-fs::path find_centerline_csv(const fs::path& yaml) {
+fs::path find_centerline_csv(const fs::path& yaml_arg) {
+  const fs::path yaml = resolve_data_path(yaml_arg);  // relative: the working directory, then the data dirs
   const fs::path dir = yaml.parent_path();
   const std::string stem = yaml.stem().string();
   const fs::path a = dir / (stem + "_centerline.csv");
@@ -39,10 +41,11 @@ fs::path find_centerline_csv(const fs::path& yaml) {
   return {};
 }
 
-TrackMap load_track_map(const fs::path& yaml, const RacelineOptions& options) {
+TrackMap load_track_map(const fs::path& yaml_arg, const RacelineOptions& options) {
   TrackMap m;
+  const fs::path yaml = resolve_data_path(yaml_arg);  // relative: the working directory, then the data dirs
   m.yaml = yaml;
-  auto grid = std::make_shared<OccupancyGrid>(load_occupancy_grid(yaml));
+  auto grid = std::make_shared<OccupancyGrid>(load_occupancy_grid(m.yaml));
   auto dist = std::make_shared<DistanceField>(compute_distance_field(*grid));
   m.grid = grid;
   m.dist = dist;
