@@ -329,10 +329,10 @@ TEST(CliTrainFqe, FqeDoesNotNeedStartGroups) {
   const fs::path o = f.dir / "nogroups.json", ref = f.dir / "withgroups.json";
   auto r = test::run_cli(no_groups("tpdwis", o));
   EXPECT_NE(r.exit_code, 0);
-  EXPECT_NE(r.err.find("cli.E508"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("ope.E020"), std::string::npos) << r.err;
   r = test::run_cli(no_groups("dr-tpdwis", o));  // DR uses the groups
   EXPECT_NE(r.exit_code, 0);
-  EXPECT_NE(r.err.find("cli.E508"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("ope.E020"), std::string::npos) << r.err;
   r = test::run_cli(no_groups("fqe", o));
   ASSERT_EQ(r.exit_code, 0) << r.err;
   r = test::run_cli(estimate_args(f, "fqe", f.targets[0], ref));
