@@ -44,12 +44,25 @@ sensors:            # (b, d) best-effort sensors; observations hold the latest s
 actuators:          # (e) first-order lags in front of the gym controller
   steer_tau_s: 0.05
   speed_tau_s: 0.12
-tyre:               # (f) saturating lateral tyre force, lower grip
+  steer_deadband_rad: 0.003  # servo dead band: ~3 us of the +-500 us pulse range for +-0.42 rad
+tyre:               # (f) saturating lateral tyre force, lower grip, understeering grip balance
   model: pacejka    # pacejka | linear
-  mu_scale: 0.75    # mu = 0.75 * 1.0489
+  mu_scale: 0.70    # mu = 0.70 * 1.0489 = 0.73 (rear axle)
   C: 1.3
   D: 1.0
   E: 0.3
+  front_mu_rel: 0.40      # front-axle peak friction / rear: the front saturates first (understeer,
+                          # "drifts to the outside of curves", thesis §5.2.1); docs/worlds.md
+  load_sensitivity: 0.3   # friction loss per relative wheel-load change (Pacejka p_Dy2 ~ -0.3)
+  track_m: 0.29           # track width [m] (Traxxas Slash 4x4 chassis)
+  roll_share_front: 0.65  # front share of the lateral load transfer (roll stiffness)
+drivetrain:         # (g) motor/ESC limits and resistances (the gym: 9.51 m/s^2 both ways, no drag)
+  accel_max_mps2: 6.0     # drive limit: VESC current limit and 4WD traction (mu g = 7.7 m/s^2)
+  brake_max_mps2: 6.0     # ESC brake-current limit
+  rolling_resistance: 0.03  # c_rr: rolling + drivetrain friction / weight
+  drag_area_m2: 0.02      # C_d A: 1:10 body, C_d ~ 0.8, frontal area ~ 0.025 m^2
+  speed_max_mps: 5.04     # VESC speed_max 23250 ERPM / speed_to_erpm_gain 4614
+  battery_sag_rel: 0.08   # per-episode pack voltage under load ~ U(0.92, 1) of full (3S LiPo)
 localization:       # (c) pose estimate
   model: mcl        # mcl (particle filter on lidar + odometry) | noise (correlated-noise fallback)
   pos_std_m: 0.03   # noise model: OU std [m] at standstill

@@ -149,7 +149,7 @@ class RealWorld final : public WorldBase {
  public:
   RealWorld(const WorldConfig& cfg, std::shared_ptr<const map::TrackMap> track)
       : WorldBase(cfg, std::move(track)), car_(make_car_instance(cfg_)) {
-    vehicle_ = Vehicle(car_.vehicle, cfg_.tyre.model, cfg_.tyre.pacejka);
+    vehicle_ = Vehicle(car_.vehicle, cfg_.tyre.model, cfg_.tyre.pacejka, car_.drivetrain);
     if (cfg_.localization.model == LocalizationConfig::Model::kMcl) {
       MclConfig mc = cfg_.localization.mcl;
       mc.use_openmp = false;  // one world per thread; parallelism is over episodes
@@ -165,13 +165,18 @@ class RealWorld final : public WorldBase {
     rng_sensor_.reseed(derive_seed(seed, 2));
     rng_loc_.reseed(derive_seed(seed, 3));
     vehicle_.reset(pose.x, pose.y, wrap_to_2pi(pose.theta), v0);
+    // (g) battery voltage under load of this episode (its own stream: the others stay as they were).
+    Rng rng_battery(derive_seed(seed, 4));
+    vehicle_.set_supply(1.0 - cfg_.drivetrain.battery_sag_rel * rng_battery.uniform());
     prev_phys_ = vehicle_.state();
     pending_.clear();
     last_emit_ = 0.0;
     cmd_steer_ = 0.0;
     cmd_speed_ = v0;
     lag_steer_ = 0.0;
+    servo_target_ = 0.0;
     lag_speed_ = v0;
+    lag_speed_rate_ = 0.0;
     gyro_bias_ = rng_sensor_.normal(0.0, cfg_.sensors.gyro_bias_std);
     odom_scale_ = car_.odom_scale * (1.0 + rng_sensor_.normal(0.0, cfg_.sensors.odom_speed_scale_std));
     // Localisation error starts in its stationary distribution (noise model only).
@@ -237,8 +242,20 @@ class RealWorld final : public WorldBase {
         pending_.pop_front();
       }
       // (e) servo and motor lags (exact first-order discretisation), servo trim of this car.
-      lag_steer_ += a_steer * (cmd_steer_ + car_.steer_offset_rad - lag_steer_);
-      lag_speed_ += a_speed * (cmd_speed_ - lag_speed_);
+      // Servo dead band: the servo moves only when the command leaves the band around it.
+      const double servo_cmd = cmd_steer_ + car_.steer_offset_rad;
+      if (std::abs(servo_cmd - servo_target_) > cfg_.actuators.steer_deadband_rad) servo_target_ = servo_cmd;
+      lag_steer_ += a_steer * (servo_target_ - lag_steer_);
+      const double zeta = cfg_.actuators.speed_damping;
+      if (zeta > 0 && car_.speed_tau_s > 0) {
+        // Second-order speed loop (natural frequency 1 / tau, damping zeta < 1 overshoots),
+        // semi-implicit Euler at the physics rate.
+        const double wn = 1.0 / car_.speed_tau_s;
+        lag_speed_rate_ += dt * (wn * wn * (cmd_speed_ - lag_speed_) - 2.0 * zeta * wn * lag_speed_rate_);
+        lag_speed_ += dt * lag_speed_rate_;
+      } else {
+        lag_speed_ += a_speed * (cmd_speed_ - lag_speed_);
+      }
       prev_phys_ = vehicle_.state();
       vehicle_.step(lag_steer_, lag_speed_, dt);
       ++physics_steps_;
@@ -373,7 +390,8 @@ class RealWorld final : public WorldBase {
   StState prev_phys_ = StState::Zero();
   std::deque<Command> pending_;
   double last_emit_ = 0.0;
-  double cmd_steer_ = 0.0, cmd_speed_ = 0.0, lag_steer_ = 0.0, lag_speed_ = 0.0;
+  double cmd_steer_ = 0.0, cmd_speed_ = 0.0, lag_steer_ = 0.0, lag_speed_ = 0.0, servo_target_ = 0.0;
+  double lag_speed_rate_ = 0.0;
   double gyro_bias_ = 0.0, odom_scale_ = 1.0;
   Eigen::Vector3d ou_ = Eigen::Vector3d::Zero();
   double next_lidar_ = 0.0, next_imu_ = 0.0, next_odom_ = 0.0;

@@ -153,6 +153,22 @@ void WorldConfig::validate() const {
             sensors.odom_speed_scale_std);
   c.require(actuators.steer_tau_s >= 0, "actuators.steer_tau_s", ">= 0", actuators.steer_tau_s);
   c.require(actuators.speed_tau_s >= 0, "actuators.speed_tau_s", ">= 0", actuators.speed_tau_s);
+  c.require(actuators.steer_deadband_rad >= 0 && actuators.steer_deadband_rad <= 0.1, "actuators.steer_deadband_rad",
+            "in [0, 0.1]", actuators.steer_deadband_rad);
+  c.require(actuators.speed_damping >= 0 && actuators.speed_damping <= 2, "actuators.speed_damping", "in [0, 2]",
+            actuators.speed_damping);
+  const auto& d = drivetrain;
+  c.require(d.accel_max_mps2 > 0 && d.accel_max_mps2 <= 100, "drivetrain.accel_max_mps2", "in (0, 100]",
+            d.accel_max_mps2);
+  c.require(d.brake_max_mps2 > 0 && d.brake_max_mps2 <= 100, "drivetrain.brake_max_mps2", "in (0, 100]",
+            d.brake_max_mps2);
+  c.require(d.rolling_resistance >= 0 && d.rolling_resistance <= 0.5, "drivetrain.rolling_resistance", "in [0, 0.5]",
+            d.rolling_resistance);
+  c.require(d.drag_area_m2 >= 0 && d.drag_area_m2 <= 1, "drivetrain.drag_area_m2", "in [0, 1]", d.drag_area_m2);
+  c.require(d.speed_max_mps > 0 && d.speed_max_mps <= 100, "drivetrain.speed_max_mps", "in (0, 100]",
+            d.speed_max_mps);
+  c.require(d.battery_sag_rel >= 0 && d.battery_sag_rel <= 0.5, "drivetrain.battery_sag_rel", "in [0, 0.5]",
+            d.battery_sag_rel);
   c.require(tyre.mu_scale > 0 && tyre.mu_scale <= 2, "tyre.mu_scale", "in (0, 2]", tyre.mu_scale);
   if (!tyre.pacejka.validate(&err)) F1OPE_THROW(ConfigError, "sim.E105", source, ": tyre: ", err);
   c.require(localization.pos_std_m >= 0, "localization.pos_std_m", ">= 0", localization.pos_std_m);
@@ -226,7 +242,8 @@ WorldConfig parse_world_config(const std::string& yaml_text, const std::string& 
     s.finish();
   }
   if (cfg.type == WorldType::kSim) {
-    for (const char* k : {"latency", "sensors", "actuators", "tyre", "localization", "car_instance", "car_spread"})
+    for (const char* k : {"latency", "sensors", "actuators", "tyre", "drivetrain", "localization", "car_instance",
+                          "car_spread"})
       top.forbid(k, "is only valid for type real");
   } else {
     {
@@ -264,6 +281,16 @@ WorldConfig parse_world_config(const std::string& yaml_text, const std::string& 
       Section s = top.sub("actuators");
       s.read("steer_tau_s", &cfg.actuators.steer_tau_s);
       s.read("speed_tau_s", &cfg.actuators.speed_tau_s);
+      s.read("steer_deadband_rad", &cfg.actuators.steer_deadband_rad);
+      s.read("speed_damping", &cfg.actuators.speed_damping);
+      s.finish();
+    }
+    {
+      Section s = top.sub("drivetrain");
+      auto& d = cfg.drivetrain;
+      s.read("accel_max_mps2", &d.accel_max_mps2); s.read("brake_max_mps2", &d.brake_max_mps2);
+      s.read("rolling_resistance", &d.rolling_resistance); s.read("drag_area_m2", &d.drag_area_m2);
+      s.read("speed_max_mps", &d.speed_max_mps); s.read("battery_sag_rel", &d.battery_sag_rel);
       s.finish();
     }
     {
@@ -277,6 +304,10 @@ WorldConfig parse_world_config(const std::string& yaml_text, const std::string& 
       s.read("C", &cfg.tyre.pacejka.C);
       s.read("D", &cfg.tyre.pacejka.D);
       s.read("E", &cfg.tyre.pacejka.E);
+      s.read("front_mu_rel", &cfg.tyre.pacejka.front_mu_rel);
+      s.read("load_sensitivity", &cfg.tyre.pacejka.load_sensitivity);
+      s.read("track_m", &cfg.tyre.pacejka.track_m);
+      s.read("roll_share_front", &cfg.tyre.pacejka.roll_share_front);
       s.finish();
     }
     {
@@ -332,7 +363,20 @@ CarInstance make_car_instance(const WorldConfig& cfg) {
   car.steer_tau_s = cfg.actuators.steer_tau_s;
   car.speed_tau_s = cfg.actuators.speed_tau_s;
   if (cfg.type == WorldType::kReal) car.vehicle.mu *= cfg.tyre.mu_scale;
-  if (cfg.type != WorldType::kReal || cfg.car_instance == 0) return car;
+  const auto fill_drivetrain = [&]() {
+    if (cfg.type != WorldType::kReal) return;
+    const auto& d = cfg.drivetrain;
+    car.drivetrain.enabled = true;
+    car.drivetrain.accel_max = d.accel_max_mps2;
+    car.drivetrain.brake_max = d.brake_max_mps2;
+    car.drivetrain.rolling_resistance = d.rolling_resistance;
+    car.drivetrain.drag_per_mass = 0.5 * kAirDensity * d.drag_area_m2 / car.vehicle.m;
+    car.drivetrain.speed_max = d.speed_max_mps;
+  };
+  if (cfg.type != WorldType::kReal || cfg.car_instance == 0) {
+    fill_drivetrain();
+    return car;
+  }
   Rng rng(derive_seed(kCarInstanceSeed, static_cast<std::uint64_t>(cfg.car_instance)));
   const auto& s = cfg.car_spread;
   const auto factor = [&](double rel) { return 1.0 + rel * rng.uniform(-1.0, 1.0); };
@@ -345,6 +389,7 @@ CarInstance make_car_instance(const WorldConfig& cfg) {
   car.steer_tau_s *= factor(s.tau_rel);
   car.speed_tau_s *= factor(s.tau_rel);
   car.odom_scale = factor(s.odom_scale_rel);
+  fill_drivetrain();  // after the mass draw: drag per mass of this car
   return car;
 }
 

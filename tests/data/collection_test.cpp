@@ -361,6 +361,42 @@ TEST(BundledTrack, HalfMetreLookaheadPurePursuitOscillatesMoreInReal) {
   EXPECT_GT(r.terminated, s.terminated);
 }
 
+// Thesis §5.2.1, Fig. 5.5/5.6, issue: the two mechanisms behind the Simulation baseline's poor
+// ranking, on small episode counts. Fast FTG cuts the first corner at speed and hits the inside
+// in sim; the real car's front axle saturates first (understeer), it drifts to the outside of
+// the curve, where the Eq. 3.6 speed rule slows it, and it survives far longer.
+TEST(BundledTrack, FastFtgSurvivesLongerInReal) {
+  const auto& tm = bundled();
+  const char* name = "StochasticContinousFTGAgent_0.5_2_0.7_0.03_0.1_5.0_0.3_0.5";  // evaluation agent
+  auto agent = make(name, *tm);
+  const auto req = round_robin_requests(6, 11);
+  const RolloutSummary s = summarize_episodes(run_episodes(world_cfg("sim"), tm, *agent, req), tm->track);
+  const RolloutSummary r = summarize_episodes(run_episodes(world_cfg("real"), tm, *agent, req), tm->track);
+  print(name, "sim", s);
+  print(name, "real", r);
+  EXPECT_EQ(s.terminated, 6);  // every sim episode ends at the first corner
+  EXPECT_LT(s.mean_length, 60.0);
+  EXPECT_LE(r.terminated, 3);
+  EXPECT_GT(r.mean_length, 3.0 * s.mean_length);
+  EXPECT_GT(r.progress_m, 5.0 * s.progress_m);
+}
+
+// Short-lookahead PP (0.3 m): clean in sim, oscillating and crashing on the real car (latency,
+// lags, dead band), so Simulation overestimates it.
+TEST(BundledTrack, ShortLookaheadPurePursuitCrashesMoreInReal) {
+  const auto& tm = bundled();
+  const char* name = "pure_pursuit2_0.4_0.3_raceline4_0.3_0.5";  // evaluation agent
+  auto agent = make(name, *tm);
+  const auto req = round_robin_requests(6, 12);
+  const RolloutSummary s = summarize_episodes(run_episodes(world_cfg("sim"), tm, *agent, req), tm->track);
+  const RolloutSummary r = summarize_episodes(run_episodes(world_cfg("real"), tm, *agent, req), tm->track);
+  print(name, "sim", s);
+  print(name, "real", r);
+  EXPECT_EQ(s.terminated, 0);
+  EXPECT_GE(r.terminated, 4);
+  EXPECT_LT(r.mean_length, 0.7 * s.mean_length);
+}
+
 TEST(BundledTrack, VeryFastFtgBehavesDifferentlyInReal) {
   const auto& tm = bundled();
   const char* name = "StochasticContinousFTGAgent_0.4_0_0.8_0.03_0.1_5.0_0.3_0.5";

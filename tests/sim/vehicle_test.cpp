@@ -187,6 +187,94 @@ TEST(Vehicle, PacejkaReducesToLinearForSmallSlipAndSaturates) {
   EXPECT_LT(pacejka_lateral_force(0.5, fz, cs, mu, t), mu * cs * fz * 0.5);  // below linear
 }
 
+TEST(Vehicle, NeutralGripBalanceLeavesThePacejkaModelUnchanged) {
+  // front_mu_rel 1 and load_sensitivity 0 are the plain Pacejka model, bit for bit.
+  const VehicleParams p;
+  PacejkaTyre plain, neutral;
+  neutral.track_m = 0.4;
+  neutral.roll_share_front = 0.9;
+  StState x;
+  x << 0, 0, 0.3, 3.0, 0.2, 2.0, 0.05;
+  const StState a = st_dynamics_pacejka(x, StInput(0.5, 1.0), p, plain);
+  const StState b = st_dynamics_pacejka(x, StInput(0.5, 1.0), p, neutral);
+  for (int i = 0; i < 7; ++i) EXPECT_EQ(a[i], b[i]) << i;
+}
+
+TEST(Vehicle, AxleFrictionFactorFromLateralLoadTransfer) {
+  // Hand computation: dF = share m a_y h / track = 0.65 * 3.74 * 5 * 0.074 / 0.29 = 3.1016 N,
+  // F0 = 19.0 / 2 = 9.5 N, factor = 1 - p (dF / F0)^2 with p = 0.3.
+  PacejkaTyre t;
+  t.load_sensitivity = 0.3;
+  t.track_m = 0.29;
+  const double dF = 0.65 * 3.74 * 5.0 * 0.074 / 0.29;
+  EXPECT_NEAR(axle_friction_factor(5.0, 19.0, 0.65, 3.74, 0.074, t), 1.0 - 0.3 * std::pow(dF / 9.5, 2), 1e-15);
+  EXPECT_DOUBLE_EQ(axle_friction_factor(-5.0, 19.0, 0.65, 3.74, 0.074, t),
+                   axle_friction_factor(5.0, 19.0, 0.65, 3.74, 0.074, t));  // symmetric in a_y
+  // Inner wheel lifted: the ratio saturates at 1.
+  EXPECT_DOUBLE_EQ(axle_friction_factor(500.0, 19.0, 1.0, 3.74, 0.074, t), 1.0 - 0.3);
+  t.load_sensitivity = 0.0;
+  EXPECT_DOUBLE_EQ(axle_friction_factor(5.0, 19.0, 0.65, 3.74, 0.074, t), 1.0);
+}
+
+// Steady cornering at constant speed and steering, integrated until it settles: yaw rate [rad/s].
+double settled_yaw_rate(const PacejkaTyre& t, double v, double delta) {
+  VehicleParams p;
+  p.mu = 0.787;
+  StState x;
+  x << 0, 0, delta, v, 0, 0, 0;
+  for (int i = 0; i < 4000; ++i)
+    x = rk4_step([&](const StState& s) { return st_dynamics_pacejka(s, StInput(0, 0), p, t); }, x, 0.001);
+  return x[kYawRate];
+}
+
+TEST(Vehicle, WeakFrontAxleUndersteersAtTheLimitOnly) {
+  PacejkaTyre neutral, weak_front;
+  weak_front.front_mu_rel = 0.45;
+  // Far below the grip limit (1 m/s, 0.1 rad: a_y ~ 0.3 m/s^2) the balance does not matter ...
+  const double slow_n = settled_yaw_rate(neutral, 1.0, 0.1), slow_w = settled_yaw_rate(weak_front, 1.0, 0.1);
+  EXPECT_NEAR(slow_w, slow_n, 0.01 * slow_n);
+  // ... at the limit (4 m/s, 0.3 rad asks for ~ 45 m/s^2) the front saturates: the car turns less
+  // ("drifts to the outside"), and its lateral acceleration v r stays near the front's grip.
+  const double fast_n = settled_yaw_rate(neutral, 4.0, 0.3), fast_w = settled_yaw_rate(weak_front, 4.0, 0.3);
+  EXPECT_LT(fast_w, 0.75 * fast_n);
+  EXPECT_LT(4.0 * fast_w, 0.45 * 0.787 * kGravity * 1.05);
+}
+
+TEST(Vehicle, DrivetrainLimitsAccelerationAndAddsResistance) {
+  Drivetrain d;
+  EXPECT_DOUBLE_EQ(d.apply(9.0, 2.0), 9.0);  // disabled: the gym's request unchanged
+  EXPECT_DOUBLE_EQ(d.speed_target(7.0), 7.0);
+  d.enabled = true;
+  d.accel_max = 6.0;
+  d.brake_max = 5.0;
+  d.rolling_resistance = 0.03;
+  d.drag_per_mass = 0.5 * 1.2 * 0.02 / 3.74;
+  d.speed_max = 5.04;
+  d.supply = 0.9;
+  const double resist = 0.03 * kGravity * std::tanh(2.0 / 0.05) + d.drag_per_mass * 4.0;
+  EXPECT_DOUBLE_EQ(d.apply(9.0, 2.0), 6.0 * 0.9 - resist);
+  EXPECT_DOUBLE_EQ(d.apply(-9.0, 2.0), -5.0 - resist);
+  EXPECT_DOUBLE_EQ(d.apply(1.0, 2.0), 1.0 - resist);
+  EXPECT_DOUBLE_EQ(d.apply(0.0, 0.0), 0.0);  // no creep at standstill
+  EXPECT_DOUBLE_EQ(d.speed_target(7.0), 5.04 * 0.9);
+  EXPECT_DOUBLE_EQ(d.speed_target(3.0), 3.0);
+  // A car with the limited drivetrain gains at most accel_max * supply * t.
+  Vehicle limited(VehicleParams{}, TyreModel::kPacejka, PacejkaTyre{}, d), gym(VehicleParams{});
+  limited.reset(0, 0, 0, 1.0);
+  gym.reset(0, 0, 0, 1.0);
+  for (int i = 0; i < 20; ++i) {
+    limited.step(0.0, 5.0, 0.01);
+    gym.step(0.0, 5.0, 0.01);
+  }
+  EXPECT_LT(limited.state()[kV], 1.0 + 0.2 * 6.0 * 0.9 + 1e-9);
+  EXPECT_GT(gym.state()[kV], 1.0 + 0.2 * 6.0);  // the gym's 9.51 m/s^2
+  std::string err;
+  EXPECT_TRUE(d.validate(&err));
+  d.supply = 0.0;
+  EXPECT_FALSE(d.validate(&err));
+  EXPECT_NE(err.find("Drivetrain::supply"), std::string::npos);
+}
+
 TEST(Vehicle, SteeringFifoDelaysTwoPhysicsSteps) {
   Vehicle car{VehicleParams{}};
   car.reset(0, 0, 0, 1.0);

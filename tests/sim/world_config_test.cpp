@@ -51,14 +51,57 @@ TEST(WorldConfig, BundledRealYamlEqualsRealDefaults) {
   EXPECT_EQ(c.localization.mcl.num_particles, d.localization.mcl.num_particles);
   EXPECT_DOUBLE_EQ(c.lidar.range_noise_std_m, d.lidar.range_noise_std_m);
   EXPECT_DOUBLE_EQ(c.car_spread.mu_rel, d.car_spread.mu_rel);
+  EXPECT_DOUBLE_EQ(c.tyre.pacejka.front_mu_rel, d.tyre.pacejka.front_mu_rel);
+  EXPECT_DOUBLE_EQ(c.tyre.pacejka.load_sensitivity, d.tyre.pacejka.load_sensitivity);
+  EXPECT_DOUBLE_EQ(c.tyre.pacejka.roll_share_front, d.tyre.pacejka.roll_share_front);
+  EXPECT_DOUBLE_EQ(c.drivetrain.accel_max_mps2, d.drivetrain.accel_max_mps2);
+  EXPECT_DOUBLE_EQ(c.drivetrain.brake_max_mps2, d.drivetrain.brake_max_mps2);
+  EXPECT_DOUBLE_EQ(c.drivetrain.battery_sag_rel, d.drivetrain.battery_sag_rel);
+  EXPECT_DOUBLE_EQ(c.actuators.steer_deadband_rad, d.actuators.steer_deadband_rad);
+}
+
+TEST(WorldConfig, GapSeverityFamilyDiffersOnlyInPhysicalParameters) {
+  const WorldConfig mild = load_world_config(test::source_path("worlds/real-mild.yaml"));
+  const WorldConfig real = load_world_config(test::source_path("worlds/real.yaml"));
+  const WorldConfig harsh = load_world_config(test::source_path("worlds/real-harsh.yaml"));
+  // Same timing, sensors and localisation ...
+  for (const WorldConfig* w : {&mild, &harsh}) {
+    EXPECT_DOUBLE_EQ(w->latency.median_s, real.latency.median_s);
+    EXPECT_DOUBLE_EQ(w->sensors.lidar_hz, real.sensors.lidar_hz);
+    EXPECT_EQ(w->localization.mcl.num_particles, real.localization.mcl.num_particles);
+    EXPECT_EQ(w->physics_dt_s, real.physics_dt_s);
+  }
+  // ... the gap grows with the front-axle grip deficit and the drivetrain limits.
+  EXPECT_GT(mild.tyre.pacejka.front_mu_rel, real.tyre.pacejka.front_mu_rel);
+  EXPECT_GT(real.tyre.pacejka.front_mu_rel, harsh.tyre.pacejka.front_mu_rel);
+  EXPECT_GE(mild.tyre.mu_scale, real.tyre.mu_scale);
+  EXPECT_GE(real.tyre.mu_scale, harsh.tyre.mu_scale);
 }
 
 TEST(WorldConfig, OverridesAreRead) {
   const WorldConfig c = parse_world_config(
       "type: real\nlatency: {median_s: 0.08, spike_prob: 0}\nlocalization: {model: noise}\n"
       "sensors: {omega_source: imu, filter_yaw_source: imu, filter_odom_extrapolation: false}\n"
-      "tyre: {model: linear}\ncar_instance: 3\ntermination: {cone: thesis-code}\n",
+      "tyre: {model: linear, front_mu_rel: 0.6, load_sensitivity: 0.2, track_m: 0.3, roll_share_front: 0.7}\n"
+      "drivetrain: {accel_max_mps2: 3, brake_max_mps2: 4, rolling_resistance: 0.01, drag_area_m2: 0.03,\n"
+      "  speed_max_mps: 4.5, battery_sag_rel: 0.1}\nactuators: {steer_deadband_rad: 0.004}\n"
+      "car_instance: 3\ntermination: {cone: thesis-code}\n",
       "t.yaml");
+  EXPECT_DOUBLE_EQ(c.tyre.pacejka.front_mu_rel, 0.6);
+  EXPECT_DOUBLE_EQ(c.tyre.pacejka.load_sensitivity, 0.2);
+  EXPECT_DOUBLE_EQ(c.tyre.pacejka.track_m, 0.3);
+  EXPECT_DOUBLE_EQ(c.tyre.pacejka.roll_share_front, 0.7);
+  EXPECT_DOUBLE_EQ(c.drivetrain.accel_max_mps2, 3.0);
+  EXPECT_DOUBLE_EQ(c.drivetrain.brake_max_mps2, 4.0);
+  EXPECT_DOUBLE_EQ(c.drivetrain.rolling_resistance, 0.01);
+  EXPECT_DOUBLE_EQ(c.drivetrain.drag_area_m2, 0.03);
+  EXPECT_DOUBLE_EQ(c.drivetrain.speed_max_mps, 4.5);
+  EXPECT_DOUBLE_EQ(c.drivetrain.battery_sag_rel, 0.1);
+  EXPECT_DOUBLE_EQ(c.actuators.steer_deadband_rad, 0.004);
+  const CarInstance car = make_car_instance(c);
+  EXPECT_TRUE(car.drivetrain.enabled);
+  EXPECT_DOUBLE_EQ(car.drivetrain.accel_max, 3.0);
+  EXPECT_DOUBLE_EQ(car.drivetrain.drag_per_mass, 0.5 * kAirDensity * 0.03 / car.vehicle.m);
   EXPECT_TRUE(c.sensors.filter_yaw_from_imu);
   EXPECT_FALSE(c.sensors.filter_odom_extrapolation);
   EXPECT_DOUBLE_EQ(c.latency.median_s, 0.08);
@@ -97,6 +140,20 @@ TEST(WorldConfig, BadFilesNameFileAndKey) {
                    "sensors.dropout_max_prob must be in [0, 1], got 1.5");
   EXPECT_THROW_MSG(parse_world_config("type: real\nlocalization: {model: gps}\n", "w.yaml"), ConfigError,
                    "[f1ope.sim.E108] w.yaml: localization.model: unknown value 'gps'");
+  EXPECT_THROW_MSG(parse_world_config("type: real\ndrivetrain: {accel_max_mps2: 0}\n", "w.yaml"), ConfigError,
+                   "[f1ope.sim.E104] w.yaml: drivetrain.accel_max_mps2 must be in (0, 100], got 0");
+  EXPECT_THROW_MSG(parse_world_config("type: real\ndrivetrain: {battery_sag_rel: 0.9}\n", "w.yaml"), ConfigError,
+                   "drivetrain.battery_sag_rel must be in [0, 0.5], got 0.9");
+  EXPECT_THROW_MSG(parse_world_config("type: real\ndrivetrain: {torque: 1}\n", "w.yaml"), ConfigError,
+                   "[f1ope.sim.E101] w.yaml: unknown key 'drivetrain.torque'");
+  EXPECT_THROW_MSG(parse_world_config("type: sim\ndrivetrain: {accel_max_mps2: 3}\n", "w.yaml"), ConfigError,
+                   "key 'drivetrain' is only valid for type real");
+  EXPECT_THROW_MSG(parse_world_config("type: real\ntyre: {front_mu_rel: 0}\n", "w.yaml"), ConfigError,
+                   "[f1ope.sim.E105] w.yaml: tyre: PacejkaTyre::front_mu_rel = 0: must be in (0, 1.5]");
+  EXPECT_THROW_MSG(parse_world_config("type: real\ntyre: {load_sensitivity: 1}\n", "w.yaml"), ConfigError,
+                   "PacejkaTyre::load_sensitivity = 1: must be in [0, 1)");
+  EXPECT_THROW_MSG(parse_world_config("type: real\nactuators: {steer_deadband_rad: -0.1}\n", "w.yaml"),
+                   ConfigError, "actuators.steer_deadband_rad must be in [0, 0.1], got -0.1");
   EXPECT_THROW_MSG(parse_world_config("type: real\ncar_instance: -2\n", "w.yaml"), ConfigError,
                    "car_instance must be >= 0, got -2");
   EXPECT_THROW_MSG(parse_world_config("type: sim\ntermination: {cone: wide}\n", "w.yaml"), ConfigError,
@@ -110,7 +167,7 @@ TEST(WorldConfig, BadFilesNameFileAndKey) {
 TEST(WorldConfig, CarInstancesDifferDeterministically) {
   WorldConfig c = WorldConfig::real_defaults();
   const CarInstance nominal = make_car_instance(c);
-  EXPECT_DOUBLE_EQ(nominal.vehicle.mu, 1.0489 * 0.75);
+  EXPECT_DOUBLE_EQ(nominal.vehicle.mu, 1.0489 * 0.70);
   EXPECT_DOUBLE_EQ(nominal.steer_offset_rad, 0.0);
   c.car_instance = 1;
   const CarInstance a1 = make_car_instance(c), a1b = make_car_instance(c);

@@ -259,9 +259,9 @@ TEST(RealWorld, GapEmergesAgainstSim) {
   wr->reset(start_pose(), 0.5, 1);
   ObservationBatch ob;
   ob.resize(1);
-  for (int t = 0; t < 40; ++t) {
-    ws->step(-0.2, 3.0);
-    wr->step(-0.2, 3.0);
+  for (int t = 0; t < 20; ++t) {  // 1 s: both cars still on the ring
+    ASSERT_FALSE(ws->step(-0.2, 3.0).collision);
+    ASSERT_FALSE(wr->step(-0.2, 3.0).collision);
   }
   const double dpos = std::hypot(ws->true_state()[kX] - wr->true_state()[kX], ws->true_state()[kY] - wr->true_state()[kY]);
   EXPECT_GT(dpos, 0.05);

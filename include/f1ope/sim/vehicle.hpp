@@ -12,6 +12,7 @@
 #pragma once
 
 #include <Eigen/Core>
+#include <algorithm>
 #include <cmath>
 #include <string>
 
@@ -59,12 +60,58 @@ struct VehicleParams {
 ///   F_y = mu * F_z * D * sin(C * atan(B a - E (B a - atan(B a)))),
 /// with B chosen so that the slope at a = 0 equals the ST model's mu * C_S * F_z, i.e.
 /// B = C_S / (C D). Peak force = D * mu * F_z. Pacejka, "Tyre and Vehicle Dynamics", 2012, §4.3.
+///
+/// Axle grip balance (real car only; the defaults reproduce the plain model): the front axle's
+/// peak friction is front_mu_rel * mu, and each axle loses friction to lateral load transfer on
+/// load-sensitive tyres. With a wheel-load change dF = share * m * a_y * h / track between the
+/// inner and outer wheel of an axle of load F_z (share = roll_share_front for the front axle,
+/// 1 - roll_share_front for the rear) and a linear load sensitivity mu(F) = mu (1 - p (F - F0)/F0)
+/// per wheel (F0 = F_z / 2), the axle's peak force is mu F_z (1 - p (dF/F0)^2) (Milliken &
+/// Milliken, Race Car Vehicle Dynamics, 1995, ch. 18; Pacejka 2012, §4.3.2 load dependence).
+/// A front-heavy roll-stiffness share makes the front saturate first: understeer at the limit.
 struct PacejkaTyre {
   double C = 1.3;   ///< shape factor [-] (lateral, typical 1.2..1.4)
   double D = 1.0;   ///< peak factor [-] (peak = D mu F_z)
   double E = 0.3;   ///< curvature factor [-] (< 1)
+  double front_mu_rel = 1.0;      ///< front peak friction / rear peak friction [-], (0, 1.5]
+  double load_sensitivity = 0.0;  ///< p [-]: relative friction loss per relative wheel-load change, [0, 1)
+  double track_m = 0.29;          ///< track width [m] (Traxxas Slash 4x4: about 0.29 m)
+  double roll_share_front = 0.5;  ///< front share of the roll stiffness = of the lateral load transfer, [0, 1]
   [[nodiscard]] bool validate(std::string* error) const;
 };
+
+/// Longitudinal drivetrain of the real car, applied to the gym controller's acceleration
+/// request (the defaults disable every term, i.e. the gym behaviour):
+///   a = clip(a_request, -brake_max, accel_max * supply) - c_rr g tanh(v / 0.05) - k_drag v |v|,
+/// with the speed target clipped to speed_max * supply. `supply` is the battery's relative
+/// voltage under load (set per episode, 1 = full pack).
+struct Drivetrain {
+  double accel_max = 1e9;        ///< [m/s^2] motor/ESC (current-limit) and throttle-ramp acceleration limit
+  double brake_max = 1e9;        ///< [m/s^2] ESC braking (brake-current) deceleration limit
+  double rolling_resistance = 0; ///< c_rr [-]: rolling and drivetrain friction force / weight
+  double drag_per_mass = 0;      ///< k_drag = 0.5 rho C_d A / m [1/m]
+  double speed_max = 1e9;        ///< [m/s] motor speed limit (ESC ERPM limit / ERPM gain)
+  double supply = 1.0;           ///< relative battery voltage under load (0, 1]
+  bool enabled = false;
+  [[nodiscard]] bool validate(std::string* error) const;
+  /// The acceleration actually applied for a controller request `accl` at speed v.
+  double apply(double accl, double v) const {
+    if (!enabled) return accl;
+    const double a = std::min(std::max(accl, -brake_max), accel_max * supply);
+    return a - rolling_resistance * kGravity * std::tanh(v / 0.05) - drag_per_mass * v * std::abs(v);
+  }
+  double speed_target(double speed_cmd) const { return enabled ? std::min(speed_cmd, speed_max * supply) : speed_cmd; }
+};
+
+/// Peak-friction factor of one axle from lateral load transfer (see PacejkaTyre): a_y [m/s^2],
+/// axle load fz_axle [N], share of the load transfer on this axle, mass m [kg], CoG height h [m].
+inline double axle_friction_factor(double a_y, double fz_axle, double share, double m, double h,
+                                   const PacejkaTyre& t) {
+  if (t.load_sensitivity <= 0.0 || fz_axle <= 0.0) return 1.0;
+  const double dF = share * m * std::abs(a_y) * h / t.track_m;  // per-wheel load change [N]
+  const double ratio = std::min(dF / (0.5 * fz_axle), 1.0);     // <= 1: the inner wheel lifts
+  return 1.0 - t.load_sensitivity * ratio * ratio;
+}
 
 /// Steering-velocity constraint (f1tenth_gym steering_constraint): zero at the steering limits
 /// when pushing outwards, else clipped to [sv_min, sv_max].
@@ -129,11 +176,14 @@ inline StState st_dynamics(const StState& x, const StInput& u_raw, const Vehicle
 }
 
 /// Pacejka lateral force [N] for slip angle alpha [rad], normal load fz [N], cornering stiffness
-/// c_s [1/rad] (normalised as in the ST model) and friction mu.
-inline double pacejka_lateral_force(double alpha, double fz, double c_s, double mu, const PacejkaTyre& t) {
-  const double b = c_s / (t.C * t.D);
+/// c_s [1/rad] (normalised as in the ST model) and friction mu. `peak_rel` scales the peak force
+/// only (D mu F_z peak_rel) and keeps the slope mu C_S F_z at alpha = 0 (B = C_S / (C D peak_rel)):
+/// a grip loss at the limit, not a softer tyre.
+inline double pacejka_lateral_force(double alpha, double fz, double c_s, double mu, const PacejkaTyre& t,
+                                    double peak_rel = 1.0) {
+  const double b = c_s / (t.C * t.D * peak_rel);
   const double ba = b * alpha;
-  return mu * fz * t.D * std::sin(t.C * std::atan(ba - t.E * (ba - std::atan(ba))));
+  return mu * peak_rel * fz * t.D * std::sin(t.C * std::atan(ba - t.E * (ba - std::atan(ba))));
 }
 
 /// Single track with saturating Pacejka lateral tyre forces (the `real` world's tyres). Same
@@ -141,7 +191,9 @@ inline double pacejka_lateral_force(double alpha, double fz, double c_s, double 
 ///   alpha_f = delta - beta - lf r / v,  alpha_r = -beta + lr r / v,
 ///   F_zf = m (g lr - a h) / l,  F_zr = m (g lf + a h) / l,
 ///   r_dot = (lf F_yf - lr F_yr) / I,  beta_dot = (F_yf + F_yr) / (m v) - r,
-/// so that for small slip it reduces exactly to st_dynamics (F_y = mu C_S F_z alpha). Below
+/// so that for small slip it reduces exactly to st_dynamics (F_y = mu C_S F_z alpha) when the
+/// grip balance is neutral (front_mu_rel 1, load_sensitivity 0); else each axle's peak force is
+/// scaled (front_mu_rel, axle_friction_factor with a_y = v r), its cornering stiffness kept. Below
 /// 0.5 m/s the kinematic model is used, as in st_dynamics. Constraints applied as st_dynamics.
 inline StState st_dynamics_pacejka(const StState& x, const StInput& u_raw, const VehicleParams& p,
                                    const PacejkaTyre& tyre) {
@@ -154,8 +206,12 @@ inline StState st_dynamics_pacejka(const StState& x, const StInput& u_raw, const
   const double fz_r = p.m * (g * p.lf + accl * p.h) / l;
   const double alpha_f = delta - beta - p.lf * r / v;
   const double alpha_r = -beta + p.lr * r / v;
-  const double fy_f = pacejka_lateral_force(alpha_f, fz_f, p.C_Sf, p.mu, tyre);
-  const double fy_r = pacejka_lateral_force(alpha_r, fz_r, p.C_Sr, p.mu, tyre);
+  // Lateral acceleration for the load transfer from the current state (quasi-steady v r).
+  const double a_y = v * r;
+  const double peak_f = tyre.front_mu_rel * axle_friction_factor(a_y, fz_f, tyre.roll_share_front, p.m, p.h, tyre);
+  const double peak_r = axle_friction_factor(a_y, fz_r, 1.0 - tyre.roll_share_front, p.m, p.h, tyre);
+  const double fy_f = pacejka_lateral_force(alpha_f, fz_f, p.C_Sf, p.mu, tyre, peak_f);
+  const double fy_r = pacejka_lateral_force(alpha_r, fz_r, p.C_Sr, p.mu, tyre, peak_r);
   StState f;
   f[kX] = v * std::cos(beta + psi);
   f[kY] = v * std::sin(beta + psi);
@@ -215,10 +271,13 @@ class Vehicle {
   static constexpr int kSteerDelaySteps = 2;
 
   Vehicle() { state_.setZero(); }
-  explicit Vehicle(const VehicleParams& p, TyreModel tyre = TyreModel::kLinear, PacejkaTyre pacejka = {})
-      : params_(p), tyre_model_(tyre), pacejka_(pacejka) {
+  explicit Vehicle(const VehicleParams& p, TyreModel tyre = TyreModel::kLinear, PacejkaTyre pacejka = {},
+                   Drivetrain drive = {})
+      : params_(p), tyre_model_(tyre), pacejka_(pacejka), drive_(drive) {
     state_.setZero();
   }
+  /// Battery voltage under load for the next steps (Drivetrain::supply).
+  void set_supply(double supply) { drive_.supply = supply; }
 
   /// Gym reset: state zero except x, y, yaw and v; steering buffer cleared.
   void reset(double x, double y, double yaw, double v) {
@@ -230,7 +289,8 @@ class Vehicle {
     fifo_count_ = 0;
   }
 
-  /// One physics step of dt with raw commands (steering angle [rad], speed [m/s]).
+  /// One physics step of dt with raw commands (steering angle [rad], speed [m/s]); the drivetrain
+  /// (if enabled) limits the speed target and the controller's acceleration.
   void step(double steer_cmd, double speed_cmd, double dt) {
     // 1. steering FIFO: the command from kSteerDelaySteps steps earlier (0 while it fills).
     double steer = 0.0;
@@ -239,7 +299,8 @@ class Vehicle {
     fifo_[0] = steer_cmd;
     if (fifo_count_ < kSteerDelaySteps) ++fifo_count_;
     // 2. controller, 3.-5. constrained dynamics, RK4, yaw wrap.
-    const StInput u = speed_steer_controller(speed_cmd, steer, state_[kV], state_[kDelta], params_);
+    StInput u = speed_steer_controller(drive_.speed_target(speed_cmd), steer, state_[kV], state_[kDelta], params_);
+    u[1] = drive_.apply(u[1], state_[kV]);
     if (tyre_model_ == TyreModel::kLinear) {
       state_ = rk4_step([&](const StState& s) { return st_dynamics(s, u, params_); }, state_, dt);
     } else {
@@ -266,6 +327,7 @@ class Vehicle {
   VehicleParams params_{};
   TyreModel tyre_model_ = TyreModel::kLinear;
   PacejkaTyre pacejka_{};
+  Drivetrain drive_{};
   StState state_;
   double fifo_[kSteerDelaySteps] = {};
   int fifo_count_ = 0;

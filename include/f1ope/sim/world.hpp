@@ -10,7 +10,10 @@
 //       velocities from odometry (DECISIONS.md), vy = 0 as on the car;
 //   (d) IMU noise and bias; lidar range noise and dropouts (max range / 0);
 //   (e) first-order servo and motor lags in front of the gym controller;
-//   (f) saturating Pacejka tyres and lower friction (st_dynamics_pacejka); car instances.
+//   (f) saturating Pacejka tyres, lower friction, front/rear grip balance with lateral load
+//       transfer (understeer at the limit; st_dynamics_pacejka); car instances;
+//   (g) drivetrain: motor/ESC acceleration and braking limits, rolling and air drag, battery
+//       sag (Drivetrain); servo dead band.
 // Time: the world clock starts at 0 at reset(); step() advances exactly one agent period.
 // Known differences of `sim` from f1tenth_gym, by design: collision is the exact body/map overlap
 // (termination.hpp) instead of the gym's iTTC check, and the car is stopped in place rather than

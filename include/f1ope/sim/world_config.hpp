@@ -16,8 +16,11 @@
 //   sensors:     {lidar_hz, lidar_jitter_s, imu_hz, odom_hz, dropout_max_prob, dropout_zero_prob,
 //                 gyro_std, gyro_bias_std, odom_speed_std, odom_speed_scale_std, odom_slip_gain,
 //                 omega_source: odom|imu, filter_yaw_source: imu|odom, filter_odom_extrapolation}
-//   actuators:   {steer_tau_s, speed_tau_s}
-//   tyre:        {model: pacejka|linear, mu_scale, C, D, E}
+//   actuators:   {steer_tau_s, speed_tau_s, steer_deadband_rad, speed_damping}
+//   tyre:        {model: pacejka|linear, mu_scale, C, D, E, front_mu_rel, load_sensitivity, track_m,
+//                 roll_share_front}
+//   drivetrain:  {accel_max_mps2, brake_max_mps2, rolling_resistance, drag_area_m2, speed_max_mps,
+//                 battery_sag_rel}
 //   localization:{model: mcl|noise, pos_std_m, yaw_std_rad, corr_time_s, speed_gain,
 //                 mcl: {num_particles, num_beams_used, sigma_hit_m, squash_factor,
 //                       alpha1, alpha2, alpha3, alpha4, init_std_xy_m, init_std_theta_rad,
@@ -79,13 +82,47 @@ struct SensorConfig {
 struct ActuatorConfig {
   double steer_tau_s = 0.05;  ///< [s] steering servo time constant (0 = none)
   double speed_tau_s = 0.12;  ///< [s] motor/speed-controller time constant (0 = none)
+  /// [rad] servo dead band: the servo holds its position until the (trimmed) command differs
+  /// from it by more than this (hobby servos: 2-4 us of a +-500 us pulse range for +-0.42 rad,
+  /// i.e. 0.002-0.004 rad); 0 = none.
+  double steer_deadband_rad = 0.003;
+  /// Damping ratio zeta of the motor speed loop: 0 = the first-order lag speed_tau_s; > 0 = a
+  /// second-order loop with natural frequency 1 / speed_tau_s (zeta < 1 overshoots a step by
+  /// exp(-pi zeta / sqrt(1 - zeta^2)), e.g. 0.5 -> 16 %), as a PI speed controller (VESC speed
+  /// PID) on the motor's inertia; [0, 2].
+  double speed_damping = 0.0;
 };
+
+/// (g) Longitudinal drivetrain of the real car: motor/ESC limits, resistances, battery sag.
+/// The gym's a_max 9.51 m/s^2 holds in both directions; the F1TENTH stack rate-limits speed
+/// commands to 2.5 m/s^2 (f1tenth_system vesc.yaml, throttle_interpolator max_acceleration) and
+/// the VESC's current limits bound the motor torque; the VESC speed limit is 23 250 ERPM at
+/// 4 614 ERPM per m/s = 5.04 m/s. See docs/worlds.md for the sources and the measured effect.
+struct DrivetrainConfig {
+  double accel_max_mps2 = 6.0;     ///< [m/s^2] drive limit (current limit, traction), > 0
+  double brake_max_mps2 = 6.0;     ///< [m/s^2] braking limit (ESC brake current, traction), > 0
+  double rolling_resistance = 0.03; ///< c_rr [-] rolling + drivetrain friction / weight, [0, 0.5]
+  double drag_area_m2 = 0.02;      ///< C_d A [m^2] (1:10 body: C_d ~ 0.6-0.9, A ~ 0.025 m^2), [0, 1]
+  double speed_max_mps = 5.04;     ///< [m/s] motor speed limit at full battery, > 0
+  double battery_sag_rel = 0.08;   ///< per-episode supply voltage ~ U(1 - rel, 1) (3S LiPo 12.6 -> 11.1 V), [0, 0.5]
+};
+constexpr double kAirDensity = 1.2;  ///< [kg/m^3] at 20 C, sea level
 
 /// (f) Tyres and friction of the real car.
 struct TyreConfig {
   TyreModel model = TyreModel::kPacejka;
-  double mu_scale = 0.75;     ///< real mu = mu_scale * vehicle.mu, (0, 2]
-  PacejkaTyre pacejka{};
+  double mu_scale = 0.70;     ///< real mu = mu_scale * vehicle.mu (rear axle), (0, 2]
+  /// Shape and grip balance (front_mu_rel, load_sensitivity, track_m, roll_share_front; see
+  /// PacejkaTyre): the real car's defaults.
+  PacejkaTyre pacejka = real_car_tyre();
+  static PacejkaTyre real_car_tyre() {
+    PacejkaTyre t;
+    t.front_mu_rel = 0.40;
+    t.load_sensitivity = 0.3;
+    t.track_m = 0.29;
+    t.roll_share_front = 0.65;
+    return t;
+  }
 };
 
 /// (c) Pose estimate of the real car.
@@ -129,6 +166,7 @@ struct WorldConfig {
   SensorConfig sensors{};
   ActuatorConfig actuators{};
   TyreConfig tyre{};
+  DrivetrainConfig drivetrain{};
   LocalizationConfig localization{};
   int car_instance = 0;
   CarSpread car_spread{};
@@ -159,6 +197,7 @@ WorldConfig parse_world_config(const std::string& yaml_text, const std::string& 
 /// Vehicle parameters, steering trim and actuator taus of car instance k (k = 0: nominal).
 struct CarInstance {
   VehicleParams vehicle;
+  Drivetrain drivetrain;  ///< real only (disabled for sim); supply set per episode
   double steer_offset_rad = 0.0;
   double steer_tau_s = 0.0;
   double speed_tau_s = 0.0;

@@ -1,0 +1,13 @@
+# Gap-severity family, harsh end: the emulated car of worlds/real.yaml on a slipperier floor with
+# a stronger understeer, a weaker drivetrain and more battery sag. Timing, sensors and
+# localisation are those of worlds/real.yaml (the defaults); only physical parameters differ
+# (docs/worlds.md, "Gap-severity family").
+type: real
+tyre:
+  mu_scale: 0.62          # mu = 0.65 (BayesRace's F1/10 set: 0.52-0.7)
+  front_mu_rel: 0.34      # front peak friction / rear
+drivetrain:
+  accel_max_mps2: 4.5
+  brake_max_mps2: 5.0
+  rolling_resistance: 0.04
+  battery_sag_rel: 0.15
