@@ -6,6 +6,7 @@ type: real
 tyre:
   mu_scale: 0.80          # mu = 0.84
   front_mu_rel: 0.75      # front peak friction / rear
+  front_cs_rel: 0.75      # front cornering stiffness / C_Sf (steering compliance)
 drivetrain:
   accel_max_mps2: 7.5
   brake_max_mps2: 7.5

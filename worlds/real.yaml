@@ -53,6 +53,7 @@ tyre:               # (f) saturating lateral tyre force, lower grip, understeeri
   E: 0.3
   front_mu_rel: 0.40      # front-axle peak friction / rear: the front saturates first (understeer,
                           # "drifts to the outside of curves", thesis §5.2.1); docs/worlds.md
+  front_cs_rel: 0.40      # front effective cornering stiffness / C_Sf: steering compliance
   load_sensitivity: 0.3   # friction loss per relative wheel-load change (Pacejka p_Dy2 ~ -0.3)
   track_m: 0.29           # track width [m] (Traxxas Slash 4x4 chassis)
   roll_share_front: 0.65  # front share of the lateral load transfer (roll stiffness)

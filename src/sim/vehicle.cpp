@@ -44,6 +44,7 @@ bool PacejkaTyre::validate(std::string* error) const {
   if (!(D > 0.0 && D <= 2.0)) return fail(error, t, "D", D, "must be in (0, 2]");
   if (!(E < 1.0 && E > -5.0)) return fail(error, t, "E", E, "must be in (-5, 1)");
   if (!(front_mu_rel > 0.0 && front_mu_rel <= 1.5)) return fail(error, t, "front_mu_rel", front_mu_rel, "must be in (0, 1.5]");
+  if (!(front_cs_rel > 0.0 && front_cs_rel <= 1.5)) return fail(error, t, "front_cs_rel", front_cs_rel, "must be in (0, 1.5]");
   if (!(load_sensitivity >= 0.0 && load_sensitivity < 1.0))
     return fail(error, t, "load_sensitivity", load_sensitivity, "must be in [0, 1)");
   if (!(track_m > 0.05 && track_m <= 1.0)) return fail(error, t, "track_m", track_m, "must be in (0.05, 1]");

@@ -305,6 +305,7 @@ WorldConfig parse_world_config(const std::string& yaml_text, const std::string& 
       s.read("D", &cfg.tyre.pacejka.D);
       s.read("E", &cfg.tyre.pacejka.E);
       s.read("front_mu_rel", &cfg.tyre.pacejka.front_mu_rel);
+      s.read("front_cs_rel", &cfg.tyre.pacejka.front_cs_rel);
       s.read("load_sensitivity", &cfg.tyre.pacejka.load_sensitivity);
       s.read("track_m", &cfg.tyre.pacejka.track_m);
       s.read("roll_share_front", &cfg.tyre.pacejka.roll_share_front);

@@ -192,7 +192,7 @@ TEST(Vehicle, NeutralGripBalanceLeavesThePacejkaModelUnchanged) {
   const VehicleParams p;
   PacejkaTyre plain, neutral;
   neutral.track_m = 0.4;
-  neutral.roll_share_front = 0.9;
+  neutral.roll_share_front = 0.9;  // no effect while load_sensitivity = 0
   StState x;
   x << 0, 0, 0.3, 3.0, 0.2, 2.0, 0.05;
   const StState a = st_dynamics_pacejka(x, StInput(0.5, 1.0), p, plain);
@@ -228,8 +228,9 @@ double settled_yaw_rate(const PacejkaTyre& t, double v, double delta) {
 }
 
 TEST(Vehicle, WeakFrontAxleUndersteersAtTheLimitOnly) {
-  PacejkaTyre neutral, weak_front;
+  PacejkaTyre neutral, weak_front, compliant;
   weak_front.front_mu_rel = 0.45;
+  compliant.front_cs_rel = 0.45;
   // Far below the grip limit (1 m/s, 0.1 rad: a_y ~ 0.3 m/s^2) the balance does not matter ...
   const double slow_n = settled_yaw_rate(neutral, 1.0, 0.1), slow_w = settled_yaw_rate(weak_front, 1.0, 0.1);
   EXPECT_NEAR(slow_w, slow_n, 0.01 * slow_n);
@@ -238,6 +239,9 @@ TEST(Vehicle, WeakFrontAxleUndersteersAtTheLimitOnly) {
   const double fast_n = settled_yaw_rate(neutral, 4.0, 0.3), fast_w = settled_yaw_rate(weak_front, 4.0, 0.3);
   EXPECT_LT(fast_w, 0.75 * fast_n);
   EXPECT_LT(4.0 * fast_w, 0.45 * 0.787 * kGravity * 1.05);
+  // Steering compliance (a softer front) understeers already in the linear range: steady state
+  // r = v delta / (L + K v^2) with K > 0 grows as the front stiffness drops.
+  EXPECT_LT(settled_yaw_rate(compliant, 1.0, 0.1), 0.97 * slow_n);
 }
 
 TEST(Vehicle, DrivetrainLimitsAccelerationAndAddsResistance) {

@@ -52,6 +52,7 @@ TEST(WorldConfig, BundledRealYamlEqualsRealDefaults) {
   EXPECT_DOUBLE_EQ(c.lidar.range_noise_std_m, d.lidar.range_noise_std_m);
   EXPECT_DOUBLE_EQ(c.car_spread.mu_rel, d.car_spread.mu_rel);
   EXPECT_DOUBLE_EQ(c.tyre.pacejka.front_mu_rel, d.tyre.pacejka.front_mu_rel);
+  EXPECT_DOUBLE_EQ(c.tyre.pacejka.front_cs_rel, d.tyre.pacejka.front_cs_rel);
   EXPECT_DOUBLE_EQ(c.tyre.pacejka.load_sensitivity, d.tyre.pacejka.load_sensitivity);
   EXPECT_DOUBLE_EQ(c.tyre.pacejka.roll_share_front, d.tyre.pacejka.roll_share_front);
   EXPECT_DOUBLE_EQ(c.drivetrain.accel_max_mps2, d.drivetrain.accel_max_mps2);
@@ -74,6 +75,8 @@ TEST(WorldConfig, GapSeverityFamilyDiffersOnlyInPhysicalParameters) {
   // ... the gap grows with the front-axle grip deficit and the drivetrain limits.
   EXPECT_GT(mild.tyre.pacejka.front_mu_rel, real.tyre.pacejka.front_mu_rel);
   EXPECT_GT(real.tyre.pacejka.front_mu_rel, harsh.tyre.pacejka.front_mu_rel);
+  EXPECT_GT(mild.tyre.pacejka.front_cs_rel, real.tyre.pacejka.front_cs_rel);
+  EXPECT_GT(real.tyre.pacejka.front_cs_rel, harsh.tyre.pacejka.front_cs_rel);
   EXPECT_GE(mild.tyre.mu_scale, real.tyre.mu_scale);
   EXPECT_GE(real.tyre.mu_scale, harsh.tyre.mu_scale);
 }
@@ -82,12 +85,13 @@ TEST(WorldConfig, OverridesAreRead) {
   const WorldConfig c = parse_world_config(
       "type: real\nlatency: {median_s: 0.08, spike_prob: 0}\nlocalization: {model: noise}\n"
       "sensors: {omega_source: imu, filter_yaw_source: imu, filter_odom_extrapolation: false}\n"
-      "tyre: {model: linear, front_mu_rel: 0.6, load_sensitivity: 0.2, track_m: 0.3, roll_share_front: 0.7}\n"
+      "tyre: {model: linear, front_mu_rel: 0.6, front_cs_rel: 0.7, load_sensitivity: 0.2, track_m: 0.3, roll_share_front: 0.7}\n"
       "drivetrain: {accel_max_mps2: 3, brake_max_mps2: 4, rolling_resistance: 0.01, drag_area_m2: 0.03,\n"
       "  speed_max_mps: 4.5, battery_sag_rel: 0.1}\nactuators: {steer_deadband_rad: 0.004}\n"
       "car_instance: 3\ntermination: {cone: thesis-code}\n",
       "t.yaml");
   EXPECT_DOUBLE_EQ(c.tyre.pacejka.front_mu_rel, 0.6);
+  EXPECT_DOUBLE_EQ(c.tyre.pacejka.front_cs_rel, 0.7);
   EXPECT_DOUBLE_EQ(c.tyre.pacejka.load_sensitivity, 0.2);
   EXPECT_DOUBLE_EQ(c.tyre.pacejka.track_m, 0.3);
   EXPECT_DOUBLE_EQ(c.tyre.pacejka.roll_share_front, 0.7);

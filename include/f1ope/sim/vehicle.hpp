@@ -62,7 +62,7 @@ struct VehicleParams {
 /// B = C_S / (C D). Peak force = D * mu * F_z. Pacejka, "Tyre and Vehicle Dynamics", 2012, §4.3.
 ///
 /// Axle grip balance (real car only; the defaults reproduce the plain model): the front axle's
-/// peak friction is front_mu_rel * mu, and each axle loses friction to lateral load transfer on
+/// peak friction is front_mu_rel * mu and its cornering stiffness front_cs_rel * C_Sf, and each axle loses friction to lateral load transfer on
 /// load-sensitive tyres. With a wheel-load change dF = share * m * a_y * h / track between the
 /// inner and outer wheel of an axle of load F_z (share = roll_share_front for the front axle,
 /// 1 - roll_share_front for the rear) and a linear load sensitivity mu(F) = mu (1 - p (F - F0)/F0)
@@ -74,6 +74,11 @@ struct PacejkaTyre {
   double D = 1.0;   ///< peak factor [-] (peak = D mu F_z)
   double E = 0.3;   ///< curvature factor [-] (< 1)
   double front_mu_rel = 1.0;      ///< front peak friction / rear peak friction [-], (0, 1.5]
+  /// Front effective cornering stiffness / the ST model's C_Sf [-], (0, 1.5]: steering-system
+  /// compliance (servo saver spring, linkage play, servo holding torque against the aligning
+  /// moment) turns the commanded wheel angle into less tyre slip, an understeer gradient in the
+  /// linear range (Gillespie, Fundamentals of Vehicle Dynamics, 1992, §6 compliance steer).
+  double front_cs_rel = 1.0;
   double load_sensitivity = 0.0;  ///< p [-]: relative friction loss per relative wheel-load change, [0, 1)
   double track_m = 0.29;          ///< track width [m] (Traxxas Slash 4x4: about 0.29 m)
   double roll_share_front = 0.5;  ///< front share of the roll stiffness = of the lateral load transfer, [0, 1]
@@ -177,11 +182,11 @@ inline StState st_dynamics(const StState& x, const StInput& u_raw, const Vehicle
 
 /// Pacejka lateral force [N] for slip angle alpha [rad], normal load fz [N], cornering stiffness
 /// c_s [1/rad] (normalised as in the ST model) and friction mu. `peak_rel` scales the peak force
-/// only (D mu F_z peak_rel) and keeps the slope mu C_S F_z at alpha = 0 (B = C_S / (C D peak_rel)):
-/// a grip loss at the limit, not a softer tyre.
+/// (D mu F_z peak_rel) and `stiffness_rel` the slope at alpha = 0 (mu C_S F_z stiffness_rel):
+/// B = C_S stiffness_rel / (C D peak_rel).
 inline double pacejka_lateral_force(double alpha, double fz, double c_s, double mu, const PacejkaTyre& t,
-                                    double peak_rel = 1.0) {
-  const double b = c_s / (t.C * t.D * peak_rel);
+                                    double peak_rel = 1.0, double stiffness_rel = 1.0) {
+  const double b = c_s * stiffness_rel / (t.C * t.D * peak_rel);
   const double ba = b * alpha;
   return mu * peak_rel * fz * t.D * std::sin(t.C * std::atan(ba - t.E * (ba - std::atan(ba))));
 }
@@ -192,8 +197,9 @@ inline double pacejka_lateral_force(double alpha, double fz, double c_s, double 
 ///   F_zf = m (g lr - a h) / l,  F_zr = m (g lf + a h) / l,
 ///   r_dot = (lf F_yf - lr F_yr) / I,  beta_dot = (F_yf + F_yr) / (m v) - r,
 /// so that for small slip it reduces exactly to st_dynamics (F_y = mu C_S F_z alpha) when the
-/// grip balance is neutral (front_mu_rel 1, load_sensitivity 0); else each axle's peak force is
-/// scaled (front_mu_rel, axle_friction_factor with a_y = v r), its cornering stiffness kept. Below
+/// grip balance is neutral (front_mu_rel = front_cs_rel = 1, load_sensitivity 0); else each axle's
+/// peak force is scaled (front_mu_rel, axle_friction_factor with a_y = v r) and the front
+/// cornering stiffness by front_cs_rel. Below
 /// 0.5 m/s the kinematic model is used, as in st_dynamics. Constraints applied as st_dynamics.
 inline StState st_dynamics_pacejka(const StState& x, const StInput& u_raw, const VehicleParams& p,
                                    const PacejkaTyre& tyre) {
@@ -210,7 +216,7 @@ inline StState st_dynamics_pacejka(const StState& x, const StInput& u_raw, const
   const double a_y = v * r;
   const double peak_f = tyre.front_mu_rel * axle_friction_factor(a_y, fz_f, tyre.roll_share_front, p.m, p.h, tyre);
   const double peak_r = axle_friction_factor(a_y, fz_r, 1.0 - tyre.roll_share_front, p.m, p.h, tyre);
-  const double fy_f = pacejka_lateral_force(alpha_f, fz_f, p.C_Sf, p.mu, tyre, peak_f);
+  const double fy_f = pacejka_lateral_force(alpha_f, fz_f, p.C_Sf, p.mu, tyre, peak_f, tyre.front_cs_rel);
   const double fy_r = pacejka_lateral_force(alpha_r, fz_r, p.C_Sr, p.mu, tyre, peak_r);
   StState f;
   f[kX] = v * std::cos(beta + psi);

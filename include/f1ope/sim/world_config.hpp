@@ -17,7 +17,7 @@
 //                 gyro_std, gyro_bias_std, odom_speed_std, odom_speed_scale_std, odom_slip_gain,
 //                 omega_source: odom|imu, filter_yaw_source: imu|odom, filter_odom_extrapolation}
 //   actuators:   {steer_tau_s, speed_tau_s, steer_deadband_rad, speed_damping}
-//   tyre:        {model: pacejka|linear, mu_scale, C, D, E, front_mu_rel, load_sensitivity, track_m,
+//   tyre:        {model: pacejka|linear, mu_scale, C, D, E, front_mu_rel, front_cs_rel, load_sensitivity, track_m,
 //                 roll_share_front}
 //   drivetrain:  {accel_max_mps2, brake_max_mps2, rolling_resistance, drag_area_m2, speed_max_mps,
 //                 battery_sag_rel}
@@ -112,12 +112,13 @@ constexpr double kAirDensity = 1.2;  ///< [kg/m^3] at 20 C, sea level
 struct TyreConfig {
   TyreModel model = TyreModel::kPacejka;
   double mu_scale = 0.70;     ///< real mu = mu_scale * vehicle.mu (rear axle), (0, 2]
-  /// Shape and grip balance (front_mu_rel, load_sensitivity, track_m, roll_share_front; see
+  /// Shape and grip balance (front_mu_rel, front_cs_rel, load_sensitivity, track_m, roll_share_front; see
   /// PacejkaTyre): the real car's defaults.
   PacejkaTyre pacejka = real_car_tyre();
   static PacejkaTyre real_car_tyre() {
     PacejkaTyre t;
     t.front_mu_rel = 0.40;
+    t.front_cs_rel = 0.40;
     t.load_sensitivity = 0.3;
     t.track_m = 0.29;
     t.roll_share_front = 0.65;
