@@ -37,8 +37,9 @@ sensors:            # (b, d) best-effort sensors; observations hold the latest s
   odom_speed_scale_std: 0.02  # wheel-radius error per episode (relative)
   odom_slip_gain: 0.02      # [s] wheel over-read per m/s^2 (slip)
   omega_source: odom        # odom (v tan(servo)/wheelbase, odometry-like, DECISIONS.md) | imu
-  filter_yaw_source: odom   # heading of the particle filter's odometry: odom (servo) | imu (gyro);
-                            # in slides the servo rate follows the direction of travel (docs/worlds.md)
+  filter_yaw_source: imu    # heading of the particle filter's odometry: imu (gyro, EKF-fused) | odom
+                            # (servo); the understeering car's servo rate overstates the yaw rate
+                            # 2-3x in the front slides (docs/worlds.md)
   filter_odom_extrapolation: true  # predict the filter to the scan stamp (latest odometry
                             # extrapolated, a tf lookup), not to the up to 20 ms older odom sample
 actuators:          # (e) first-order lags in front of the gym controller

@@ -84,7 +84,7 @@ TEST(WorldConfig, GapSeverityFamilyDiffersOnlyInPhysicalParameters) {
 TEST(WorldConfig, OverridesAreRead) {
   const WorldConfig c = parse_world_config(
       "type: real\nlatency: {median_s: 0.08, spike_prob: 0}\nlocalization: {model: noise}\n"
-      "sensors: {omega_source: imu, filter_yaw_source: imu, filter_odom_extrapolation: false}\n"
+      "sensors: {omega_source: imu, filter_yaw_source: odom, filter_odom_extrapolation: false}\n"
       "tyre: {model: linear, front_mu_rel: 0.6, front_cs_rel: 0.7, load_sensitivity: 0.2, track_m: 0.3, roll_share_front: 0.7}\n"
       "drivetrain: {accel_max_mps2: 3, brake_max_mps2: 4, rolling_resistance: 0.01, drag_area_m2: 0.03,\n"
       "  speed_max_mps: 4.5, battery_sag_rel: 0.1}\nactuators: {steer_deadband_rad: 0.004}\n"
@@ -106,7 +106,7 @@ TEST(WorldConfig, OverridesAreRead) {
   EXPECT_TRUE(car.drivetrain.enabled);
   EXPECT_DOUBLE_EQ(car.drivetrain.accel_max, 3.0);
   EXPECT_DOUBLE_EQ(car.drivetrain.drag_per_mass, 0.5 * kAirDensity * 0.03 / car.vehicle.m);
-  EXPECT_TRUE(c.sensors.filter_yaw_from_imu);
+  EXPECT_FALSE(c.sensors.filter_yaw_from_imu);  // the default is imu
   EXPECT_FALSE(c.sensors.filter_odom_extrapolation);
   EXPECT_DOUBLE_EQ(c.latency.median_s, 0.08);
   EXPECT_DOUBLE_EQ(c.latency.spike_prob, 0.0);

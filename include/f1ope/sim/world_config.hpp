@@ -70,8 +70,11 @@ struct SensorConfig {
   /// filter_yaw_source: heading increments of the odometry the particle filter predicts with:
   /// odom (v tan(servo) / wheelbase, the VESC odometry) | imu (integrated gyro). The servo rate
   /// follows the direction of travel in a slide, the gyro the body: with wheel odometry (no
-  /// lateral velocity) `imu` measured larger position errors at speed (docs/worlds.md).
-  bool filter_yaw_from_imu = false;
+  /// lateral velocity) `imu` measured larger position errors at speed in oversteer slides. With
+  /// the understeering car (tyre.front_mu_rel < 1) the front slides, the servo rate v tan(delta)/L
+  /// overstates the yaw rate 2-3x while the rear grips (small body slip): `imu` (the default, as
+  /// an EKF fusing the IMU yaw rate with the wheel speed does) keeps the filter (docs/worlds.md).
+  bool filter_yaw_from_imu = true;
   /// filter_odom_extrapolation: predict the filter to the scan's time stamp by extrapolating the
   /// latest odometry sample with its speed and yaw rate (a tf lookup at the scan stamp) instead
   /// of using the up to 1/odom_hz old sample.
