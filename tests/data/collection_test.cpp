@@ -293,12 +293,14 @@ TEST_F(LabMap, ShortLookaheadPurePursuitDeviatesAndTerminatesMoreInReal) {
   const Summary r = summarize(run_episodes(world_cfg("real"), tm, *agent, requests(20, 6)), ref);
   print(name, "sim", s);
   print(name, "real", r);
-  // The real car's steering oscillates (sign changes, RMS steering rate), it leaves the line far
-  // more and terminates far more often. (The reversal rate is printed, not asserted.)
-  EXPECT_GT(r.sign_changes, 1.4 * s.sign_changes);
-  EXPECT_GT(r.rate_rms, 1.3 * s.rate_rms);
+  // The real car leaves the line far more and terminates more often. Since issue 20 (the
+  // understeering front damps the yaw response) this 0.5 m lookahead oscillates less than on the
+  // earlier emulated car (sign changes 1.2x, was > 1.4x; 3 of 20 terminated, was >= 10); the
+  // thesis's group (< 0.5 m) is asserted on the bundled track. (Reversals printed, not asserted.)
+  EXPECT_GT(r.sign_changes, 1.1 * s.sign_changes);
+  EXPECT_GT(r.rate_rms, 1.1 * s.rate_rms);
   EXPECT_GT(r.lat_rms, 2.0 * s.lat_rms);
-  EXPECT_GE(r.terminated, s.terminated + 10);
+  EXPECT_GT(r.terminated, s.terminated);
 }
 
 TEST_F(LabMap, VeryFastFtgBehavesDifferentlyInReal) {
@@ -330,6 +332,21 @@ void print(const char* what, const char* world, const RolloutSummary& s) {
               s.lateral_error_rms_m, s.mean_true_speed, s.progress_m, s.pose_error_rms_m);
 }
 
+// The same agent, episodes and seeds in `sim` and `real`, summarised against `ref` and printed.
+struct SimReal {
+  RolloutSummary sim, real;
+};
+SimReal sim_and_real(const char* name, int episodes, std::uint64_t seed, const map::Track& ref) {
+  const auto& tm = bundled();
+  auto agent = make(name, *tm);
+  const auto req = round_robin_requests(episodes, seed);
+  SimReal out{summarize_episodes(run_episodes(world_cfg("sim"), tm, *agent, req), ref),
+              summarize_episodes(run_episodes(world_cfg("real"), tm, *agent, req), ref)};
+  print(name, "sim", out.sim);
+  print(name, "real", out.real);
+  return out;
+}
+
 TEST(BundledTrack, ModerateAgentsLapInSimWithoutTerminating) {
   // docs/worlds.md: 20 episodes each terminate 0 times; a few here keep the test short.
   const auto& tm = bundled();
@@ -355,8 +372,10 @@ TEST(BundledTrack, HalfMetreLookaheadPurePursuitOscillatesMoreInReal) {
   const RolloutSummary r = summarize_episodes(run_episodes(world_cfg("real"), tm, *agent, req), ref);
   print(name, "sim", s);
   print(name, "real", r);
-  EXPECT_GT(r.steer_sign_changes_per_s, 1.3 * s.steer_sign_changes_per_s);
-  EXPECT_GT(r.steer_rate_rms, 1.2 * s.steer_rate_rms);
+  // With the understeering front (issue 20: softer front cornering stiffness, lower front grip)
+  // the 0.5 m lookahead swings less often than on the earlier emulated car (sign changes about
+  // equal, were 1.5x): the steering-rate RMS, the lateral error and the crashes still grow.
+  EXPECT_GT(r.steer_rate_rms, 1.1 * s.steer_rate_rms);
   EXPECT_GT(r.lateral_error_rms_m, 1.5 * s.lateral_error_rms_m);
   EXPECT_GT(r.terminated, s.terminated);
 }
@@ -366,14 +385,8 @@ TEST(BundledTrack, HalfMetreLookaheadPurePursuitOscillatesMoreInReal) {
 // in sim; the real car's front axle saturates first (understeer), it drifts to the outside of
 // the curve, where the Eq. 3.6 speed rule slows it, and it survives far longer.
 TEST(BundledTrack, FastFtgSurvivesLongerInReal) {
-  const auto& tm = bundled();
-  const char* name = "StochasticContinousFTGAgent_0.5_2_0.7_0.03_0.1_5.0_0.3_0.5";  // evaluation agent
-  auto agent = make(name, *tm);
-  const auto req = round_robin_requests(6, 11);
-  const RolloutSummary s = summarize_episodes(run_episodes(world_cfg("sim"), tm, *agent, req), tm->track);
-  const RolloutSummary r = summarize_episodes(run_episodes(world_cfg("real"), tm, *agent, req), tm->track);
-  print(name, "sim", s);
-  print(name, "real", r);
+  // An evaluation agent of the thesis's fast-FTG group.
+  const auto [s, r] = sim_and_real("StochasticContinousFTGAgent_0.5_2_0.7_0.03_0.1_5.0_0.3_0.5", 6, 11, bundled()->track);
   EXPECT_EQ(s.terminated, 6);  // every sim episode ends at the first corner
   EXPECT_LT(s.mean_length, 60.0);
   EXPECT_LE(r.terminated, 3);
@@ -384,28 +397,15 @@ TEST(BundledTrack, FastFtgSurvivesLongerInReal) {
 // Short-lookahead PP (0.3 m): clean in sim, oscillating and crashing on the real car (latency,
 // lags, dead band), so Simulation overestimates it.
 TEST(BundledTrack, ShortLookaheadPurePursuitCrashesMoreInReal) {
-  const auto& tm = bundled();
-  const char* name = "pure_pursuit2_0.4_0.3_raceline4_0.3_0.5";  // evaluation agent
-  auto agent = make(name, *tm);
-  const auto req = round_robin_requests(6, 12);
-  const RolloutSummary s = summarize_episodes(run_episodes(world_cfg("sim"), tm, *agent, req), tm->track);
-  const RolloutSummary r = summarize_episodes(run_episodes(world_cfg("real"), tm, *agent, req), tm->track);
-  print(name, "sim", s);
-  print(name, "real", r);
+  // An evaluation agent of the thesis's short-lookahead PP group.
+  const auto [s, r] = sim_and_real("pure_pursuit2_0.4_0.3_raceline4_0.3_0.5", 10, 1, bundled()->track);
   EXPECT_EQ(s.terminated, 0);
-  EXPECT_GE(r.terminated, 4);
+  EXPECT_GE(r.terminated, 5);  // 8 of 10 measured; 35 of 50 in the seed-0 dataset
   EXPECT_LT(r.mean_length, 0.7 * s.mean_length);
 }
 
 TEST(BundledTrack, VeryFastFtgBehavesDifferentlyInReal) {
-  const auto& tm = bundled();
-  const char* name = "StochasticContinousFTGAgent_0.4_0_0.8_0.03_0.1_5.0_0.3_0.5";
-  auto agent = make(name, *tm);
-  const auto req = round_robin_requests(20, 7);
-  const RolloutSummary s = summarize_episodes(run_episodes(world_cfg("sim"), tm, *agent, req), tm->track);
-  const RolloutSummary r = summarize_episodes(run_episodes(world_cfg("real"), tm, *agent, req), tm->track);
-  print(name, "sim", s);
-  print(name, "real", r);
+  const auto [s, r] = sim_and_real("StochasticContinousFTGAgent_0.4_0_0.8_0.03_0.1_5.0_0.3_0.5", 20, 7, bundled()->track);
   // Latency and actuator lags: the real car reacts later (longer episodes, more steering effort).
   EXPECT_GT(r.mean_length, 1.1 * s.mean_length);
   EXPECT_GT(r.steer_rate_rms, 1.2 * s.steer_rate_rms);
