@@ -17,12 +17,15 @@
 #include <sstream>
 #include <thread>
 
+#include "f1ope/core/data_dir.hpp"
 #include "f1ope/agents/agent_spec.hpp"
 #include "f1ope/agents/stochastic_agent.hpp"
 #include "f1ope/core/error.hpp"
 #include "f1ope/core/progress.hpp"
 #include "f1ope/core/version.hpp"
 #include "f1ope/data/dataset_map.hpp"
+#include "f1ope/data/dataset_set.hpp"
+#include "f1ope/data/ground_truth.hpp"
 #include "f1ope/data/hdf5_io.hpp"
 #include "f1ope/eval/method_names.hpp"
 #include "f1ope/eval/methods.hpp"
@@ -260,6 +263,7 @@ EstimatesFile run_is_job(ope::is::Method m, const BenchmarkInputs& in, const Ben
   std::optional<ope::BootstrapOptions> boot;
   if (cfg.bootstrap > 0) boot = ope::BootstrapOptions{cfg.bootstrap, job.seed, 0.95};
 
+  in.train.require_log_probs("benchmark --method " + job.method);
   EstimatesFile file = make_estimates_file(job.method, cfg.variant, job.reward, cfg.gamma, cfg.bootstrap, job.seed);
   for (const TargetInputs& t : targets) {
     const std::string& name = t.name;
@@ -293,7 +297,7 @@ Registry& registry() {
 BenchmarkConfig load_profile(const fs::path& path) {
   YAML::Node root;
   try {
-    root = YAML::LoadFile(path.string());
+    root = YAML::LoadFile(resolve_data_path(path).string());  // relative: cwd, then the data dirs
   } catch (const std::exception& e) {
     F1OPE_THROW(IoError, "eval.E110", "cannot load profile ", path.string(), ": ", e.what());
   }
@@ -460,6 +464,10 @@ BenchmarkInputs load_inputs(const fs::path& dir, const std::string& map_path) {
                   " (needs train.h5, eval.h5, ground_truth.json)");
   in.train = data::read_dataset(in.train_path);
   in.eval = data::read_dataset(in.eval_path);
+  // One collection: same build (collection id) and map for train, eval and the ground truth.
+  data::check_same_collection({{in.train_path.string(), &in.train.meta}, {in.eval_path.string(), &in.eval.meta}});
+  data::check_ground_truth_collection(data::read_ground_truth(in.ground_truth_path), in.ground_truth_path.string(),
+                                      in.eval.meta, in.eval_path.string());
   in.map_path = map_path;
   in.train_hash = hash_file_content(in.train_path);
   in.data_hash = cache_key({in.train_hash, hash_file_content(in.eval_path),
@@ -468,7 +476,7 @@ BenchmarkInputs load_inputs(const fs::path& dir, const std::string& map_path) {
 }
 
 std::string job_key(const Job& job, const BenchmarkConfig& cfg, const std::string& data_hash) {
-  return cache_key({"f1ope.benchmark.job.v1", version(), data_hash, method_config_text(cfg, job.method), job.reward,
+  return cache_key({"f1ope.benchmark.job.v1", code_identity_of(family_of(job.method)), data_hash, method_config_text(cfg, job.method), job.reward,
                     job.target, std::to_string(job.seed)});
 }
 
@@ -632,7 +640,7 @@ std::vector<CellResult> aggregate(const std::vector<Job>& jobs, const std::vecto
       dst.insert(dst.end(), results[i].agents.begin(), results[i].agents.end());
     }
   }
-  std::map<std::string, std::vector<std::pair<std::string, double>>> gt;
+  std::map<std::string, GroundTruthColumn> gt;  // pair_with_ground_truth checks its gamma
   for (CellResult& c : cells) {
     auto git = gt.find(c.reward);
     if (git == gt.end()) git = gt.emplace(c.reward, read_ground_truth(ground_truth, c.reward)).first;
