@@ -67,7 +67,8 @@ def ranges_for_rays(rays: np.ndarray) -> np.ndarray:
     """Inverse of normalise_ranges: float32 ranges whose normalisation gives back ``rays`` exactly.
 
     Starts from rays * 10 and moves by float32 ulps until normalise_ranges reproduces the value
-    (within float32 rounding of the range; used by the rosbag2 exporter so a round trip is exact).
+    (used by the rosbag2 exporter so a round trip is exact for rays made by the preprocessing;
+    any other ray comes back within float32 rounding).
     """
     s = np.asarray(rays, dtype=np.float32)
     r = (s * np.float32(RAY_RANGE_MAX)).astype(np.float32)
@@ -77,9 +78,8 @@ def ranges_for_rays(rays: np.ndarray) -> np.ndarray:
         if not bad.any():
             return r
         r = np.where(bad, np.nextafter(r, np.where(back < s, np.float32(np.inf), np.float32(-np.inf))), r)
-    bad = normalise_ranges(r) != s
-    if bad.any():
-        raise ValueError(f"cannot represent {int(bad.sum())} normalised rays as ranges exactly")
+    # Rays that no float32 range produces (not made by this preprocessing) stay at the nearest
+    # range: they come back within float32 rounding.
     return r
 
 

@@ -171,9 +171,12 @@ def write_thesis_zarr(path: str, map_yaml: str, seed: int = 0, per_agent: int = 
 
 def write_synthetic_bag(path: str, map_yaml: str, storage: str = "sqlite3", steps: int = 300, seed: int = 0,
                         scan_hz: float = 40.0, drop_fraction: float = 0.02, jitter_s: float = 0.002,
-                        latency_s: float = 0.03, beams: int = 1081) -> dict:
+                        latency_s: float = 0.03, beams: int = 1081, cmd_times=None, odd_beams_at: int = -1,
+                        pose_from_s: float = 0.0, drive_type: str = ros_types.DRIVE) -> dict:
     """A bag of one run (1081-beam Hokuyo scans at scan_hz with jitter and drops, pose/odom at
-    50 Hz, drive at 20 Hz); returns the stamps written for the checks."""
+    50 Hz, drive at 20 Hz); returns the stamps written for the checks. For the bad-input tests:
+    ``cmd_times`` replaces the command stamps, scan number ``odd_beams_at`` gets one beam less,
+    poses start ``pose_from_s`` after the run, ``drive_type`` is the drive topic's message type."""
     from rosbags.rosbag2 import StoragePlugin, Writer
 
     from .rosbag_export import _drive, _odom, _scan
@@ -189,13 +192,19 @@ def write_synthetic_bag(path: str, map_yaml: str, storage: str = "sqlite3", step
     keep[:3] = True
     pose_t = t0 + np.arange(0, dur, 0.02) + rng.uniform(-jitter_s, jitter_s, len(np.arange(0, dur, 0.02)))
     cmd_t = t0 + 0.1 + 0.05 * np.arange(steps) + latency_s + rng.uniform(-jitter_s, jitter_s, steps)
+    if cmd_times is not None:
+        cmd_t = np.asarray(cmd_times, dtype=np.float64)
+        steps = len(cmd_t)
     x, y, th = _drive_along(track, 0.3, len(pose_t), 1.0, rng)
     msgs = []
     amin, inc = math.radians(-135.0), math.radians(0.25)
-    for t in scan_t[keep]:
+    for k, t in enumerate(scan_t[keep]):
         ns = int(round(t * NS))
-        msgs.append((ns, "/scan", _scan(ts, ns, amin, inc, rng.uniform(3.0, 12.0, beams).astype(np.float32))))
+        nb = beams - 1 if k == odd_beams_at else beams
+        msgs.append((ns, "/scan", _scan(ts, ns, amin, inc, rng.uniform(3.0, 12.0, nb).astype(np.float32))))
     for i, t in enumerate(pose_t):
+        if t < t0 + pose_from_s:
+            continue
         ns = int(round(t * NS))
         msgs.append((ns, "/pf/pose/odom", _odom(ts, ns, x[i], y[i], th[i], 1.0, 0.0, 0.1)))
         msgs.append((ns, "/odom", _odom(ts, ns, 0.0, 0.0, 0.0, 1.0, 0.01, 0.1, "odom")))
@@ -203,13 +212,19 @@ def write_synthetic_bag(path: str, map_yaml: str, storage: str = "sqlite3", step
     speed = 1.0 + rng.normal(0, 0.05, steps)
     for i, t in enumerate(cmd_t):
         ns = int(round(t * NS))
-        msgs.append((ns, "/drive", _drive(ts, ns, steer[i], speed[i])))
+        # Received in publishing order: with given stamps the receive times stay on the 20 Hz grid.
+        log = ns if cmd_times is None else int(round((t0 + 0.1 + 0.05 * i + latency_s) * NS))
+        if drive_type == ros_types.DRIVE:
+            msgs.append((log, "/drive", _drive(ts, ns, steer[i], speed[i])))
+        else:
+            msgs.append((log, "/drive", ts.types[drive_type](data="go")))  # a String
     types = {"/scan": ros_types.SCAN, "/pf/pose/odom": ros_types.ODOMETRY, "/odom": ros_types.ODOMETRY,
-             "/drive": ros_types.DRIVE}
+             "/drive": drive_type}
     plugin = StoragePlugin.MCAP if storage == "mcap" else StoragePlugin.SQLITE3
     with Writer(path, version=9, storage_plugin=plugin) as w:
         conns = {t: w.add_connection(t, mt, typestore=ts) for t, mt in types.items()}
         for ns, topic, msg in sorted(msgs, key=lambda m: m[0]):
             w.write(conns[topic], ns, ts.serialize_cdr(msg, types[topic]))
-    return {"scan_t": scan_t[keep], "dropped_scans": int((~keep).sum()), "pose_t": pose_t, "cmd_t": cmd_t,
+    return {"scan_t": scan_t[keep], "scan_all_t": scan_t, "scan_kept": keep, "dropped_scans": int((~keep).sum()),
+            "pose_t": pose_t[pose_t >= t0 + pose_from_s], "cmd_t": cmd_t,
             "steer": steer, "speed": speed}

@@ -1,0 +1,181 @@
+"""rosbag2 import: synthetic F1TENTH bags (stamp jitter, 2 % dropped scans) and the round trip
+f1ope dataset -> rosbag2 (sqlite3, MCAP) -> import, with every estimator on both datasets."""
+import json
+import os
+
+import h5py
+import numpy as np
+import pytest
+
+from test_io_support import MAP, estimates, real_dataset, run_cli, run_module
+
+from f1ope.io import export_rosbag2, import_rosbag2
+from f1ope.io.h5dataset import read_dataset
+from f1ope.io.synthetic import write_synthetic_bag
+
+TARGET = "pure_pursuit2_0.6_1.0_raceline2_0.3_0.5"
+
+
+@pytest.mark.parametrize("storage", ["sqlite3", "mcap"])
+def test_synthetic_bag_with_jitter_and_drops(tmp_path, storage):
+    bag = str(tmp_path / "bag")
+    w = write_synthetic_bag(bag, MAP, storage, steps=300, drop_fraction=0.02, jitter_s=0.002, latency_s=0.03)
+    out = str(tmp_path / "out")
+    p = run_module("rosbag2", bag, "--map", MAP, "--out", out)
+    assert p.returncode == 0, p.stderr
+    ds = read_dataset(os.path.join(out, "train.h5"))
+    r, tr = ds["rows"], ds["trajectories"]
+    n = len(r["trajectory_id"])
+    assert n == 250 and tr["terminal"].tolist() == [0] and r["timeouts"][-1] == 1  # truncated at 250 steps
+    # Timestamps: the command stamps, the latest pose / scan at or before each command.
+    cmd = w["cmd_t"][:n]
+    np.testing.assert_allclose(r["timestamps/action"], cmd, rtol=0, atol=1e-9)
+    jp = np.searchsorted(w["pose_t"], cmd, side="right") - 1
+    js = np.searchsorted(w["scan_t"], cmd, side="right") - 1
+    np.testing.assert_allclose(r["timestamps/state"], w["pose_t"][jp], rtol=0, atol=1e-9)
+    np.testing.assert_allclose(r["timestamps/scan"], w["scan_t"][js], rtol=0, atol=1e-9)
+    np.testing.assert_allclose(r["latency"], cmd - w["pose_t"][jp], rtol=0, atol=2e-9)
+    assert (r["latency"] >= 0).all() and (r["latency"] <= 0.02 + 2 * 0.002).all()  # 50 Hz poses, jitter
+    # Dropped scans between the first and the last scan used: each one counted once.
+    grid = w["scan_all_t"]
+    lo, hi = w["scan_t"][js[0]], w["scan_t"][js[-1]]
+    missing = (~w["scan_kept"]) & (grid > lo) & (grid < hi)
+    assert missing.sum() >= 3
+    assert int(r["drops/scan"][1:].sum()) == int(missing.sum())
+    assert int(r["drops/pose"].sum()) == 0 and int(r["drops/drive"].sum()) == 0
+    # Commands: absolute [steer, speed] as sent (float32 in the message), deltas = command - previous.
+    np.testing.assert_array_equal(r["actions_absolute"][:, 0], w["steer"][:n].astype(np.float32))
+    np.testing.assert_array_equal(r["observations/previous_action_speed"][1:], r["actions_absolute"][:-1, 1])
+    assert r["observations/previous_action_steer"][0] == 0.0 and r["observations/previous_action_speed"][0] == 0.5
+    np.testing.assert_allclose(r["actions"], r["actions_absolute"] - np.stack(
+        [r["observations/previous_action_steer"], r["observations/previous_action_speed"]], 1), rtol=0, atol=0)
+    # No log-prob topic: marked absent.
+    assert ds["attrs"]["behaviour_log_probs"] == "absent" and np.isnan(r["log_probs"]).all()
+    info = run_cli("dataset", "info", os.path.join(out, "train.h5"), "--no-agents").stdout
+    assert "Nr. Transitions" in info and "250" in info
+
+
+def test_episodes_split_by_time_gap(tmp_path):
+    bags = []
+    for k in range(2):
+        b = str(tmp_path / f"bag{k}")
+        write_synthetic_bag(b, MAP, steps=60, seed=k)
+        bags.append(b)
+    cfg = tmp_path / "import.yaml"
+    cfg.write_text("episodes:\n  split: bag\nagent:\n  name: my_ftg\n  role: eval\n")
+    out = str(tmp_path / "out")
+    res = import_rosbag2(bags, str(cfg), MAP, out)
+    assert set(res) == {"eval"} and os.path.exists(os.path.join(out, "ground_truth.json"))
+    ds = read_dataset(res["eval"])
+    assert ds["trajectories"]["length"].tolist() == [60, 60]
+    assert [a["name"] for a in ds["agents"]] == ["my_ftg"] and ds["agents"][0]["role"] == "eval"
+    assert ds["trajectories"]["end_reason"].tolist() == [3, 3]  # the logs stop early: intervention
+
+
+def _roundtrip(tmp_path, storage):
+    src = real_dataset()
+    out = {}
+    for split in ("train", "eval"):
+        bag = str(tmp_path / f"{split}_bag")
+        p = run_module("export", os.path.join(src, f"{split}.h5"), "--format", "rosbag2", "--storage", storage,
+                       "--out", bag)
+        assert p.returncode == 0, p.stderr
+        assert os.path.exists(os.path.join(bag, "metadata.yaml")) and os.path.exists(os.path.join(bag, "import.yaml"))
+        p = run_module("rosbag2", bag, "--config", os.path.join(bag, "import.yaml"), "--map", MAP,
+                       "--out", str(tmp_path / f"imp_{split}"))
+        assert p.returncode == 0, p.stderr
+        out[split] = str(tmp_path / f"imp_{split}" / f"{split}.h5")
+    return src, out
+
+
+@pytest.mark.parametrize("storage", ["sqlite3", "mcap"])
+def test_roundtrip_arrays(tmp_path, storage):
+    src, imp = _roundtrip(tmp_path, storage)
+    for split in ("train", "eval"):
+        a = read_dataset(os.path.join(src, f"{split}.h5"))
+        b = read_dataset(imp[split])
+        ra, rb = a["rows"], b["rows"]
+        exact = ["observations/poses_x", "observations/poses_y", "observations/linear_vels_x",
+                 "observations/linear_vels_y", "observations/ang_vels_z", "observations/previous_action_steer",
+                 "observations/previous_action_speed", "observations/timestep", "observations/lidar", "actions",
+                 "actions_absolute", "log_probs", "terminals", "timeouts", "trajectory_id", "agent_id",
+                 "start_index", "rewards/lifetime", "rewards/checkpoint"]
+        for k in exact:
+            assert np.array_equal(ra[k], rb[k]), k
+        for k in ("observations/theta", "observations/theta_sin", "observations/theta_cos", "rewards/progress",
+                  "rewards/min_action"):
+            np.testing.assert_allclose(rb[k], ra[k], rtol=0, atol=1e-12, err_msg=k)
+        np.testing.assert_allclose(rb["timestamps/state"], ra["timestamps/state"], rtol=0, atol=1e-9)
+        # Emission times survive where the emulated car emitted the commands in order.
+        ta, tb = ra["timestamps/action"], rb["timestamps/action"]
+        ordered = np.concatenate([[True], np.diff(ta) > 1e-8])
+        np.testing.assert_allclose(tb[ordered], ta[ordered], rtol=0, atol=1e-8)
+        for k in a["trajectories"]:
+            assert np.array_equal(a["trajectories"][k], b["trajectories"][k]), k
+        assert a["agents"] == b["agents"]
+        assert b["attrs"]["map_hash"] == a["attrs"]["map_hash"] and b["attrs"]["world"] == a["attrs"]["world"]
+
+
+IS_METHODS = ["is", "pdis", "wis", "pdwis-c", "pdwis-mean", "pdwis-zero", "phwis", "hphwis", "tpdwis"]
+
+
+def _all_estimates(tmp_path, tag, train, eval_):
+    """Every f1ope_cli estimate method on (train, eval); small models trained on `train`."""
+    res = {}
+    for m in IS_METHODS:
+        for reward in ("progress", "checkpoint", "lifetime", "min_action"):
+            f = str(tmp_path / f"{tag}_{m}_{reward}.json")
+            run_cli("estimate", "--method", m, "--data", train, "--eval", eval_, "--all-eval", "--reward", reward,
+                    "--map", MAP, "--out", f)
+            res[(m, reward)] = estimates(f)
+    dyn = str(tmp_path / f"{tag}_dm.bin")
+    run_cli("train-dynamics", "--model", "dm-mse", "--data", train, "--out", dyn, "--steps", "30", "--hidden", "16,16",
+            "--quiet")
+    fqe = str(tmp_path / f"{tag}_fqe.bin")
+    run_cli("train-fqe", "--variant", "l2", "--target", TARGET, "--reward", "progress", "--data", train, "--steps",
+            "30", "--out", fqe, "--map", MAP, "--quiet")
+    runs = [("mb", ["--model", dyn, "--all-eval"]), ("simulation", ["--all-eval"]),
+            ("fqe", ["--model", fqe, "--target", TARGET])]
+    runs += [(m, ["--model", fqe, "--target", TARGET, "--data", train]) for m in ("dr-is", "dr-pdis", "dr-wis",
+                                                                                    "dr-tpdwis")]
+    for m, extra in runs:
+        f = str(tmp_path / f"{tag}_{m}.json")
+        run_cli("estimate", "--method", m, "--eval", eval_, "--reward", "progress", "--map", MAP, "--out", f, *extra)
+        res[(m, "progress")] = estimates(f)
+    return res
+
+
+def test_roundtrip_every_estimator_agrees(tmp_path):
+    src, imp = _roundtrip(tmp_path, "mcap")
+    a = _all_estimates(tmp_path, "orig", os.path.join(src, "train.h5"), os.path.join(src, "eval.h5"))
+    b = _all_estimates(tmp_path, "back", imp["train"], imp["eval"])
+    assert a.keys() == b.keys() and len(a) == 4 * len(IS_METHODS) + 7
+    for k in a:
+        assert a[k].keys() == b[k].keys(), k
+        for agent, v in a[k].items():
+            assert np.isfinite(v), (k, agent)
+            assert b[k][agent] == pytest.approx(v, rel=1e-6, abs=1e-9), (k, agent)
+
+
+def test_exported_bag_without_log_probs_imports_as_absent(tmp_path):
+    src = real_dataset()
+    # A copy of the eval set whose behaviour log-probs are unknown.
+    import shutil
+    f = str(tmp_path / "eval.h5")
+    shutil.copy(os.path.join(src, "eval.h5"), f)
+    ds = read_dataset(f)
+    from f1ope.io.h5dataset import write_dataset
+    ds["rows"]["log_probs"][:] = np.nan
+    ds["attrs"]["behaviour_log_probs"] = "absent"
+    write_dataset(f, ds)
+    bag = str(tmp_path / "bag")
+    export_rosbag2(f, bag, "sqlite3")
+    cfg = json.loads(open(os.path.join(bag, "import.yaml")).read())
+    assert cfg["topics"]["behaviour"] is None and cfg["behaviour"]["log_probs"] == "absent"
+    res = import_rosbag2([bag], os.path.join(bag, "import.yaml"), MAP, str(tmp_path / "imp"))
+    with h5py.File(res["eval"], "r") as h:
+        assert h.attrs["behaviour_log_probs"] == "absent" and np.isnan(h["log_probs"][()]).all()
+    # MB, FQE and simulation do not read behaviour log-probs and still run on it.
+    p = run_cli("estimate", "--method", "simulation", "--eval", res["eval"], "--all-eval", "--reward", "lifetime",
+                "--map", MAP)
+    assert "pure_pursuit2" in p.stdout
