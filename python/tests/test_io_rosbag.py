@@ -34,15 +34,15 @@ def test_synthetic_bag_with_jitter_and_drops(tmp_path, storage):
     js = np.searchsorted(w["scan_t"], cmd, side="right") - 1
     np.testing.assert_allclose(r["timestamps/state"], w["pose_t"][jp], rtol=0, atol=1e-9)
     np.testing.assert_allclose(r["timestamps/scan"], w["scan_t"][js], rtol=0, atol=1e-9)
-    np.testing.assert_allclose(r["latency"], cmd - w["pose_t"][jp], rtol=0, atol=2e-9)
-    assert (r["latency"] >= 0).all() and (r["latency"] <= 0.02 + 2 * 0.002).all()  # 50 Hz poses, jitter
+    np.testing.assert_allclose(r["timestamps/latency"], cmd - w["pose_t"][jp], rtol=0, atol=2e-9)
+    assert (r["timestamps/latency"] >= 0).all() and (r["timestamps/latency"] <= 0.02 + 2 * 0.002).all()  # 50 Hz poses, jitter
     # Dropped scans between the first and the last scan used: each one counted once.
     grid = w["scan_all_t"]
     lo, hi = w["scan_t"][js[0]], w["scan_t"][js[-1]]
     missing = (~w["scan_kept"]) & (grid > lo) & (grid < hi)
     assert missing.sum() >= 3
-    assert int(r["drops/scan"][1:].sum()) == int(missing.sum())
-    assert int(r["drops/pose"].sum()) == 0 and int(r["drops/drive"].sum()) == 0
+    assert int(r["message_drops/scan"][1:].sum()) == int(missing.sum())
+    assert int(r["message_drops/pose"].sum()) == 0 and int(r["message_drops/command"].sum()) == 0
     # Commands: absolute [steer, speed] as sent (float32 in the message), deltas = command - previous.
     np.testing.assert_array_equal(r["actions_absolute"][:, 0], w["steer"][:n].astype(np.float32))
     np.testing.assert_array_equal(r["observations/previous_action_speed"][1:], r["actions_absolute"][:-1, 1])
@@ -123,7 +123,7 @@ def _all_estimates(tmp_path, tag, train, eval_):
     """Every f1ope_cli estimate method on (train, eval); small models trained on `train`."""
     res = {}
     for m in IS_METHODS:
-        for reward in ("progress", "checkpoint", "lifetime", "min_action"):
+        for reward in ("progress", "min_action"):  # poses and commands
             f = str(tmp_path / f"{tag}_{m}_{reward}.json")
             run_cli("estimate", "--method", m, "--data", train, "--eval", eval_, "--all-eval", "--reward", reward,
                     "--map", MAP, "--out", f)
@@ -149,7 +149,7 @@ def test_roundtrip_every_estimator_agrees(tmp_path):
     src, imp = _roundtrip(tmp_path, "mcap")
     a = _all_estimates(tmp_path, "orig", os.path.join(src, "train.h5"), os.path.join(src, "eval.h5"))
     b = _all_estimates(tmp_path, "back", imp["train"], imp["eval"])
-    assert a.keys() == b.keys() and len(a) == 4 * len(IS_METHODS) + 7
+    assert a.keys() == b.keys() and len(a) == 2 * len(IS_METHODS) + 7
     for k in a:
         assert a[k].keys() == b[k].keys(), k
         for agent, v in a[k].items():

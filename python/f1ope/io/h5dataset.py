@@ -47,6 +47,8 @@ ROW_FIELDS = [
 ]
 TRAJ_FIELDS = [("start", "i8"), ("length", "i8"), ("agent_id", "i4"), ("start_index", "i4"),
                ("terminal", "u1"), ("end_reason", "i4")]
+FINAL_GROUP = "final_observations"  # one row per trajectory: the observation after its last step
+OBS_DTYPES = {"timestep": "i4", "lidar": "f4"}
 ATTR_ORDER = ["format", "schema_version", "split", "world", "map", "map_hash", "seed",
               "f1ope_version", "created_by", "composition"]
 
@@ -121,6 +123,8 @@ def write_dataset(path: str, ds: dict) -> None:
             for p, a in rows.items():
                 if p not in {q for q, *_ in ROW_FIELDS}:
                     _array(f, p, a, a.dtype, a.shape[1] if a.ndim == 2 else 0, None)
+            for p, a in ds.get("final", {}).items():
+                _array(f, p, a, a.dtype, a.shape[1] if a.ndim == 2 else 0, None)
             ag = ds["agents"]
             _strings(f, "agents/name", [a["name"] for a in ag])
             _strings(f, "agents/family", [a["family"] for a in ag])
@@ -148,7 +152,7 @@ def read_dataset(path: str) -> dict:
         rows = {}
 
         def visit(name, obj):
-            if isinstance(obj, h5py.Dataset) and not name.startswith(("agents/", "trajectories/")) \
+            if isinstance(obj, h5py.Dataset) and not name.startswith(("agents/", "trajectories/", FINAL_GROUP + "/")) \
                     and obj.shape[:1] == (n,):
                 rows[name] = obj[()]
         f.visititems(visit)
@@ -156,7 +160,8 @@ def read_dataset(path: str) -> dict:
             f["agents/name"].asstr()[()], f["agents/family"].asstr()[()],
             f["agents/parameters"].asstr()[()], f["agents/role"].asstr()[()])]
         traj = {k: f["trajectories/" + k][()] for k, _ in TRAJ_FIELDS}
-    return {"attrs": attrs, "rows": rows, "agents": agents, "trajectories": traj}
+        final = {f"{FINAL_GROUP}/{k}": v[()] for k, v in f[FINAL_GROUP].items()} if FINAL_GROUP in f else {}
+    return {"attrs": attrs, "rows": rows, "agents": agents, "trajectories": traj, "final": final}
 
 
 def assemble(episodes: list, agents: list, track, attrs: dict, cone_rule: str = "thesis",
@@ -174,6 +179,7 @@ def assemble(episodes: list, agents: list, track, attrs: dict, cone_rule: str = 
     proj = track.projection_track() if track is not None else None
     cols = {p: [] for p, *_ in ROW_FIELDS}
     extras: dict = {}
+    final: dict = {}
     traj = {k: [] for k, _ in TRAJ_FIELDS}
     row = 0
     for e in episodes:
@@ -237,6 +243,17 @@ def assemble(episodes: list, agents: list, track, attrs: dict, cone_rule: str = 
         }
         for k in offline.REWARD_NAMES:
             values["rewards/" + k] = rw[k]
+        # Final observation s_{T+1}: the observation after the last kept step when logged, else the
+        # last row again (the thesis loader's self-loop).
+        nxt = e.get("next")
+        src, i = (nxt, length - 1) if nxt is not None else (e, length - 1)
+        fth = float(np.mod(src["theta"][i], 2.0 * np.pi))
+        fin = {"poses_x": src["x"][i], "poses_y": src["y"][i], "theta": fth, "theta_sin": np.sin(fth),
+               "theta_cos": np.cos(fth), "linear_vels_x": src["vx"][i], "linear_vels_y": src["vy"][i],
+               "ang_vels_z": src["omega"][i], "previous_action_steer": cmd[-1, 0],
+               "previous_action_speed": cmd[-1, 1], "timestep": length, "lidar": np.asarray(src["scans"][i], np.float32)}
+        for k, v in fin.items():
+            final.setdefault(k, []).append(v)
         for p in cols:
             cols[p].append(values[p])
         if keep_extras:
@@ -254,7 +271,8 @@ def assemble(episodes: list, agents: list, track, attrs: dict, cone_rule: str = 
             fail("io.E1213", f"extra field {p} is missing in some episodes")
         rows[p] = np.concatenate(v)
     ds = {"attrs": dict(attrs), "rows": rows, "agents": agents,
-          "trajectories": {k: np.asarray(v, dtype=dt) for (k, dt), v in zip(TRAJ_FIELDS, traj.values())}}
+          "trajectories": {k: np.asarray(v, dtype=dt) for (k, dt), v in zip(TRAJ_FIELDS, traj.values())},
+          "final": {f"{FINAL_GROUP}/{k}": np.asarray(v, dtype=OBS_DTYPES.get(k, "f8")) for k, v in final.items()}}
     absent = bool(np.isnan(rows["log_probs"]).any())
     ds["attrs"]["behaviour_log_probs"] = "absent" if absent else ds["attrs"].get("behaviour_log_probs", "logged")
     return ds

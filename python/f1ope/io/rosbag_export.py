@@ -142,6 +142,16 @@ def export_rosbag2(dataset: str, out: str, storage: str = "sqlite3", overwrite: 
             if not absent:
                 lp, d = r["log_probs"][i], r["actions"][i]
                 msgs.append((cmd_log, TOPICS["behaviour"], _multi(ts, [lp[0], lp[1], d[0], d[1], cmd[0], cmd[1]])))
+        fin = ds.get("final") or {}
+        if "final_observations/poses_x" in fin:  # the observation after the last step
+            g = lambda k: fin["final_observations/" + k][e]  # noqa: E731
+            cmd_log += 1000
+            st = max(stamps["pose"] + 1, cmd_log)
+            stamps["pose"] = st
+            vx, vy, wz = g("linear_vels_x"), g("linear_vels_y"), g("ang_vels_z")
+            msgs.append((cmd_log, TOPICS["pose"], _odom(ts, st, g("poses_x"), g("poses_y"), g("theta"), vx, vy, wz)))
+            msgs.append((cmd_log, TOPICS["odom"], _odom(ts, st, 0.0, 0.0, 0.0, vx, vy, wz, "odom")))
+            msgs.append((cmd_log, TOPICS["scan"], _scan(ts, st, amin, inc, offline.ranges_for_rays(g("lidar")))))
         last_log = cmd_log
     types = {TOPICS["scan"]: ros_types.SCAN, TOPICS["pose"]: ros_types.ODOMETRY, TOPICS["odom"]: ros_types.ODOMETRY,
              TOPICS["drive"]: ros_types.DRIVE, TOPICS["episode"]: ros_types.STRING}

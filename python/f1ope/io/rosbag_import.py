@@ -173,6 +173,16 @@ def _rays(path: str, scan: Topic, idx: np.ndarray, cfg: dict) -> np.ndarray:
     return out
 
 
+def _observe(path: str, topics: dict, cfg: dict, idx: dict) -> dict:
+    """Observation fields from the messages idx[role] (one index per step) of each sensor."""
+    pose = [topics["pose"].data[j] for j in idx["pose"]]
+    vel = [topics["odom"].data[j][3] for j in idx["odom"]] if "odom" in idx else [p[3] for p in pose]
+    return {"x": np.array([p[0] for p in pose]), "y": np.array([p[1] for p in pose]),
+            "theta": np.array([p[2] for p in pose]),
+            "vx": np.array([v[0] for v in vel]), "vy": np.array([v[1] for v in vel]),
+            "omega": np.array([v[2] for v in vel]), "scans": _rays(path, topics["scan"], idx["scan"], cfg)}
+
+
 def _episode_info(text: str) -> dict:
     try:
         v = json.loads(text)
@@ -230,34 +240,28 @@ def bag_episodes(path: str, topics: dict, cfg: dict) -> list:
         info = infos[e]
         off = int(info.get("time_offset_ns", 0))
         js, jp = latest["scan"][rows], latest["pose"][rows]
-        pose = [topics["pose"].data[j] for j in jp]
-        if "odom" in latest:
-            vel = [topics["odom"].data[j][3] for j in latest["odom"][rows]]
-        else:
-            vel = [p[3] for p in pose]
         cmd = np.array([drive.data[i] for i in rows], dtype=np.float64)
         st = lambda t, j: (np.asarray(t.stamp, dtype=np.int64)[j] - off) / NS  # noqa: E731
-        ep = {
-            "x": np.array([p[0] for p in pose]), "y": np.array([p[1] for p in pose]),
-            "theta": np.array([p[2] for p in pose]),
-            "vx": np.array([v[0] for v in vel]), "vy": np.array([v[1] for v in vel]),
-            "omega": np.array([v[2] for v in vel]),
-            "scans": _rays(path, topics["scan"], js, cfg), "command": cmd,
-            "t_state": st(topics["pose"], jp), "t_action": st(drive, rows),
-            "agent": info.get("agent", cfg["agent"]["name"]), "info": info,
-            "end_hint": int(info.get("end_reason", END_INTERVENTION)),
-        }
+        ep = _observe(path, topics, cfg, {r: latest[r][rows] for r in obs_roles})
+        # The observation after each step: the next command's; after the last one, the latest
+        # messages one control period (50 ms) later (the final observation s_{T+1}).
+        nk = np.append(ck[rows][1:], ck[rows][-1] + NS // 20)
+        ep["next"] = _observe(path, topics, cfg, {r: np.maximum(np.searchsorted(
+            topics[r].keys(align), nk, side="right") - 1, latest[r][rows]) for r in obs_roles})
+        ep.update({"command": cmd, "t_state": st(topics["pose"], jp), "t_action": st(drive, rows),
+                   "agent": info.get("agent", cfg["agent"]["name"]), "info": info,
+                   "end_hint": int(info.get("end_reason", END_INTERVENTION))})
         ex = {"timestamps/scan": st(topics["scan"], js), "timestamps/pose": ep["t_state"],
-              "latency": ep["t_action"] - ep["t_state"]}
+              "timestamps/latency": ep["t_action"] - ep["t_state"]}
         if "odom" in latest:
             ex["timestamps/odom"] = st(topics["odom"], latest["odom"][rows])
         # Messages missing since the previous step's observation (per sensor) / command.
         for role in obs_roles:
             j = latest[role][rows]
             prev = np.concatenate([[j[0]], j[:-1]])
-            ex[f"drops/{role}"] = (cum[role][j + 1] - cum[role][prev + 1]).astype(np.int32)
-            ex[f"drops/{role}"][0] = drops[role][j[0]]
-        ex["drops/drive"] = drops["drive"][rows]
+            ex[f"message_drops/{role}"] = (cum[role][j + 1] - cum[role][prev + 1]).astype(np.int32)
+            ex[f"message_drops/{role}"][0] = drops[role][j[0]]
+        ex["message_drops/command"] = drops["drive"][rows]
         ep["extras"] = ex
         if beh is not None:
             k = np.searchsorted(bl, np.asarray(drive.log, dtype=np.int64)[rows])
@@ -366,10 +370,10 @@ def import_report(ds: dict, bags: list) -> dict:
     r = ds["rows"]
     rep = {"bags": bags, "steps": int(len(r["trajectory_id"])), "trajectories": int(len(ds["trajectories"]["start"]))}
     for k in sorted(r):
-        if k.startswith("drops/"):
+        if k.startswith("message_drops/"):
             rep[k.replace("/", "_")] = int(np.sum(r[k]))
-    if "latency" in r:
-        lat = r["latency"]
+    if "timestamps/latency" in r:
+        lat = r["timestamps/latency"]
         rep["latency_median_s"] = float(np.median(lat))
         rep["latency_max_s"] = float(np.max(lat))
     return rep

@@ -179,9 +179,16 @@ def read_thesis_zarr(path: str, map_info=None) -> tuple:
         zeroed = (cmd == 0.0).all(axis=1)  # the on-car stop zeroes the command of its last step
         cmd[zeroed] = prev[rows][zeroed] + actions[rows][zeroed]
         theta = np.arctan2(obs["theta_sin"][rows], obs["theta_cos"][rows])
+        # Final observation: the recorded row after the cut (e.g. row 250 of a 251-row recording).
+        nrow = np.minimum(rows + 1, e - 1)
+        nrow = np.where(bad_rows[nrow], rows, nrow)
+        nxt = {"x": obs["poses_x"][nrow], "y": obs["poses_y"][nrow],
+               "theta": np.arctan2(obs["theta_sin"][nrow], obs["theta_cos"][nrow]),
+               "vx": obs["linear_vels_x"][nrow], "vy": obs["linear_vels_y"][nrow], "omega": obs["ang_vels_z"][nrow],
+               "scans": scans[nrow]}
         ep = {"x": obs["poses_x"][rows], "y": obs["poses_y"][rows], "theta": theta,
               "vx": obs["linear_vels_x"][rows], "vy": obs["linear_vels_y"][rows], "omega": obs["ang_vels_z"][rows],
-              "scans": scans[rows], "command": cmd, "delta": actions[rows],
+              "scans": scans[rows], "command": cmd, "delta": actions[rows], "next": nxt,
               "log_probs": lp[rows][:, ::-1],  # [speed, steer] -> f1ope's [steer, speed]
               "t_state": t_pose[rows] if t_pose is not None else np.zeros(len(rows)),
               "t_action": t_action[rows] if t_action is not None else np.zeros(len(rows)),
@@ -193,7 +200,7 @@ def read_thesis_zarr(path: str, map_info=None) -> tuple:
         if t_lidar is not None:
             ex["timestamps/scan"] = t_lidar[rows].astype(np.float64)
         if t_pose is not None and t_action is not None:
-            ex["latency"] = (t_action[rows] - t_pose[rows]).astype(np.float64)
+            ex["timestamps/latency"] = (t_action[rows] - t_pose[rows]).astype(np.float64)
         ep["extras"] = ex
         episodes.append(ep)
     return episodes, agents, report
