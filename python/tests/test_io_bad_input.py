@@ -19,7 +19,7 @@ def _import(bag, out, *extra):
 def _expect_error(tmp_path, bag, error_id, *needles, extra=()):
     out = str(tmp_path / "out")
     p = _import(bag, out, *extra)
-    assert p.returncode == 3, p.stderr + p.stdout
+    assert p.returncode == (2 if error_id == "io.E1208" else 3), p.stderr + p.stdout
     assert f"[f1ope.{error_id}]" in p.stderr, p.stderr
     for n in needles:
         assert n in p.stderr, (n, p.stderr)

@@ -7,7 +7,7 @@ import h5py
 import numpy as np
 import pytest
 
-from test_io_support import MAP, REPO, real_dataset, run_cli
+from test_io_support import MAP, real_dataset, run_cli
 
 from f1ope.io import offline
 from f1ope.io.h5dataset import ground_truth, read_dataset

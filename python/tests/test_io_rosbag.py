@@ -73,19 +73,20 @@ def test_episodes_split_by_time_gap(tmp_path):
 
 
 def _roundtrip(tmp_path, storage):
+    """Both splits exported to one bag each, then imported together (one collection)."""
     src = real_dataset()
-    out = {}
+    bags = []
     for split in ("train", "eval"):
         bag = str(tmp_path / f"{split}_bag")
         p = run_module("export", os.path.join(src, f"{split}.h5"), "--format", "rosbag2", "--storage", storage,
                        "--out", bag)
         assert p.returncode == 0, p.stderr
         assert os.path.exists(os.path.join(bag, "metadata.yaml")) and os.path.exists(os.path.join(bag, "import.yaml"))
-        p = run_module("rosbag2", bag, "--config", os.path.join(bag, "import.yaml"), "--map", MAP,
-                       "--out", str(tmp_path / f"imp_{split}"))
-        assert p.returncode == 0, p.stderr
-        out[split] = str(tmp_path / f"imp_{split}" / f"{split}.h5")
-    return src, out
+        bags.append(bag)
+    p = run_module("rosbag2", *bags, "--config", os.path.join(bags[0], "import.yaml"), "--map", MAP,
+                   "--out", str(tmp_path / "imp"))
+    assert p.returncode == 0, p.stderr
+    return src, {split: str(tmp_path / "imp" / f"{split}.h5") for split in ("train", "eval")}
 
 
 @pytest.mark.parametrize("storage", ["sqlite3", "mcap"])
@@ -113,6 +114,12 @@ def test_roundtrip_arrays(tmp_path, storage):
         for k in a["trajectories"]:
             assert np.array_equal(a["trajectories"][k], b["trajectories"][k]), k
         assert a["agents"] == b["agents"]
+        # The final observation of every trajectory (when the original stores it).
+        for k, v in a["final"].items():
+            if k.endswith(("theta", "theta_sin", "theta_cos")):
+                np.testing.assert_allclose(b["final"][k], v, rtol=0, atol=1e-12, err_msg=k)
+            else:
+                assert np.array_equal(b["final"][k], v), k
         assert b["attrs"]["map_hash"] == a["attrs"]["map_hash"] and b["attrs"]["world"] == a["attrs"]["world"]
 
 
@@ -179,3 +186,32 @@ def test_exported_bag_without_log_probs_imports_as_absent(tmp_path):
     p = run_cli("estimate", "--method", "simulation", "--eval", res["eval"], "--all-eval", "--reward", "lifetime",
                 "--map", MAP)
     assert "pure_pursuit2" in p.stdout
+
+
+def _have_agents() -> bool:
+    try:
+        from f1ope import Agent  # noqa: F401 - the compiled extension
+        return True
+    except Exception:  # noqa: BLE001
+        return False
+
+
+def test_log_probs_recomputed_from_the_agent_spec(tmp_path):
+    """Recomputed from each episode's agent spec they equal the logged ones exactly; without the
+    extension's agents the import stops with io.E1214 and writes nothing."""
+    src = real_dataset()
+    bag = str(tmp_path / "bag")
+    export_rosbag2(os.path.join(src, "eval.h5"), bag, "mcap")
+    cfg = json.loads(open(os.path.join(bag, "import.yaml")).read())
+    cfg["behaviour"]["log_probs"] = "spec"
+    cfg["agent"]["spec"] = "episode"
+    (tmp_path / "spec.yaml").write_text(json.dumps(cfg))
+    out = str(tmp_path / "imp")
+    p = run_module("rosbag2", bag, "--config", str(tmp_path / "spec.yaml"), "--map", MAP, "--out", out)
+    if not _have_agents():
+        assert p.returncode == 3 and "[f1ope.io.E1214]" in p.stderr and not os.path.exists(out)
+        pytest.skip("the f1ope extension (f1ope.Agent) is not built: checked the io.E1214 path only")
+    assert p.returncode == 0, p.stderr
+    a = read_dataset(os.path.join(src, "eval.h5"))["rows"]["log_probs"]
+    b = read_dataset(os.path.join(out, "eval.h5"))["rows"]["log_probs"]
+    assert np.array_equal(a, b)

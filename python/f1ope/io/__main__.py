@@ -5,7 +5,8 @@
     f1ope-import export DATASET.h5 --format rosbag2|minari --out DIR [--storage sqlite3|mcap]
                  [--reward progress] [--id f1ope/NAME-v0] [--overwrite]
 
-Exit status 0 on success, 2 on a usage error, 3 on bad input (message with the error id on stderr).
+Exit status (as f1ope_cli): 0 success, 2 usage or configuration error (io.E1208), 3 bad input file
+or output (every other io.E12xx); the message with the error id goes to stderr.
 """
 from __future__ import annotations
 
@@ -60,8 +61,8 @@ def main(argv=None) -> int:
             i = export_minari(args.dataset, args.out, args.id, args.reward, args.overwrite)
             print(f"wrote Minari dataset {i} under {args.out} (load with MINARI_DATASETS_PATH={args.out})")
     except IoFormatError as err:
-        print(f"f1ope-import: {err}", file=sys.stderr)
-        return 3
+        print(f"f1ope-import: error: {err}", file=sys.stderr)
+        return 2 if err.id == "io.E1208" else 3
     return 0
 
 

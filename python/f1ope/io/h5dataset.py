@@ -86,16 +86,53 @@ def _array(f, path, data, dtype, cols, units, compression=4):
         d.attrs["units"] = units
 
 
-def _strings(f, path, values):
+def _text(v: str, schema: int):
+    """A string attribute: fixed-length UTF-8 bytes in schema 2 (checksummed), else h5py's default."""
+    return np.bytes_(v.encode("utf-8")) if schema >= 2 else v
+
+
+def _strings(f, path, values, schema: int):
+    if schema >= 2:  # fixed-length UTF-8, chunked and checksummed like every other dataset
+        enc = [v.encode("utf-8") for v in values]
+        width = max([len(b) for b in enc] + [1])
+        data = np.array(enc, dtype=f"S{width}")
+        kw = dict(chunks=(max(len(enc), 1),), fletcher32=True) if enc else {}
+        d = f.create_dataset(path, shape=data.shape, dtype=h5py.string_dtype("utf-8", length=width),
+                             track_times=False, **kw)
+        if enc:
+            d.id.write(h5py.h5s.ALL, h5py.h5s.ALL, data, mtype=d.id.get_type())
+        return
     f.create_dataset(path, data=np.array(values, dtype=object), dtype=h5py.string_dtype("utf-8"),
                      track_times=False)
 
 
-def write_dataset(path: str, ds: dict) -> None:
-    """Writes ``ds`` (the dict ``assemble`` returns) to ``path`` atomically."""
-    rows = ds["rows"]
+def collection_id_of(attrs: dict) -> str:
+    """The library's collection id: FNV-1a 64 of the seed, world text, map hash, map path and
+    created_by (length-prefixed), so both splits of one import share it."""
+    h = offline.fnv1a64(b"f1ope.collection.v1", offline.FNV_OFFSET)
+    for part in (str(int(attrs.get("seed", 0) or 0)), attrs.get("world", ""), attrs.get("map_hash", ""),
+                 attrs.get("map", ""), attrs.get("created_by", "")):
+        b = str(part).encode("utf-8")
+        h = offline.fnv1a64(f"{len(b)}:".encode(), h)
+        h = offline.fnv1a64(b, h)
+    return f"{h:016x}"
+
+
+def write_dataset(path: str, ds: dict, schema: int = SCHEMA_VERSION) -> None:
+    """Writes ``ds`` (the dict ``assemble`` returns) to ``path`` atomically, in the layout of
+    schema version ``schema``: 1 always has /log_probs (NaN when absent) and /true_pose (NaN);
+    2 leaves out what is unknown (no /log_probs without behaviour log-probs, no /true_pose)."""
+    rows = dict(ds["rows"])
     n = len(rows["trajectory_id"])
+    skip = set()
+    if schema >= 2:
+        if np.isnan(rows["log_probs"]).all():
+            skip.add("log_probs")
+        if np.isnan(rows["true_pose"]).all():
+            skip.add("true_pose")
     for p, dt, cols, _ in ROW_FIELDS:
+        if p in skip:
+            continue
         a = rows.get(p)
         if a is None:
             fail("io.E1213", f"writing {path}: field {p} missing")
@@ -104,32 +141,34 @@ def write_dataset(path: str, ds: dict) -> None:
             fail("io.E1213", f"writing {path}: field {p} has shape {a.shape}, expected {want}")
     tmp = f"{path}.tmp.{os.getpid()}"
     try:
-        with h5py.File(tmp, "w", track_order=False) as f:
+        with h5py.File(tmp, "w", track_order=False, **({"libver": ("v110", "v110")} if schema >= 2 else {})) as f:
             attrs = dict(ds["attrs"])
             attrs.setdefault("composition", json.dumps(composition(ds)))
+            attrs.setdefault("collection_id", collection_id_of(attrs))
             for k in ATTR_ORDER:
                 v = attrs.get(k, "") if k != "format" else FORMAT
                 if k == "schema_version":
-                    f.attrs.create(k, np.int32(SCHEMA_VERSION))
+                    f.attrs.create(k, np.int32(schema))
                 elif k == "seed":
                     f.attrs.create(k, np.uint64(int(v or 0)))
                 else:
-                    f.attrs[k] = str(v)
+                    f.attrs[k] = _text(str(v), schema)
             for k, v in attrs.items():
                 if k not in ATTR_ORDER:
-                    f.attrs[k] = v
+                    f.attrs[k] = _text(str(v), schema)
             for p, dt, cols, units in ROW_FIELDS:
-                _array(f, p, rows[p], dt, cols, units)
+                if p not in skip:
+                    _array(f, p, rows[p], dt, cols, units)
             for p, a in rows.items():
                 if p not in {q for q, *_ in ROW_FIELDS}:
                     _array(f, p, a, a.dtype, a.shape[1] if a.ndim == 2 else 0, None)
             for p, a in ds.get("final", {}).items():
                 _array(f, p, a, a.dtype, a.shape[1] if a.ndim == 2 else 0, None)
             ag = ds["agents"]
-            _strings(f, "agents/name", [a["name"] for a in ag])
-            _strings(f, "agents/family", [a["family"] for a in ag])
-            _strings(f, "agents/parameters", [a.get("parameters", "{}") for a in ag])
-            _strings(f, "agents/role", [a["role"] for a in ag])
+            _strings(f, "agents/name", [a["name"] for a in ag], schema)
+            _strings(f, "agents/family", [a["family"] for a in ag], schema)
+            _strings(f, "agents/parameters", [a.get("parameters", "{}") for a in ag], schema)
+            _strings(f, "agents/role", [a["role"] for a in ag], schema)
             for k, dt in TRAJ_FIELDS:
                 _array(f, "trajectories/" + k, ds["trajectories"][k], dt, 0, None)
         os.replace(tmp, path)
@@ -147,7 +186,10 @@ def read_dataset(path: str) -> dict:
     with f:
         if f.attrs.get("format") != FORMAT:
             fail("io.E1213", f"{path} is not an f1ope dataset (root attribute 'format')")
-        attrs = {k: (v.item() if hasattr(v, "item") else v) for k, v in f.attrs.items()}
+        attrs = {}
+        for k, v in f.attrs.items():
+            v = v.item() if hasattr(v, "item") else v
+            attrs[k] = v.decode("utf-8") if isinstance(v, bytes) else v
         n = f["trajectory_id"].shape[0]
         rows = {}
 
@@ -160,6 +202,11 @@ def read_dataset(path: str) -> dict:
             f["agents/name"].asstr()[()], f["agents/family"].asstr()[()],
             f["agents/parameters"].asstr()[()], f["agents/role"].asstr()[()])]
         traj = {k: f["trajectories/" + k][()] for k, _ in TRAJ_FIELDS}
+        if "log_probs" not in rows:  # schema 2 without behaviour log-probs
+            rows["log_probs"] = np.full((n, 2), np.nan)
+            attrs["behaviour_log_probs"] = "absent"
+        if "true_pose" not in rows:
+            rows["true_pose"] = np.full((n, 3), np.nan)
         final = {f"{FINAL_GROUP}/{k}": v[()] for k, v in f[FINAL_GROUP].items()} if FINAL_GROUP in f else {}
     return {"attrs": attrs, "rows": rows, "agents": agents, "trajectories": traj, "final": final}
 
@@ -292,4 +339,26 @@ def ground_truth(ds: dict, gamma: float = offline.GAMMA, roles=("eval",)) -> dic
                 v = ret[sel]
                 per[rec["name"]] = {"mean": float(np.mean(v)), "std": float(np.std(v)), "n": int(sel.sum())}
         out[k] = dict(sorted(per.items()))
+    out["gamma"] = gamma
+    out["collection_id"] = ds["attrs"].get("collection_id") or collection_id_of(ds["attrs"])
     return out
+
+
+def write_split(tmp_dir: str, out_dir: str, name: str, ds: dict) -> str:
+    """Writes ``ds`` as tmp_dir/<name>.h5, plus tmp_dir/ground_truth.json when it holds evaluation
+    agents; returns the final path out_dir/<name>.h5."""
+    write_dataset(os.path.join(tmp_dir, f"{name}.h5"), ds)
+    if any(a["role"] == "eval" for a in ds["agents"]) and \
+            any(ds["agents"][a]["role"] == "eval" for a in ds["trajectories"]["agent_id"]):
+        with open(os.path.join(tmp_dir, "ground_truth.json"), "w", encoding="utf-8") as f:
+            json.dump(ground_truth(ds), f, indent=2, sort_keys=True)
+    return os.path.join(out_dir, f"{name}.h5")
+
+
+def split_by_role(episodes: list, agents: list, role: str):
+    """(episodes, agents) of the agents with ``role`` only, agent ids renumbered in table order
+    (each split file has its own agents table, as `dataset build` writes)."""
+    keep = [i for i, a in enumerate(agents) if a["role"] == role]
+    new = {old: k for k, old in enumerate(keep)}
+    eps = [dict(e, agent_id=new[e["agent_id"]]) for e in episodes if e["agent_id"] in new]
+    return eps, [agents[i] for i in keep]

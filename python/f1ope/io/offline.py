@@ -247,7 +247,11 @@ class MapInfo:
     hash: str
 
 
-def _fnv1a64(data: bytes, h: int) -> int:
+FNV_OFFSET = 14695981039346656037
+
+
+def fnv1a64(data: bytes, h: int = FNV_OFFSET) -> int:
+    """FNV-1a 64 of bytes, continuing from h (the library's core hash)."""
     prime, mask = 1099511628211, (1 << 64) - 1
     for b in data:
         h = ((h ^ b) * prime) & mask
@@ -280,13 +284,13 @@ def find_centerline_csv(yaml_path: str) -> str:
 def map_hash(yaml_path: str, image: str, centerline_csv: str) -> str:
     """The library's map content hash (datasets' `map_hash` attribute)."""
     def part(h, name):
-        return _fnv1a64(f"{len(name)}:{name}".encode(), h)
+        return fnv1a64(f"{len(name)}:{name}".encode(), h)
 
     def file(h, path):
         with open(path, "rb") as f:
-            return _fnv1a64(f.read(), h)
+            return fnv1a64(f.read(), h)
 
-    h = file(part(14695981039346656037, "yaml"), yaml_path)
+    h = file(part(FNV_OFFSET, "yaml"), yaml_path)
     h = file(part(h, "image"), image)
     h = file(part(h, "centerline_csv"), centerline_csv)
     d = os.path.dirname(yaml_path)

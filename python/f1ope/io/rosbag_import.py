@@ -14,14 +14,13 @@ from __future__ import annotations
 
 import json
 import math
-import os
 
 import numpy as np
 
 from . import offline, ros_types
 from .config import load_config
 from .errors import IoFormatError, fail
-from .h5dataset import END_INTERVENTION, assemble, family_of, ground_truth, write_dataset
+from .h5dataset import END_INTERVENTION, assemble, family_of, split_by_role, write_split
 from .output import OutputDir
 
 NS = 1_000_000_000
@@ -228,7 +227,7 @@ def bag_episodes(path: str, topics: dict, cfg: dict) -> list:
         latest[role] = j
     drops = {r: _drops(np.asarray(topics[r].stamp, dtype=np.int64)) for r in obs_roles + ["drive"]}
     cum = {r: np.concatenate([[0], np.cumsum(d)]) for r, d in drops.items()}
-    beh = topics.get("behaviour") if cfg["behaviour"]["log_probs"] == "topic" else None
+    beh = topics.get("behaviour")  # log-probs (mode topic), and the exact logged delta / command
     if beh is not None:
         bl = np.asarray(beh.log, dtype=np.int64)
         tol = float(cfg["behaviour"]["tolerance_s"]) * NS
@@ -285,7 +284,8 @@ def bag_episodes(path: str, topics: dict, cfg: dict) -> list:
                     has_delta = False
                 if len(d) >= 6:  # the exact float64 command (the drive message holds float32)
                     cmd[r] = d[4:6]
-            ep["log_probs"] = lp
+            if cfg["behaviour"]["log_probs"] == "topic":
+                ep["log_probs"] = lp
             if has_delta:
                 ep["delta"] = delta
             ep["command"] = cmd
@@ -293,18 +293,34 @@ def bag_episodes(path: str, topics: dict, cfg: dict) -> list:
     return episodes
 
 
-def _recompute_log_probs(spec: str, ds: dict) -> None:
-    """Behaviour log-probs from the f1ope agent spec, with the library's agents."""
+def recompute_log_probs(ds: dict, spec: str, map_path: str) -> None:
+    """Behaviour log-probs of every row from an f1ope agent spec (a thesis name string or a YAML
+    spec), with the library's own agents through the Python extension (exact: the collection's
+    formula). ``spec = "episode"``: each trajectory's agent name is its spec."""
     try:
-        import f1ope  # the compiled extension
-        agent_cls = getattr(f1ope, "Agent")
+        from f1ope import Agent  # the compiled extension's agents
     except Exception as e:  # noqa: BLE001
         fail("io.E1214", f"agent.spec = '{spec}': recomputing behaviour log-probs needs the f1ope Python "
-                         f"extension with agents (f1ope.Agent), which is not available here ({e}); use a "
+                         f"extension with its agents (f1ope.Agent), which is not available here ({e}); use a "
                          "log-prob topic (topics.behaviour) or behaviour.log_probs: absent")
-    agent = agent_cls(spec)
-    r = ds["rows"]
-    ds["rows"]["log_probs"] = np.asarray(agent.log_prob_dataset(r), dtype=np.float64)
+    r, tr = ds["rows"], ds["trajectories"]
+    o = "observations/"
+    obs = {"scans": r[o + "lidar"], "x": r[o + "poses_x"], "y": r[o + "poses_y"], "theta": r[o + "theta"],
+           "vx": r[o + "linear_vels_x"], "vy": r[o + "linear_vels_y"], "omega": r[o + "ang_vels_z"],
+           "prev_steer": r[o + "previous_action_steer"], "prev_speed": r[o + "previous_action_speed"],
+           "timestep": r[o + "timestep"]}
+    specs = [ds["agents"][a]["name"] if spec == "episode" else spec for a in tr["agent_id"]]
+    lp = np.empty((len(r["trajectory_id"]), 2))
+    for sp in sorted(set(specs)):
+        rows = np.concatenate([np.arange(s, s + n) for s, n, q in zip(tr["start"], tr["length"], specs) if q == sp])
+        try:
+            agent = Agent(sp, map=map_path)
+            sub = {k: np.ascontiguousarray(v[rows]) for k, v in obs.items()}
+            lp[rows] = agent.log_prob(sub, None, np.ascontiguousarray(r["actions"][rows]))
+        except Exception as e:  # noqa: BLE001 - the library's error carries its own id
+            fail("io.E1214", f"agent spec '{sp}': cannot recompute the behaviour log-probs: {e}")
+    r["log_probs"] = lp
+    ds["attrs"]["behaviour_log_probs"] = f"recomputed from the agent spec ({spec})"
 
 
 def import_rosbag2(bags: list, config: str | None, map_path: str, out: str, overwrite: bool = False,
@@ -348,21 +364,16 @@ def import_rosbag2(bags: list, config: str | None, map_path: str, out: str, over
     results = {}
     with OutputDir(out, overwrite) as tmp:
         for role in ("train", "eval"):
-            ids = [i for i, a in enumerate(agents) if a["role"] == role]
-            if not ids:
+            eps, role_agents = split_by_role(episodes, agents, role)
+            if not eps:
                 continue
-            eps = [e for e in episodes if e["agent_id"] in ids]
             split = cfg["split"] or role
-            ds = assemble(eps, agents, mp.track, dict(attrs, split=split), cfg["termination"]["cone"],
+            ds = assemble(eps, role_agents, mp.track, dict(attrs, split=split), cfg["termination"]["cone"],
                           float(cfg["termination"]["threshold_m"]), float(cfg["termination"]["half_angle_deg"]))
             if cfg["behaviour"]["log_probs"] == "spec":
-                _recompute_log_probs(cfg["agent"]["spec"], ds)
+                recompute_log_probs(ds, str(cfg["agent"]["spec"]), map_path)
             ds["attrs"]["import_report"] = json.dumps(import_report(ds, bags))
-            write_dataset(os.path.join(tmp, f"{split}.h5"), ds)
-            results[split] = os.path.join(out, f"{split}.h5")
-            if role == "eval":
-                with open(os.path.join(tmp, "ground_truth.json"), "w", encoding="utf-8") as f:
-                    json.dump(ground_truth(ds), f, indent=2, sort_keys=True)
+            results[split] = write_split(tmp, out, split, ds)
     return results
 
 

@@ -19,7 +19,7 @@ import numpy as np
 
 from . import offline
 from .errors import fail
-from .h5dataset import END_CONE, END_INTERVENTION, END_TRUNCATED, assemble, family_of, ground_truth, write_dataset
+from .h5dataset import END_CONE, END_INTERVENTION, END_TRUNCATED, assemble, family_of, split_by_role, write_split
 from .output import OutputDir
 
 # Registration of f110-real-stoch-v2 (thesis benchmark).
@@ -216,14 +216,9 @@ def import_thesis_zarr(path: str, out: str, map_path: str | None = None, overwri
     out_files = {}
     with OutputDir(out, overwrite) as tmp:
         for role in ("train", "eval"):
-            ids = {i for i, a in enumerate(agents) if a["role"] == role}
-            eps = [e for e in episodes if e["agent_id"] in ids]
+            eps, role_agents = split_by_role(episodes, agents, role)
             if not eps:
                 fail("io.E1211", f"zarr archive {path}: no {role} trajectories after the registration")
-            ds = assemble(eps, agents, mp.track if mp else None, dict(attrs, split=role), cone_cut=False)
-            write_dataset(os.path.join(tmp, f"{role}.h5"), ds)
-            out_files[role] = os.path.join(out, f"{role}.h5")
-            if role == "eval":
-                with open(os.path.join(tmp, "ground_truth.json"), "w", encoding="utf-8") as f:
-                    json.dump(ground_truth(ds), f, indent=2, sort_keys=True)
+            ds = assemble(eps, role_agents, mp.track if mp else None, dict(attrs, split=role), cone_cut=False)
+            out_files[role] = write_split(tmp, out, role, ds)
     return out_files
