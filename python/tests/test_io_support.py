@@ -2,6 +2,7 @@
 small `real`-world dataset built once per test session by ``f1ope_cli dataset build``."""
 from __future__ import annotations
 
+import atexit
 import json
 import os
 import shutil
@@ -16,6 +17,7 @@ sys.path.insert(0, os.path.join(REPO, "python"))
 MAP = os.path.join(REPO, "maps", "lab_circuit", "lab_circuit.yaml")
 WORLD = os.path.join(REPO, "worlds", "real.yaml")
 _CACHE = os.path.join(tempfile.gettempdir(), f"f1ope_io_tests_{os.getpid()}")
+atexit.register(shutil.rmtree, _CACHE, True)
 
 
 def cli() -> str:

@@ -94,3 +94,22 @@ def test_directory_archive_and_bad_archive(tmp_path):
     p = run_module("zarr", arch, "--out", out)
     assert p.returncode == 3 and "[f1ope.io.E1211]" in p.stderr and "compute_termination" in p.stderr
     assert not os.path.exists(out)
+
+
+def test_rewards_recomputed_on_a_map(tmp_path):
+    arch = str(tmp_path / "a.zarr")
+    write_thesis_zarr(arch, MAP, per_agent=1)
+    out = str(tmp_path / "out")
+    p = run_module("zarr", arch, "--out", out, "--map", MAP)
+    assert p.returncode == 0, p.stderr
+    ds = read_dataset(os.path.join(out, "eval.h5"))
+    from f1ope.io import offline
+    assert ds["attrs"]["map_hash"] == offline.load_map(MAP).hash
+    r, tr = ds["rows"], ds["trajectories"]
+    proj = offline.load_map(MAP).track.projection_track()
+    for s, n in zip(tr["start"], tr["length"]):
+        want = offline.trajectory_rewards(proj, r["observations/poses_x"][s:s + n], r["observations/poses_y"][s:s + n],
+                                          r["actions_absolute"][s:s + n, 0], n - 1)
+        for k, v in want.items():
+            np.testing.assert_array_equal(r["rewards/" + k][s:s + n], v)
+        assert r["rewards/lifetime"][s + n - 1] == 0.0 and (r["rewards/lifetime"][s:s + n - 1] == 1.0).all()
