@@ -13,7 +13,12 @@ import tempfile
 import pytest
 
 REPO = os.path.abspath(os.path.join(os.path.dirname(__file__), "..", ".."))
-sys.path.insert(0, os.path.join(REPO, "python"))
+try:  # the installed package (pip install ./python), else the source tree
+    import f1ope.io  # noqa: F401
+    _SOURCE_PATH = None
+except ImportError:
+    _SOURCE_PATH = os.path.join(REPO, "python")
+    sys.path.insert(0, _SOURCE_PATH)
 MAP = os.path.join(REPO, "maps", "lab_circuit", "lab_circuit.yaml")
 WORLD = os.path.join(REPO, "worlds", "real.yaml")
 _CACHE = os.path.join(tempfile.gettempdir(), f"f1ope_io_tests_{os.getpid()}")
@@ -21,11 +26,14 @@ atexit.register(shutil.rmtree, _CACHE, True)
 
 
 def cli() -> str:
-    """Path of f1ope_cli (F1OPE_CLI, else the build tree); skips the test when it is not built."""
+    """Path of f1ope_cli (F1OPE_CLI, else the build tree); skips the test when it is not built,
+    fails instead when F1OPE_REQUIRE_CLI=1 (as .ci/test sets)."""
     for c in (os.environ.get("F1OPE_CLI"), os.path.join(REPO, "build", "f1ope_cli"),
               os.path.join(REPO, "build", "apps", "f1ope_cli"), shutil.which("f1ope_cli")):
         if c and os.path.isfile(c) and os.access(c, os.X_OK):
             return c
+    if os.environ.get("F1OPE_REQUIRE_CLI") == "1":
+        pytest.fail("f1ope_cli not found (F1OPE_CLI) although F1OPE_REQUIRE_CLI=1")
     pytest.skip("f1ope_cli is not built (set F1OPE_CLI or build the f1ope_cli target)")
 
 
@@ -53,5 +61,7 @@ def estimates(path: str) -> dict:
 
 def run_module(*args) -> subprocess.CompletedProcess:
     """``python -m f1ope.io ARGS`` in a subprocess (the command-line entry point)."""
-    env = dict(os.environ, PYTHONPATH=os.path.join(REPO, "python") + os.pathsep + os.environ.get("PYTHONPATH", ""))
+    env = dict(os.environ)
+    if _SOURCE_PATH:
+        env["PYTHONPATH"] = _SOURCE_PATH + os.pathsep + os.environ.get("PYTHONPATH", "")
     return subprocess.run([sys.executable, "-m", "f1ope.io", *args], capture_output=True, text=True, env=env)
