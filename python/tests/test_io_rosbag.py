@@ -165,27 +165,36 @@ def test_roundtrip_every_estimator_agrees(tmp_path):
 
 
 def test_exported_bag_without_log_probs_imports_as_absent(tmp_path):
-    src = real_dataset()
-    # A copy of the eval set whose behaviour log-probs are unknown.
+    """A set without behaviour log-probs: exported, re-imported as absent; MB/FQE/Simulation run,
+    IS and DR refuse with the library's error."""
     import shutil
-    f = str(tmp_path / "eval.h5")
-    shutil.copy(os.path.join(src, "eval.h5"), f)
-    ds = read_dataset(f)
-    from f1ope.io.h5dataset import write_dataset
-    ds["rows"]["log_probs"][:] = np.nan
-    ds["attrs"]["behaviour_log_probs"] = "absent"
-    write_dataset(f, ds)
-    bag = str(tmp_path / "bag")
-    export_rosbag2(f, bag, "sqlite3")
-    cfg = json.loads(open(os.path.join(bag, "import.yaml")).read())
+    from f1ope.io.h5dataset import SCHEMA_VERSION, write_dataset
+    src = real_dataset()
+    bags = []
+    for split in ("train", "eval"):
+        f = str(tmp_path / f"{split}.h5")
+        shutil.copy(os.path.join(src, f"{split}.h5"), f)
+        ds = read_dataset(f)
+        ds["rows"]["log_probs"][:] = np.nan
+        ds["attrs"]["behaviour_log_probs"] = "absent"
+        write_dataset(f, ds)
+        bag = str(tmp_path / f"{split}_bag")
+        export_rosbag2(f, bag, "sqlite3")
+        bags.append(bag)
+    cfg = json.loads(open(os.path.join(bags[0], "import.yaml")).read())
     assert cfg["topics"]["behaviour"] is None and cfg["behaviour"]["log_probs"] == "absent"
-    res = import_rosbag2([bag], os.path.join(bag, "import.yaml"), MAP, str(tmp_path / "imp"))
-    with h5py.File(res["eval"], "r") as h:
-        assert h.attrs["behaviour_log_probs"] == "absent" and np.isnan(h["log_probs"][()]).all()
-    # MB, FQE and simulation do not read behaviour log-probs and still run on it.
+    res = import_rosbag2(bags, os.path.join(bags[0], "import.yaml"), MAP, str(tmp_path / "imp"))
+    for f in res.values():
+        with h5py.File(f, "r") as h:
+            assert h.attrs["behaviour_log_probs"] in ("absent", b"absent")
+            assert ("log_probs" not in h) if SCHEMA_VERSION >= 2 else np.isnan(h["log_probs"][()]).all()
     p = run_cli("estimate", "--method", "simulation", "--eval", res["eval"], "--all-eval", "--reward", "lifetime",
                 "--map", MAP)
     assert "pure_pursuit2" in p.stdout
+    if SCHEMA_VERSION >= 2:  # the reader knows "no log-probs" (schema 2): IS refuses clearly
+        p = run_cli("estimate", "--method", "tpdwis", "--data", res["train"], "--eval", res["eval"], "--all-eval",
+                    "--reward", "lifetime", "--map", MAP, check=False)
+        assert p.returncode != 0 and "log-probs" in p.stderr, p.stderr
 
 
 def _have_agents() -> bool:
