@@ -3,7 +3,6 @@ the C++ library on the same input: a dataset built by f1ope_cli and `f1ope_cli m
 import json
 import os
 
-import h5py
 import numpy as np
 import pytest
 
@@ -19,8 +18,7 @@ def data():
 
 
 def test_map_hash_equals_the_libraries(data):
-    with h5py.File(os.path.join(data, "eval.h5"), "r") as f:
-        assert offline.load_map(MAP).hash == f.attrs["map_hash"]
+    assert offline.load_map(MAP).hash == read_dataset(os.path.join(data, "eval.h5"))["attrs"]["map_hash"]
 
 
 def test_rewards_equal_the_libraries(data):
