@@ -184,12 +184,12 @@ def read_dataset(path: str) -> dict:
     except OSError as e:
         fail("io.E1213", f"cannot open dataset {path}: {e}")
     with f:
-        if f.attrs.get("format") != FORMAT:
-            fail("io.E1213", f"{path} is not an f1ope dataset (root attribute 'format')")
         attrs = {}
         for k, v in f.attrs.items():
             v = v.item() if hasattr(v, "item") else v
             attrs[k] = v.decode("utf-8") if isinstance(v, bytes) else v
+        if attrs.get("format") != FORMAT:
+            fail("io.E1213", f"{path} is not an f1ope dataset (root attribute 'format')")
         n = f["trajectory_id"].shape[0]
         rows = {}
 
