@@ -9,7 +9,7 @@ import pytest
 
 from test_io_support import MAP, estimates, real_dataset, run_cli, run_module
 
-from f1ope.io import export_rosbag2, import_rosbag2
+from f1ope.io import export_rosbag2, import_rosbag2, ros_types
 from f1ope.io.h5dataset import read_dataset
 from f1ope.io.synthetic import write_synthetic_bag
 
@@ -55,7 +55,23 @@ def test_synthetic_bag_with_jitter_and_drops(tmp_path, storage):
     assert "Nr. Transitions" in info and "250" in info
 
 
-def test_episodes_split_by_time_gap(tmp_path):
+def test_pose_stamped_localisation_and_time_gaps(tmp_path):
+    """geometry_msgs/PoseStamped as the localised pose (velocities from /odom); a 3 s pause in the
+    commands starts a new episode (episodes.split: gap)."""
+    bag = str(tmp_path / "bag")
+    t = np.concatenate([50.13 + 0.05 * np.arange(40), 55.13 + 0.05 * np.arange(30)])
+    w = write_synthetic_bag(bag, MAP, steps=70, cmd_times=t, pose_type=ros_types.POSE_STAMPED)
+    ds = read_dataset(import_rosbag2([bag], None, MAP, str(tmp_path / "out"))["train"])
+    r = ds["rows"]
+    assert ds["trajectories"]["length"].tolist() == [40, 30]
+    assert r["observations/previous_action_speed"][40] == 0.5  # the second episode starts afresh
+    jp = np.searchsorted(w["pose_t"], t, side="right") - 1
+    np.testing.assert_allclose(r["observations/poses_x"], w["x"][jp], rtol=0, atol=0)
+    np.testing.assert_allclose(r["observations/theta"], np.mod(w["theta"][jp], 2 * np.pi), rtol=0, atol=1e-12)
+    assert (r["observations/linear_vels_y"] == 0.01).all()  # from /odom, not the pose
+
+
+def test_episodes_one_bag_each(tmp_path):
     bags = []
     for k in range(2):
         b = str(tmp_path / f"bag{k}")

@@ -172,11 +172,13 @@ def write_thesis_zarr(path: str, map_yaml: str, seed: int = 0, per_agent: int = 
 def write_synthetic_bag(path: str, map_yaml: str, storage: str = "sqlite3", steps: int = 300, seed: int = 0,
                         scan_hz: float = 40.0, drop_fraction: float = 0.02, jitter_s: float = 0.002,
                         latency_s: float = 0.03, beams: int = 1081, cmd_times=None, odd_beams_at: int = -1,
-                        pose_from_s: float = 0.0, drive_type: str = ros_types.DRIVE) -> dict:
+                        pose_from_s: float = 0.0, drive_type: str = ros_types.DRIVE,
+                        pose_type: str = ros_types.ODOMETRY) -> dict:
     """A bag of one run (1081-beam Hokuyo scans at scan_hz with jitter and drops, pose/odom at
     50 Hz, drive at 20 Hz); returns the stamps written for the checks. For the bad-input tests:
     ``cmd_times`` replaces the command stamps, scan number ``odd_beams_at`` gets one beam less,
-    poses start ``pose_from_s`` after the run, ``drive_type`` is the drive topic's message type."""
+    poses start ``pose_from_s`` after the run, ``drive_type`` / ``pose_type`` are the message types
+    of the drive and localised-pose topics."""
     from rosbags.rosbag2 import StoragePlugin, Writer
 
     from .rosbag_export import _drive, _odom, _scan
@@ -202,11 +204,15 @@ def write_synthetic_bag(path: str, map_yaml: str, storage: str = "sqlite3", step
         ns = int(round(t * NS))
         nb = beams - 1 if k == odd_beams_at else beams
         msgs.append((ns, "/scan", _scan(ts, ns, amin, inc, rng.uniform(3.0, 12.0, nb).astype(np.float32))))
+    pose_kept = pose_t >= t0 + pose_from_s if pose_from_s > 0 else np.ones(len(pose_t), bool)
     for i, t in enumerate(pose_t):
-        if t < t0 + pose_from_s:
+        if not pose_kept[i]:
             continue
         ns = int(round(t * NS))
-        msgs.append((ns, "/pf/pose/odom", _odom(ts, ns, x[i], y[i], th[i], 1.0, 0.0, 0.1)))
+        od = _odom(ts, ns, x[i], y[i], th[i], 1.0, 0.0, 0.1)
+        if pose_type == ros_types.POSE_STAMPED:
+            od = ts.types[pose_type](header=od.header, pose=od.pose.pose)
+        msgs.append((ns, "/pf/pose/odom", od))
         msgs.append((ns, "/odom", _odom(ts, ns, 0.0, 0.0, 0.0, 1.0, 0.01, 0.1, "odom")))
     steer = rng.normal(0, 0.05, steps)
     speed = 1.0 + rng.normal(0, 0.05, steps)
@@ -218,13 +224,13 @@ def write_synthetic_bag(path: str, map_yaml: str, storage: str = "sqlite3", step
             msgs.append((log, "/drive", _drive(ts, ns, steer[i], speed[i])))
         else:
             msgs.append((log, "/drive", ts.types[drive_type](data="go")))  # a String
-    types = {"/scan": ros_types.SCAN, "/pf/pose/odom": ros_types.ODOMETRY, "/odom": ros_types.ODOMETRY,
+    types = {"/scan": ros_types.SCAN, "/pf/pose/odom": pose_type, "/odom": ros_types.ODOMETRY,
              "/drive": drive_type}
     plugin = StoragePlugin.MCAP if storage == "mcap" else StoragePlugin.SQLITE3
     with Writer(path, version=9, storage_plugin=plugin) as w:
         conns = {t: w.add_connection(t, mt, typestore=ts) for t, mt in types.items()}
         for ns, topic, msg in sorted(msgs, key=lambda m: m[0]):
             w.write(conns[topic], ns, ts.serialize_cdr(msg, types[topic]))
-    return {"scan_t": scan_t[keep], "scan_all_t": scan_t, "scan_kept": keep, "dropped_scans": int((~keep).sum()),
-            "pose_t": pose_t[pose_t >= t0 + pose_from_s], "cmd_t": cmd_t,
+    return {"x": x[pose_kept], "y": y[pose_kept], "theta": th[pose_kept], "scan_t": scan_t[keep], "scan_all_t": scan_t, "scan_kept": keep, "dropped_scans": int((~keep).sum()),
+            "pose_t": pose_t[pose_kept], "cmd_t": cmd_t,
             "steer": steer, "speed": speed}
