@@ -48,4 +48,4 @@ def test_minari_export_refuses_an_existing_id(tmp_path):
     root = str(tmp_path / "minari")
     assert run_module("export", src, "--format", "minari", "--out", root).returncode == 0
     p = run_module("export", src, "--format", "minari", "--out", root)
-    assert p.returncode == 3 and "[f1ope.io.E1209]" in p.stderr
+    assert p.returncode == 3 and "[f1ope.io.E1221]" in p.stderr

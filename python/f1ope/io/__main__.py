@@ -5,15 +5,15 @@
     f1ope-import export DATASET.h5 --format rosbag2|minari --out DIR [--storage sqlite3|mcap]
                  [--reward progress] [--id f1ope/NAME-v0] [--overwrite]
 
-Exit status (as f1ope_cli): 0 success, 2 usage or configuration error (io.E1208), 3 bad input file
-or output (every other io.E12xx); the message with the error id goes to stderr.
+Exit status (as f1ope_cli): 0 success, 2 usage or configuration error, 3 bad input file or output;
+the message with the error id goes to stderr.
 """
 from __future__ import annotations
 
 import argparse
 import sys
 
-from .errors import IoFormatError
+from .errors import ConfigFormatError, IoFormatError
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -62,7 +62,7 @@ def main(argv=None) -> int:
             print(f"wrote Minari dataset {i} under {args.out} (load with MINARI_DATASETS_PATH={args.out})")
     except IoFormatError as err:
         print(f"f1ope-import: error: {err}", file=sys.stderr)
-        return 2 if err.id == "io.E1208" else 3
+        return 2 if isinstance(err, ConfigFormatError) else 3
     return 0
 
 

@@ -10,7 +10,7 @@ import difflib
 import io as _io
 import json
 
-from .errors import fail
+from .errors import fail_config
 
 DEFAULTS = {
     "topics": {
@@ -38,10 +38,10 @@ def _merge(base: dict, over: dict, where: str) -> dict:
         if k not in base:
             near = difflib.get_close_matches(k, list(base), n=1)
             hint = f"; did you mean '{near[0]}'?" if near else f"; valid keys: {', '.join(base)}"
-            fail("io.E1208", f"{where}: unknown key '{k}'{hint}")
+            fail_config("io.E1208", f"{where}: unknown key '{k}'{hint}")
         if isinstance(base[k], dict) and k not in ("parameters",):
             if not isinstance(v, dict):
-                fail("io.E1208", f"{where}: key '{k}' must be a mapping")
+                fail_config("io.E1208", f"{where}: key '{k}' must be a mapping")
             out[k] = _merge(base[k], v, f"{where}: {k}")
         else:
             out[k] = v
@@ -65,42 +65,42 @@ def load_config(path: str | None = None, text: str | None = None) -> dict:
             with open(path, encoding="utf-8") as f:
                 text = f.read()
         except OSError as e:
-            fail("io.E1208", f"cannot read config {path}: {e}")
+            fail_config("io.E1208", f"cannot read config {path}: {e}")
     if text:
         from ruamel.yaml import YAML
         try:
             data = _plain(YAML(typ="safe").load(_io.StringIO(text))) or {}
         except Exception as e:  # noqa: BLE001 - any parse error is a config error
-            fail("io.E1208", f"{where}: not valid YAML: {e}")
+            fail_config("io.E1208", f"{where}: not valid YAML: {e}")
         if not isinstance(data, dict):
-            fail("io.E1208", f"{where}: the top level must be a mapping")
+            fail_config("io.E1208", f"{where}: the top level must be a mapping")
     cfg = _merge(DEFAULTS, data, where)
     ep = cfg["episodes"]
     if ep["split"] not in ("topic", "gap", "bag"):
-        fail("io.E1208", f"{where}: episodes.split = '{ep['split']}' (expected topic, gap or bag)")
+        fail_config("io.E1208", f"{where}: episodes.split = '{ep['split']}' (expected topic, gap or bag)")
     if ep["split"] == "topic" and not cfg["topics"]["episode"]:
-        fail("io.E1208", f"{where}: episodes.split = topic needs topics.episode")
+        fail_config("io.E1208", f"{where}: episodes.split = topic needs topics.episode")
     if not (float(ep["gap_s"]) > 0):
-        fail("io.E1208", f"{where}: episodes.gap_s must be > 0")
+        fail_config("io.E1208", f"{where}: episodes.gap_s must be > 0")
     if cfg["align"] not in ("stamp", "receive"):
-        fail("io.E1208", f"{where}: align = '{cfg['align']}' (expected stamp or receive)")
+        fail_config("io.E1208", f"{where}: align = '{cfg['align']}' (expected stamp or receive)")
     lp = cfg["behaviour"]["log_probs"]
     if lp not in ("auto", "topic", "spec", "absent"):
-        fail("io.E1208", f"{where}: behaviour.log_probs = '{lp}' (expected auto, topic, spec or absent)")
+        fail_config("io.E1208", f"{where}: behaviour.log_probs = '{lp}' (expected auto, topic, spec or absent)")
     if lp == "topic" and not cfg["topics"]["behaviour"]:
-        fail("io.E1208", f"{where}: behaviour.log_probs = topic needs topics.behaviour")
+        fail_config("io.E1208", f"{where}: behaviour.log_probs = topic needs topics.behaviour")
     if lp == "spec" and not cfg["agent"]["spec"]:
-        fail("io.E1208", f"{where}: behaviour.log_probs = spec needs agent.spec (an f1ope agent spec)")
+        fail_config("io.E1208", f"{where}: behaviour.log_probs = spec needs agent.spec (an f1ope agent spec)")
     if lp == "auto":
         cfg["behaviour"]["log_probs"] = ("topic" if cfg["topics"]["behaviour"] else
                                          "spec" if cfg["agent"]["spec"] else "absent")
     if cfg["agent"]["role"] not in ("train", "eval"):
-        fail("io.E1208", f"{where}: agent.role = '{cfg['agent']['role']}' (expected train or eval)")
+        fail_config("io.E1208", f"{where}: agent.role = '{cfg['agent']['role']}' (expected train or eval)")
     if cfg["termination"]["cone"] not in ("thesis", "thesis-code"):
-        fail("io.E1208", f"{where}: termination.cone = '{cfg['termination']['cone']}' "
+        fail_config("io.E1208", f"{where}: termination.cone = '{cfg['termination']['cone']}' "
                          "(expected thesis or thesis-code)")
     if not isinstance(cfg["agent"]["parameters"], (dict, str)):
-        fail("io.E1208", f"{where}: agent.parameters must be a mapping")
+        fail_config("io.E1208", f"{where}: agent.parameters must be a mapping")
     return cfg
 
 

@@ -14,5 +14,13 @@ class IoFormatError(Exception):
         self.detail = message
 
 
+class ConfigFormatError(IoFormatError):
+    """A bad configuration or option value (exit status 2, like f1ope_cli's ConfigError)."""
+
+
 def fail(error_id: str, message: str):
     raise IoFormatError(error_id, message)
+
+
+def fail_config(error_id: str, message: str):
+    raise ConfigFormatError(error_id, message)

@@ -311,7 +311,7 @@ def assemble(episodes: list, agents: list, track, attrs: dict, cone_rule: str = 
             traj[k].append(v)
         row += length
     if row == 0:
-        fail("io.E1216", "no steps to import (no drive commands in any episode)")
+        fail("io.E1222", "no steps to import (no drive commands in any episode)")
     rows = {p: np.concatenate(v) for p, v in cols.items()}
     for p, v in extras.items():
         if len(v) != len(traj["start"]):

@@ -18,7 +18,7 @@ import warnings
 import numpy as np
 
 from . import offline
-from .errors import IoFormatError, fail
+from .errors import IoFormatError, fail, fail_config
 from .h5dataset import read_dataset
 
 STATE_KEYS = ("poses_x", "poses_y", "theta_sin", "theta_cos", "ang_vels_z", "linear_vels_x", "linear_vels_y",
@@ -52,7 +52,7 @@ def episodes(ds: dict, reward: str = "progress"):
     from minari.data_collector import EpisodeBuffer
 
     if reward not in offline.REWARD_NAMES:
-        fail("io.E1208", f"unknown reward '{reward}' (expected {', '.join(offline.REWARD_NAMES)})")
+        fail_config("io.E1220", f"unknown reward '{reward}' (expected {', '.join(offline.REWARD_NAMES)})")
     r, tr = ds["rows"], ds["trajectories"]
     state = np.stack([r["observations/" + k] for k in STATE_KEYS], axis=1)
     lidar = r["observations/lidar"].astype(np.float32)
@@ -92,7 +92,7 @@ def export_minari(dataset: str, out_root: str, dataset_id: str | None = None, re
     os.makedirs(root, exist_ok=True)
     final_dir = os.path.join(root, *dataset_id.split("/"))
     if os.path.exists(final_dir) and not overwrite:
-        fail("io.E1209", f"Minari dataset {dataset_id} already exists under {root} (pass --overwrite)")
+        fail("io.E1221", f"Minari dataset {dataset_id} already exists under {root} (pass --overwrite)")
     tmp_root = os.path.join(root, f".tmp.{os.getpid()}")
     shutil.rmtree(tmp_root, ignore_errors=True)
     os.makedirs(tmp_root)

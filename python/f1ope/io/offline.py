@@ -21,7 +21,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .errors import fail
+from .errors import fail, fail_config
 
 NUM_RAYS = 54
 RAY_RANGE_MAX = 10.0
@@ -92,7 +92,7 @@ def cone_rays(rule: str = "thesis", half_angle_deg: float = 50.0):
         j = np.arange(19)
         return 17, np.cos(np.deg2rad(np.abs(j - 9) * 5.0)).astype(np.float32)
     if rule != "thesis":
-        fail("io.E1208", f"unknown cone rule '{rule}' (expected 'thesis' or 'thesis-code')")
+        fail_config("io.E1218", f"unknown cone rule '{rule}' (expected 'thesis' or 'thesis-code')")
     a = 5.0 * np.arange(NUM_RAYS) - 135.0
     k = np.where(np.abs(a) <= half_angle_deg + 1e-9)[0]
     return int(k[0]), np.cos(np.deg2rad(5.0 * k - 135.0)).astype(np.float32)

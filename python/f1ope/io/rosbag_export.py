@@ -25,7 +25,7 @@ import numpy as np
 
 from . import offline, ros_types
 from .config import dump_config, load_config
-from .errors import fail
+from .errors import fail_config
 from .h5dataset import read_dataset
 from .output import OutputDir
 
@@ -97,7 +97,7 @@ def export_rosbag2(dataset: str, out: str, storage: str = "sqlite3", overwrite: 
     from rosbags.rosbag2 import StoragePlugin, Writer
 
     if storage not in ("sqlite3", "mcap"):
-        fail("io.E1208", f"unknown bag storage '{storage}' (expected sqlite3 or mcap)")
+        fail_config("io.E1219", f"unknown bag storage '{storage}' (expected sqlite3 or mcap)")
     ds = read_dataset(dataset)
     ts = ros_types.typestore()
     r, tr, attrs = ds["rows"], ds["trajectories"], ds["attrs"]
