@@ -7,7 +7,7 @@ on the same input (a dataset written by ``f1ope_cli dataset build``):
 
 * lidar preprocessing (Table 3.1): clip at 10 m, divide by 10, in float32;
 * the Eq. 3.5 safety cone (both cone rules of the library);
-* the centerline progress of thesis §4.1 and the four rewards of §3.1.2 (Eq. 3.1-3.4) with the
+* the centerline progress and the four rewards of thesis §3.1.2 (Eq. 3.1-3.4) with the
   termination masking of the library (reward 0 from the termination index on);
 * the map content hash stored in datasets (FNV-1a 64 of the map YAML, its image, the centerline
   and raceline CSVs).
@@ -232,7 +232,7 @@ class Track:
         return Track(np.array([p[0] for p in pts]), np.array([p[1] for p in pts]))
 
     def projection_track(self, spacing_m: float = 0.1) -> "Track":
-        """The track the rewards project onto: resampled at 0.1 m when denser (thesis §4.1)."""
+        """The track the rewards project onto: resampled at 0.1 m when denser (as the thesis code)."""
         if spacing_m > 0.0 and self.length / self.size < spacing_m:
             return self.resampled(spacing_m)
         return self
@@ -319,7 +319,7 @@ STEER_MAX = 0.4189  # [rad] Eq. 3.4
 
 
 def trajectory_progress(proj: Track, x: np.ndarray, y: np.ndarray) -> np.ndarray:
-    """Thesis §4.1 sequential progress: global projection at t = 0, then a window from 1 m behind
+    """Sequential centerline progress (Eq. 3.1): global projection at t = 0, then a window from 1 m behind
     to 20 m ahead of the previous foot segment."""
     n = len(x)
     p = np.zeros(n)

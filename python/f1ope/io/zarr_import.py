@@ -4,7 +4,7 @@ Reads the archive layout of the thesis's data-collection code (one row per 20 Hz
 in docs/importing.md) from a directory or a .zip, applies the dataset registration of the thesis
 benchmark (the 9 bad trajectories and the 2 bad agents are removed), cuts every trajectory at its
 first offline termination (`compute_termination`, the Eq. 3.5 cone OR the on-car stop) and at 250
-steps (§3.4), splits it into the 40 behaviour agents (train.h5) and the 15 evaluation agents of
+steps (as the thesis benchmark's loader), splits it into the 40 behaviour agents (train.h5) and the 15 evaluation agents of
 Table 3.4 (eval.h5), and writes the behaviour log-probs in f1ope's column order [steer, speed]
 (the archive stores [speed, steer]). The stored offline rewards are kept verbatim unless a map is
 given (then f1ope recomputes the four rewards from the poses with its own conventions).
@@ -105,7 +105,7 @@ def _raw_trajectories(timestep: np.ndarray, ended: np.ndarray):
 
 
 def read_thesis_zarr(path: str, map_info=None) -> tuple:
-    """Archive -> (episodes, agents, report) after the registration and the cuts of §3.4."""
+    """Archive -> (episodes, agents, report) after the registration and the loader's cuts."""
     z = _Archive(path)
     actions = z.get("actions", [(2,)]).astype(np.float64)
     n = z.n
