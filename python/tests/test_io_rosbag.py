@@ -222,8 +222,9 @@ def _have_agents() -> bool:
 
 
 def test_log_probs_recomputed_from_the_agent_spec(tmp_path):
-    """Recomputed from each episode's agent spec they equal the logged ones exactly; without the
-    extension's agents the import stops with io.E1214 and writes nothing."""
+    """Recomputed from each episode's agent spec (the library's agents) they equal the logged ones
+    to 1e-12, the tolerance between the library's sampler and its log_prob (most rows bit for
+    bit); without the extension's agents the import stops with io.E1214 and writes nothing."""
     src = real_dataset()
     bag = str(tmp_path / "bag")
     export_rosbag2(os.path.join(src, "eval.h5"), bag, "mcap")
@@ -239,4 +240,6 @@ def test_log_probs_recomputed_from_the_agent_spec(tmp_path):
     assert p.returncode == 0, p.stderr
     a = read_dataset(os.path.join(src, "eval.h5"))["rows"]["log_probs"]
     b = read_dataset(os.path.join(out, "eval.h5"))["rows"]["log_probs"]
-    assert np.array_equal(a, b)
+    np.testing.assert_allclose(b, a, rtol=0, atol=1e-12)
+    assert (a == b).mean() > 0.5
+    assert read_dataset(os.path.join(out, "eval.h5"))["attrs"]["behaviour_log_probs"].startswith("recomputed")
