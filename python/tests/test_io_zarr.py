@@ -85,9 +85,20 @@ def test_tpdwis_runs_on_the_import(imported, tmp_path):
     assert "Nr. Agents                     40             15             55" in info
 
 
-def test_directory_archive_and_bad_archive(tmp_path):
+def test_directory_archive_flat_variant_and_bad_archive(tmp_path):
+    """A directory archive of the older writer's shapes ((N, 2) log-probs, separate previous
+    actions, (N, 54) scans) imports the same way; without compute_termination it is refused."""
     arch = str(tmp_path / "dir.zarr")
-    write_thesis_zarr(arch, MAP, per_agent=1)
+    expect = write_thesis_zarr(arch, MAP, per_agent=1, flat=True)
+    ok = str(tmp_path / "ok")
+    p = run_module("zarr", arch, "--out", ok)
+    assert p.returncode == 0, p.stderr
+    ev = read_dataset(os.path.join(ok, "eval.h5"))
+    assert len(ev["trajectories"]["start"]) == expect["trajectories"]["eval"]
+    root = zarr.open_group(arch, mode="r")
+    np.testing.assert_array_equal(ev["rows"]["log_probs"][:, 0], root["log_prob"][...][ev["rows"]["raw_row"], 1])
+    np.testing.assert_array_equal(ev["rows"]["observations/previous_action_speed"],
+                                  root["observations/previous_action_speed"][...][ev["rows"]["raw_row"]])
     root = zarr.open_group(arch, mode="a")
     del root["compute_termination"]
     out = str(tmp_path / "out")

@@ -217,7 +217,8 @@ def assemble(episodes: list, agents: list, track, attrs: dict, cone_rule: str = 
     """Logged episodes -> dataset dict.
 
     Each episode is a dict of per-step arrays: x, y, theta, vx, vy, omega, scans (n x 54 float32),
-    command (n x 2 absolute [steer, speed]), optionally delta (n x 2), log_probs (n x 2 or None),
+    command (n x 2 absolute [steer, speed]), optionally prev (n x 2, else the previous command) and
+    delta (n x 2, else command - previous), log_probs (n x 2 or None),
     t_state, t_action, extras {path: array}, and agent_id, start_index, end_hint (the end reason
     when the log ends before 250 steps without a cone stop). Termination: the episode ends at the
     first step whose scan violates the Eq. 3.5 cone (terminal); truncation at 250 steps. With
@@ -252,9 +253,12 @@ def assemble(episodes: list, agents: list, track, attrs: dict, cone_rule: str = 
                 terminal = 0
         sl = slice(0, length)
         cmd = np.asarray(e["command"], dtype=np.float64)[sl]
-        prev = np.empty_like(cmd)
-        prev[0] = offline.INITIAL_PREV_ACTION
-        prev[1:] = cmd[:-1]
+        if e.get("prev") is not None:  # the logged previous action (the observation the agent saw)
+            prev = np.asarray(e["prev"], dtype=np.float64)[sl]
+        else:
+            prev = np.empty_like(cmd)
+            prev[0] = offline.INITIAL_PREV_ACTION
+            prev[1:] = cmd[:-1]
         delta = np.asarray(e["delta"], dtype=np.float64)[sl] if e.get("delta") is not None else cmd - prev
         theta = np.mod(np.asarray(e["theta"], dtype=np.float64)[sl], 2.0 * np.pi)
         lp = e.get("log_probs")

@@ -44,8 +44,9 @@ def _drive_along(track: offline.Track, start_progress: float, n: int, speed: flo
     return pts[:, 0], pts[:, 1], theta
 
 
-def write_thesis_zarr(path: str, map_yaml: str, seed: int = 0, per_agent: int = 2) -> dict:
-    """Writes the archive; returns what the import must find (agents, trajectories, removals)."""
+def write_thesis_zarr(path: str, map_yaml: str, seed: int = 0, per_agent: int = 2, flat: bool = False) -> dict:
+    """Writes the archive; returns what the import must find (agents, trajectories, removals).
+    ``flat``: the older writer's variant, log_prob (N, 2), previous_action_steer/_speed, lidar (N, 54)."""
     import zarr
 
     rng = np.random.default_rng(seed)
@@ -145,7 +146,7 @@ def write_thesis_zarr(path: str, map_yaml: str, seed: int = 0, per_agent: int = 
     put = lambda key, a, **kw: root.create_dataset(key, data=a, compressor=comp, **kw)  # noqa: E731
     put("actions", actions)
     put("raw_actions", raw_actions)
-    put("log_prob", lp)
+    put("log_prob", lp[:, 0] if flat else lp)
     put("done", done)
     put("truncated", truncated)
     put("collision", done)
@@ -157,8 +158,12 @@ def write_thesis_zarr(path: str, map_yaml: str, seed: int = 0, per_agent: int = 
     put("timestep", timestep)
     for k2, v in cols.items():
         put("observations/" + k2, v)
-    put("observations/previous_action", prev)
-    put("observations/lidar_occupancy", lidar)
+    if flat:
+        put("observations/previous_action_steer", prev[:, 0])
+        put("observations/previous_action_speed", prev[:, 1])
+    else:
+        put("observations/previous_action", prev)
+    put("observations/lidar_occupancy", lidar[:, 0] if flat else lidar)
     put("infos/lidar_timestamp", t_lidar)
     put("infos/pose_timestamp", t_pose)
     put("infos/action_timestamp", t_action)

@@ -188,7 +188,7 @@ def read_thesis_zarr(path: str, map_info=None) -> tuple:
                "scans": scans[nrow]}
         ep = {"x": obs["poses_x"][rows], "y": obs["poses_y"][rows], "theta": theta,
               "vx": obs["linear_vels_x"][rows], "vy": obs["linear_vels_y"][rows], "omega": obs["ang_vels_z"][rows],
-              "scans": scans[rows], "command": cmd, "delta": actions[rows], "next": nxt,
+              "scans": scans[rows], "command": cmd, "delta": actions[rows], "prev": prev[rows], "next": nxt,
               "log_probs": lp[rows][:, ::-1],  # [speed, steer] -> f1ope's [steer, speed]
               "t_state": t_pose[rows] if t_pose is not None else np.zeros(len(rows)),
               "t_action": t_action[rows] if t_action is not None else np.zeros(len(rows)),
