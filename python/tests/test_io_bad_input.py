@@ -116,3 +116,21 @@ def test_existing_output_is_kept(tmp_path):
     p = _import(bag, str(out))
     assert p.returncode == 3 and "[f1ope.io.E1209]" in p.stderr
     assert (out / "keep.txt").read_text() == "x"
+
+
+def test_console_script_entry_point(tmp_path):
+    """`f1ope-import` (installed with the package) is the same command as python -m f1ope.io."""
+    import shutil
+    import subprocess
+    exe = shutil.which("f1ope-import")
+    if exe is None:
+        pytest.skip("f1ope-import is not installed (pip install ./python)")
+    bag = str(tmp_path / "bag")
+    write_synthetic_bag(bag, MAP, steps=40)
+    p = subprocess.run([exe, "rosbag2", bag, "--map", MAP, "--out", str(tmp_path / "out")], capture_output=True,
+                       text=True)
+    assert p.returncode == 0, p.stderr
+    assert os.path.exists(str(tmp_path / "out" / "train.h5"))
+    p = subprocess.run([exe, "rosbag2", bag, "--map", MAP, "--out", str(tmp_path / "out")], capture_output=True,
+                       text=True)
+    assert p.returncode == 3 and "[f1ope.io.E1209]" in p.stderr
