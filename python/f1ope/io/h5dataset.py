@@ -22,7 +22,7 @@ from . import offline
 from .errors import fail
 
 FORMAT = "f1ope.dataset"
-SCHEMA_VERSION = 1
+SCHEMA_VERSION = 2
 END_TRUNCATED, END_CONE, END_COLLISION, END_INTERVENTION = 0, 1, 2, 3
 
 # (path, dtype, columns, units) of every per-row field of the schema, in the C++ writer's order.
