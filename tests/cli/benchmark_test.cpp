@@ -55,6 +55,13 @@ const Fixture& fixture() {
 
 fs::path data_dir() { return fixture().root / "first" / "data"; }
 
+// results.json without its provenance block (date, command line, threads differ between runs).
+std::string results_without_provenance(const fs::path& p) {
+  nlohmann::ordered_json j = nlohmann::ordered_json::parse(read_file(p));
+  j.erase("provenance");
+  return j.dump(2);
+}
+
 int count_lines(const std::string& s) { return static_cast<int>(std::count(s.begin(), s.end(), '\n')); }
 
 }  // namespace
@@ -96,11 +103,11 @@ TEST(CliBenchmark, BuildsDatasetRunsSubsetThenResumes) {
   EXPECT_NE(r.out.find("3 executed, 1 cached (of 4)"), std::string::npos) << r.out;
   ASSERT_TRUE(fs::exists(out / "report.md"));
   // A rerun executes nothing and writes the same results.
-  const std::string before = read_file(out / "results.json");
+  const std::string before = results_without_provenance(out / "results.json");
   r = test::run_cli("benchmark" + grid_args() + " --out " + out.string());
   ASSERT_EQ(r.exit_code, 0) << r.err;
   EXPECT_NE(r.out.find("0 executed, 4 cached (of 4)"), std::string::npos) << r.out;
-  EXPECT_EQ(read_file(out / "results.json"), before);
+  EXPECT_EQ(results_without_provenance(out / "results.json"), before);
   int n_jobs = 0;
   for (const auto& e : fs::directory_iterator(out / "jobs")) n_jobs += e.path().extension() == ".json";
   EXPECT_EQ(n_jobs, 4);
@@ -120,7 +127,7 @@ TEST(CliBenchmark, ResultsMatchEstimateCommandAndJobsCount) {
   r = test::run_cli("benchmark" + grid_args() + " --data-dir " + data_dir().string() + " --out " + o2.string() +
                     " --jobs 2");
   ASSERT_EQ(r.exit_code, 0) << r.err;
-  EXPECT_EQ(read_file(o1 / "results.json"), read_file(o2 / "results.json"));
+  EXPECT_EQ(results_without_provenance(o1 / "results.json"), results_without_provenance(o2 / "results.json"));
 
   // Same estimates as `estimate --method tpdwis` with the profile's start grouping.
   const fs::path est = f.root / "tpdwis_lifetime.json";
@@ -166,7 +173,7 @@ TEST(CliBenchmark, Errors) {
   EXPECT_NE(r.err.find("eval.E111"), std::string::npos) << r.err;
   r = test::run_cli("benchmark --profile " + quick() + " --list-jobs --set methods=wis,nope");
   EXPECT_EQ(r.exit_code, 2);
-  EXPECT_NE(r.err.find("eval.E113"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("eval.E1502"), std::string::npos) << r.err;
   r = test::run_cli("benchmark --profile " + quick() + " --only 'zzz*' --out /tmp/never_bm");
   EXPECT_EQ(r.exit_code, 2);
   EXPECT_NE(r.err.find("cli.E703"), std::string::npos) << r.err;
