@@ -5,7 +5,7 @@ parameters:
   gap_blocker: 2              # rays blocked next to every blocked ray (Table 3.2: 0-10)
   horizon_m: 7.0              # initial horizon [m] (2-8)
   speed_coefficient_m: 5.0    # speed division coefficient k [m] (4-12; the thesis names carry k/10)
-sigma:                        # truncated-normal std of the delta actions (DECISIONS.md)
+sigma:                        # truncated-normal std of the delta actions (thesis_code_differences.md)
   steer_rad: 0.03
   speed_mps: 0.1
 limits:

@@ -1,5 +1,5 @@
 // nn training speed: forward + Gaussian-NLL loss + backward + Adam steps per second for the
-// dynamics MLP of THESIS_CODE_NOTES §7.3 (9 -> 4 x 256 -> 14, batch 256), and the achieved FLOP
+// dynamics MLP of thesis_code_differences.md §7.3 (9 -> 4 x 256 -> 14, batch 256), and the achieved FLOP
 // rate as a fraction of plain Eigen GEMMs of exactly the same shapes measured in the same run.
 //
 // FLOPs per step (2 m n k per GEMM): forward 5 GEMMs (W x), backward 5 weight-gradient GEMMs

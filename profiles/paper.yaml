@@ -3,7 +3,7 @@
 # grid spreads finely over machines (`--list-jobs`, `--only`; docs/benchmark.md has the job counts
 # and the measured per-job times). Any key can be overridden with `--set key=value`.
 #
-# Seeds (DECISIONS.md): Simulation uses `seeds` (5); IS is deterministic given the data, so it runs
+# Seeds (thesis_code_differences.md §11): Simulation uses `seeds` (5); IS is deterministic given the data, so it runs
 # one seed (params.is_seeds; the seed drives the 200-resample bootstrap CI); MB 5 seeds per model
 # (params.mb_seeds; the thesis code ran 25); FQE 3 seeds per target, reward and variant
 # (params.fqe_seeds), and DR reuses the FQE-DD model of the same (reward, target, seed). The

@@ -1,5 +1,5 @@
 # The idealised simulator world: f1tenth_gym (branch v1.0.0) defaults, as the thesis's
-# "Simulation" OPE baseline (§4.1.1; THESIS_CODE_NOTES §6). Every key is optional except `type`;
+# "Simulation" OPE baseline (§4.1.1; thesis_code_differences.md §6). Every key is optional except `type`;
 # the values below are the defaults (see include/f1ope/sim/world_config.hpp).
 type: sim
 physics:

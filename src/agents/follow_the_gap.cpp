@@ -10,7 +10,7 @@ namespace f1ope::agents {
 
 double ftg_ray_angle(int r) { return r * 20.0 * (0.25 * kPi / 180.0) - 0.75 * kPi; }
 
-// The horizon loop of THESIS_CODE_NOTES §1.3 without re-processing the scan per pass: after
+// The horizon loop of thesis_code_differences.md §1.3 without re-processing the scan per pass: after
 // thresholding at h and widening by g, ray i is free iff every ray j in [i - g, i + g] (clipped to
 // the scan) is unblocked, i.e. iff w_i := min_j v'_j >= h, with v'_j = -inf on the edge-blocked
 // rays. So one windowed minimum decides every pass; the first h with max_i w_i >= h is the pass

@@ -33,7 +33,7 @@ StochasticAgent::RowDistribution StochasticAgent::row_distribution(const sim::Ob
 double StochasticAgent::dim_log_prob(const RowDistribution& r, int d, double x) const {
   if (std::isnan(x) || std::isnan(r.mean[d]) || std::isnan(r.lo[d]) || std::isnan(r.hi[d]))
     return std::numeric_limits<double>::quiet_NaN();
-  if (!(r.hi[d] > r.lo[d])) return 0.0;  // point mass (THESIS_CODE_NOTES §1.2)
+  if (!(r.hi[d] > r.lo[d])) return 0.0;  // point mass (thesis_code_differences.md §1.2)
   return TruncatedNormal::unchecked(r.mean[d], sigma(d), r.lo[d], r.hi[d]).log_prob(x);
 }
 

@@ -182,7 +182,7 @@ void FqeModel::q_values(const Eigen::Ref<const MatrixXf>& states, const Eigen::R
       x.bottomRows(action_dim_) = actions.middleCols(b, len);
       const MatrixXf& o = nn::forward(net_, x, ws);
       if (variant_ == Variant::kL2) {
-        // Readout: clamp(100 net, v_min, v_max) (THESIS_CODE_NOTES §8).
+        // Readout: clamp(100 net, v_min, v_max) (thesis_code_differences.md §8).
         out.segment(b, len) = (value_scale_ * o.row(0).transpose().array())
                                   .max(support_.v_min)
                                   .min(support_.v_max)
@@ -277,7 +277,7 @@ FqeTrainer::FqeTrainer(const TransitionSet& data, ActionSampler next_action_samp
   nn::AdamOptions ao;
   ao.lr = opt_.lr;
   ao.weight_decay = opt_.weight_decay;
-  ao.decoupled_weight_decay = true;  // AdamW (THESIS_CODE_NOTES §8)
+  ao.decoupled_weight_decay = true;  // AdamW (thesis_code_differences.md §8)
   adam_ = nn::Adam(ao);
   adam_state_ = nn::AdamState(net_);
   dp_.chunk_cols = opt_.chunk_cols;

@@ -56,7 +56,7 @@ nn::Normalizer fit_normalizer(const MatrixXf& X, bool cyclic_rows) {
 }
 
 /// [s; a] (Naive Model) into x; for the Delta Model (`delta`) s~ with x, y, sin, cos zeroed
-/// (Eq. 4.4 s~; THESIS_CODE_NOTES §7.3).
+/// (Eq. 4.4 s~; thesis_code_differences.md §7.3).
 void fill_state_action_input(const Eigen::Ref<const MatrixXf>& s, const Eigen::Ref<const MatrixXf>& a, bool delta,
                              MatrixXf& x) {
   x.resize(kStateDim + kActionDim, s.cols());

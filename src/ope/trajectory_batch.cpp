@@ -111,7 +111,7 @@ TrajectoryBatch build_trajectory_batch(const Eigen::Ref<const Eigen::MatrixXd>& 
       double lt = 0.0, lb = 0.0;
       for (Eigen::Index d = 0; d < target_log_prob.cols(); ++d) {
         double a = target_log_prob(row, d), c = behaviour_log_prob(row, d);
-        if (clip) {  // THESIS_CODE_NOTES §9.1: clip each dim, then sum
+        if (clip) {  // thesis_code_differences.md §9.1: clip each dim, then sum
           a = std::clamp(a, clip->lo, clip->hi);
           c = std::clamp(c, clip->lo, clip->hi);
         }

@@ -20,7 +20,7 @@ const char* to_string(ConeRule rule) { return rule == ConeRule::kThesis ? "thesi
 
 void cone_rays(const ConeConfig& cfg, int* first, int* last, Eigen::VectorXf* weights) {
   if (cfg.rule == ConeRule::kThesisCode) {
-    // THESIS_CODE_NOTES §3.1: rays 17..35, weights cos(|(j - 9) * 5 deg|), j = 0..18.
+    // thesis_code_differences.md §3.1: rays 17..35, weights cos(|(j - 9) * 5 deg|), j = 0..18.
     *first = 17;
     *last = 35;
     weights->resize(19);

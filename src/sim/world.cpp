@@ -86,7 +86,7 @@ class WorldBase : public World {
 };
 
 // ---------------------------------------------------------------------------------------------
-// sim: the f1tenth_gym as the thesis's "Simulation" baseline (§4.1.1, THESIS_CODE_NOTES §6).
+// sim: the f1tenth_gym as the thesis's "Simulation" baseline (§4.1.1, thesis_code_differences.md §6).
 class SimWorld final : public WorldBase {
  public:
   SimWorld(const WorldConfig& cfg, std::shared_ptr<const map::TrackMap> track) : WorldBase(cfg, std::move(track)) {

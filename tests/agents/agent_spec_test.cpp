@@ -44,7 +44,7 @@ TEST(AgentSpec, ParsesPurePursuitName) {
   EXPECT_EQ(s.limits.max_delta, 0.3);
   EXPECT_EQ(s.limits.v_min, 0.5);
   EXPECT_EQ(s.limits.v_max, 5.0);     // not in the name: default
-  EXPECT_EQ(s.noise.sigma_steer, 0.03);  // not in the name: DECISIONS.md defaults
+  EXPECT_EQ(s.noise.sigma_steer, 0.03);  // not in the name: thesis_code_differences.md, Decisions defaults
   EXPECT_EQ(s.noise.sigma_speed, 0.1);
   EXPECT_EQ(parse_agent_name("pure_pursuit2_0.65_1.2_centerline_0.3_0.5").pp.raceline, "centerline");
 }

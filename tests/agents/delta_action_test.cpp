@@ -1,4 +1,4 @@
-// Delta-action scheme (THESIS_CODE_NOTES §1.1): soft step values and feasible bounds, by hand.
+// Delta-action scheme (thesis_code_differences.md §1.1): soft step values and feasible bounds, by hand.
 #include "f1ope/agents/delta_action.hpp"
 
 #include <gtest/gtest.h>

@@ -1,5 +1,5 @@
 // Follow-the-Gap on hand-made scans, and against a literal per-pass re-implementation of
-// THESIS_CODE_NOTES §1.3 (copy, block edges, threshold, widen, repeat with h -= 0.05).
+// thesis_code_differences.md §1.3 (copy, block edges, threshold, widen, repeat with h -= 0.05).
 #include "f1ope/agents/follow_the_gap.hpp"
 
 #include <gtest/gtest.h>

@@ -175,7 +175,7 @@ TEST(CliDataset, TinyBuildIsDeterministicForAnyThreadCount) {
   EXPECT_EQ(eval.composition().pp, 11);
   EXPECT_EQ(eval.meta.seed, 5u);
   EXPECT_NE(r1.out.find("Nr. Transitions"), std::string::npos);
-  // Lifetime reward: 1 on every step but the last of each trajectory (DECISIONS.md).
+  // Lifetime reward: 1 on every step but the last of each trajectory (thesis_code_differences.md, Decisions).
   for (Eigen::Index i = 0; i < eval.num_trajectories(); ++i) {
     const auto v = eval.trajectory(i);
     EXPECT_EQ(v.reward(data::Reward::kLifetime).sum(), static_cast<double>(v.length() - 1));

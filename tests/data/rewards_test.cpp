@@ -130,7 +130,7 @@ TEST(Rewards, ComputeRewardsOnTrackAcrossSeamWithTermination) {
   expect_near(r.checkpoint, vec({0, 0, 10, 0}));  // u = 1.01 > 1.0 at t = 2
   expect_near(r.lifetime, vec({1, 1, 1, 0}));
   expect_near(r.min_action, vec({1, 0, 0, 0}));
-  // Terminated at t = 2: that step and after are zero (DECISIONS.md).
+  // Terminated at t = 2: that step and after are zero (thesis_code_differences.md, Decisions).
   r = data::compute_rewards(track, x, y, steer, 2);
   expect_near(r.progress, vec({2.0, 1.5, 0.0, 0.0}));
   expect_near(r.checkpoint, vec({0, 0, 0, 0}));

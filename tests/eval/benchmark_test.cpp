@@ -139,7 +139,7 @@ TEST(Benchmark, BundledProfilesParse) {
   for (int i = 0; i < 15; ++i) targets.push_back("agent" + std::to_string(i));
   EXPECT_EQ(make_grid(p, targets).size(), (9u * 1u + 1u * 5u + 10u * 5u + 6u * 3u) * 4u * 15u);
   EXPECT_THROW_MSG(make_grid(p), ConfigError, "split_targets");
-  // The paper profile trains FQE with the thesis settings (§4.2, THESIS_CODE_NOTES §8; issue #7):
+  // The paper profile trains FQE with the thesis settings (§4.2, thesis_code_differences.md §8; issue #7):
   // AdamW lr 1e-4, wd 1e-5, batch 256, 4 x 256, tau 0.005, 200 000 steps, 20 actions per start.
   const FqeSettings f = fqe_settings(p);
   EXPECT_EQ(f.steps, 200000);

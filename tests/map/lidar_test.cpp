@@ -283,7 +283,7 @@ TEST(Lidar, FastPathMatchesPreprocessedFullScan) {
         ASSERT_LE(fast(i, k), 1.0f);
       }
   }
-  // A gym-style config (1080 beams over 4.7 rad from -2.35 rad, THESIS_CODE_NOTES §2.2): the fast
+  // A gym-style config (1080 beams over 4.7 rad from -2.35 rad, thesis_code_differences.md §2.2): the fast
   // path keeps that config's beams 20k, i.e. angle -2.35 + 20k * 4.7 / 1079.
   LidarConfig gym;
   gym.angle_min_rad = -2.35;

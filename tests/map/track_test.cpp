@@ -313,7 +313,7 @@ TEST(Track, LabCenterline) {
   F1OPE_REQUIRE_SHARED(csv, "maps/Infsaal3/Infsaal3_centerline.csv");
   const Track t = Track::from_csv(csv);
   EXPECT_EQ(t.size(), 2203);
-  EXPECT_NEAR(t.length(), 22.06, 0.05);  // THESIS_CODE_NOTES §4.1: lap ~22.06 m
+  EXPECT_NEAR(t.length(), 22.06, 0.05);  // thesis_code_differences.md §4.1: lap ~22.06 m
   // Points are in the driving direction: progress increases along them (except at the seam).
   for (int i = 1; i < t.size(); i += 50) EXPECT_GT(t.progress(t.x()[i], t.y()[i]), t.progress(t.x()[i - 1], t.y()[i - 1]));
 }

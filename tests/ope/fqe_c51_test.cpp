@@ -1,4 +1,4 @@
-// C51 projection (THESIS_CODE_NOTES §8) against hand-computed cases.
+// C51 projection (thesis_code_differences.md §8) against hand-computed cases.
 #include "f1ope/ope/fqe/c51.hpp"
 
 #include <gtest/gtest.h>

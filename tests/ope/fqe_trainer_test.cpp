@@ -168,7 +168,7 @@ TEST(FqeTrainer, ResultsDoNotDependOnTheThreadCount) {
 }
 
 TEST(FqeOptions, DefaultsAreThePaperSettings) {
-  // §4.2 / THESIS_CODE_NOTES §8 (issue #7): AdamW lr 1e-4, wd 1e-5, batch 256, 4 x 256, Polyak
+  // §4.2 / thesis_code_differences.md §8 (issue #7): AdamW lr 1e-4, wd 1e-5, batch 256, 4 x 256, Polyak
   // tau 0.005 after every step, 200 000 steps, FQE-L2 scale 100, C51 101 atoms on [0, 100].
   const FqeOptions o;
   EXPECT_EQ(o.lr, 1e-4);

@@ -149,7 +149,7 @@ double naive_tpdwis(const std::vector<Traj>& d, double g) {  // Eq. 4.15-4.16
   }
   return v;
 }
-// The authors' step_wis_termination loop, transcribed (THESIS_CODE_NOTES §9.2).
+// The authors' step_wis_termination loop, transcribed (thesis_code_differences.md §9.2).
 double naive_tpdwis_code(const std::vector<Traj>& d, double g) {
   std::set<std::size_t> remaining;
   for (std::size_t i = 0; i < d.size(); ++i) remaining.insert(i);

@@ -1,5 +1,5 @@
 // Tests of the f1tenth_gym single-track vehicle. Reference derivatives are recomputed here from
-// the equations of THESIS_CODE_NOTES §6.2 in a deliberately naive, independent form.
+// the equations of thesis_code_differences.md §6.2 in a deliberately naive, independent form.
 #include "f1ope/sim/vehicle.hpp"
 
 #include <gtest/gtest.h>

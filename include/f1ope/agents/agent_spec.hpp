@@ -1,10 +1,10 @@
 // Agent specifications: what defines one stochastic agent of the benchmark (thesis §3.2,
 // Tables 3.2/3.3), loadable from the thesis's agent name strings and from YAML files.
 //
-// Name strings (THESIS_CODE_NOTES §1.3/§1.4; numbers formatted like Python's repr):
+// Name strings (thesis_code_differences.md §1.3/§1.4; numbers formatted like Python's repr):
 //   StochasticContinousFTGAgent_{k/10}_{gap_blocker}_{horizon/10}_{sigma_steer}_{sigma_speed}_{v_max}_{max_delta}_{v_min}
 //   pure_pursuit2_{speed_scale}_{lookahead_m}_{raceline}_{max_delta}_{v_min}
-// FTG names carry k and the horizon normalised by the 10 m lidar range (DECISIONS.md): "0.7" is a
+// FTG names carry k and the horizon divided by the 10 m lidar range (thesis_code_differences.md): "0.7" is a
 // 7 m horizon. Pure Pursuit names carry no sigma and no v_max (both default: 0.03 rad, 0.1 m/s,
 // 5 m/s); a spec with other values gets the f1ope extension suffix "_std_{s_steer}_{s_speed}_{v_max}".
 //
@@ -35,7 +35,7 @@ enum class AgentFamily { kFollowTheGap, kPurePursuit };
 /// "ftg" or "pure_pursuit".
 const char* family_name(AgentFamily f);
 
-/// Standard deviations of the truncated-normal noise on the delta actions (DECISIONS.md).
+/// Standard deviations of the truncated-normal noise on the delta actions (thesis_code_differences.md §1.2).
 struct ActionNoise {
   double sigma_steer = 0.03;  ///< [rad]
   double sigma_speed = 0.1;   ///< [m/s]
@@ -68,7 +68,7 @@ AgentSpec resolve_agent_spec(const std::string& name_or_path);
 /// "[f1ope.agents.E020] <source>: <key> = <value> out of range [lo, hi]" (E021 for racelines).
 void validate_agent_spec(const AgentSpec& spec, const std::string& source);
 
-/// The 15 evaluation agents of the thesis (THESIS_CODE_NOTES §5.3), in its order.
+/// The 15 evaluation agents of the thesis (thesis_code_differences.md §5.3), in its order.
 const std::vector<std::string>& thesis_eval_agent_names();
 
 /// Python-repr-like formatting of a double (shortest round-trip digits, "5.0" not "5").

@@ -1,4 +1,4 @@
-// The delta-action scheme shared by all agents (thesis §3.1.2, §3.2; THESIS_CODE_NOTES §1.1).
+// The delta-action scheme shared by all agents (thesis §3.1.2, §3.2; thesis_code_differences.md §1.1).
 // An agent computes a deterministic ABSOLUTE target g (steering angle [rad] or speed [m/s]);
 // what it emits is a bounded DELTA to the previous absolute command c:
 //   d = g - c (d := 1e-4 if |d| <= 1e-8),   Delta = sign(d) * min(M, M * exp(-lambda / |d|)),
@@ -42,7 +42,7 @@ inline void speed_delta_bounds(double v, const DeltaLimits& lim, double* lo, dou
   *hi = std::min(lim.max_delta, lim.v_max - v);
 }
 
-/// [m/s] speed-command range of the car wrapper (THESIS_CODE_NOTES §1.6).
+/// [m/s] speed-command range of the car wrapper (thesis_code_differences.md §1.6).
 inline constexpr double kSpeedCommandMin = 0.5;
 inline constexpr double kSpeedCommandMax = 7.0;
 
@@ -52,7 +52,7 @@ struct AbsoluteCommand {
   double speed = 0.0;
 };
 
-/// The command a delta produces (THESIS_CODE_NOTES §1.6; §4.1.3 "previous action plus the delta
+/// The command a delta produces (thesis_code_differences.md §1.6; §4.1.3 "previous action plus the delta
 /// action"): steer = prev + delta (not clipped), speed = clip(prev + delta, speed_min, speed_max).
 /// Used by the data collection, the MB rollouts and the FQE features.
 inline AbsoluteCommand absolute_command(double prev_steer, double prev_speed, double d_steer, double d_speed,

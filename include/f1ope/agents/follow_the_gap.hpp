@@ -1,4 +1,4 @@
-// Follow-the-Gap (thesis §3.2.1, Table 3.2; exact procedure THESIS_CODE_NOTES §1.3): a purely
+// Follow-the-Gap (thesis §3.2.1, Table 3.2; exact procedure thesis_code_differences.md §1.3): a purely
 // reactive controller on the 54 normalised lidar rays of the observation (ray k at (5k - 135)
 // deg, range / 10 m clipped to [0, 1]).
 //
@@ -10,7 +10,7 @@
 // unblocked ray; if no horizon leaves a ray, go straight (ray 27).
 // Speed (Eq. 3.6): v = clip(min(l_mid, k)/k * v_max, v_min, v_max), l_mid = the raw ray 27.
 //
-// Units: horizon and k are configured in metres (DECISIONS.md) and act on the normalised scan as
+// Units: horizon and k are set in metres (thesis_code_differences.md §1.3), act on the normalised scan as
 // h0 = horizon_m / 10, k_n = k_m / 10. Ray-vs-horizon comparisons are done in float32 (the scan's
 // precision, as numpy did in the thesis code).
 #pragma once

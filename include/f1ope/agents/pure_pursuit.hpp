@@ -1,4 +1,4 @@
-// Pure Pursuit (thesis §3.2.2, Eq. 3.7, Table 3.3; exact procedure THESIS_CODE_NOTES §1.4) with
+// Pure Pursuit (thesis §3.2.2, Eq. 3.7, Table 3.3; exact procedure thesis_code_differences.md §1.4) with
 // the two dev-HEAD defects of the thesis code fixed (every sample uses its own lookahead point;
 // given actions are honoured by the agent's log_prob). Stateless per sample:
 //   1. i_c = argmin_i |p_i - (x, y)| over ALL raceline points (first index on ties);

@@ -1,4 +1,4 @@
-// The stochastic agents of the benchmark (thesis §3.2, §4.3.1; THESIS_CODE_NOTES §1): a
+// The stochastic agents of the benchmark (thesis §3.2, §4.3.1; thesis_code_differences.md §1): a
 // deterministic controller (Follow-the-Gap or Pure Pursuit) gives absolute targets g; the delta
 // scheme (delta_action.hpp) turns them into the mean mu of a delta action with feasible bounds
 // [lo, hi] per dim; the emitted delta is drawn from TruncatedNormal(mu, sigma, lo, hi) per dim.

@@ -6,7 +6,7 @@
 // refined by one Newton step in log space), with uniform-proposal rejection for very narrow
 // intervals. All functions are pure and thread-safe.
 //
-// Density (THESIS_CODE_NOTES §1.2, scipy.stats.truncnorm):
+// Density (thesis_code_differences.md §1.2, scipy.stats.truncnorm):
 //   p(x) = phi((x - mu)/sigma) / (sigma * (Phi(b) - Phi(a)))  for lo <= x <= hi, 0 outside,
 //   with a = (lo - mu)/sigma, b = (hi - mu)/sigma.
 #pragma once

@@ -1,4 +1,4 @@
-// The data-collection protocol of thesis §3.3 (THESIS_CODE_NOTES §1.6), run in any world:
+// The data-collection protocol of thesis §3.3 (thesis_code_differences.md §1.6), run in any world:
 //   1. approach: the car is placed `approach_distance_m` before start point K on the centerline
 //      and driven there by a deterministic centerline Pure Pursuit at 0.9 m/s (on the observed
 //      pose, as the car's resetting PP does) until its centerline arc length reaches start K;
@@ -31,7 +31,7 @@ namespace f1ope::data {
 struct CollectionOptions {
   int num_start_points = 10;        ///< start points along the centerline (§3.3)
   double approach_distance_m = 2.0; ///< [m] placed this far before the start point (> 0)
-  double approach_speed = 0.9;      ///< [m/s] resetting Pure Pursuit speed (THESIS_CODE_NOTES §1.6)
+  double approach_speed = 0.9;      ///< [m/s] resetting Pure Pursuit speed (thesis_code_differences.md §1.6)
   double approach_lookahead_m = 0.8;///< [m] its lookahead
   double approach_tolerance_m = 0.05; ///< [m] start reached when within this arc length of it (or past)
   int max_approach_steps = 400;     ///< give up (EstimationError) after this many steps

@@ -3,7 +3,7 @@
 // This is the immutable "model" object estimators read; it is written to / read from HDF5 by
 // data/hdf5_io.hpp (layout documented in docs/dataset.md).
 //
-// Row conventions (DECISIONS.md): a trajectory occupies rows [start, start + length). Its
+// Row conventions (thesis_code_differences.md §3.2): a trajectory occupies rows [start, start + length). Its
 // termination index (local) is its last step, both for a crash/safety stop (terminals = 1 on
 // that row) and for a truncation at the step limit (timeouts = 1 on that row).
 #pragma once
@@ -65,7 +65,7 @@ struct AgentRecord {
 struct TrajectoryInfo {
   Eigen::Index start = 0;        ///< first row
   Eigen::Index length = 0;       ///< number of rows (>= 1)
-  Eigen::Index termination = 0;  ///< local termination index = length - 1 (DECISIONS.md)
+  Eigen::Index termination = 0;  ///< local termination index = length - 1 (thesis_code_differences.md §3.2)
   bool terminal = false;         ///< true: crash / safety stop; false: truncated (timeout)
   EpisodeEnd end = EpisodeEnd::kTruncated;  ///< why it ended
   int agent_id = 0;              ///< row of the agents table

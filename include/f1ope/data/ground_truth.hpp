@@ -1,6 +1,6 @@
 // Ground truth of thesis §5.1: for each evaluation agent and reward, the mean and population
 // standard deviation of the discounted return over the agent's evaluation trajectories
-// (THESIS_CODE_NOTES §4.4: np.mean / np.std with ddof 0, gamma^0 at t = 0). The returns are
+// (thesis_code_differences.md §4.4: np.mean / np.std with ddof 0, gamma^0 at t = 0). The returns are
 // sums over the stored (termination-masked) rewards of data/rewards.hpp.
 #pragma once
 

@@ -6,7 +6,7 @@
 // 3.2/3.3 by Latin-hypercube sampling from the seed (so slow/safe and fast/crash-prone agents,
 // PP with lookahead < 0.5 m and very fast FTG with a small speed coefficient all occur), each
 // with 10 or 20 trajectories (8 agents get 20: 480 trajectories, as in Table 3.4). Evaluation
-// set: the 15 agents of THESIS_CODE_NOTES §5.3 with 50 trajectories each. Every agent drives the
+// set: the 15 agents of thesis_code_differences.md §5.3 with 50 trajectories each. Every agent drives the
 // same number of trajectories from each start point (round-robin over the start points).
 #pragma once
 

@@ -1,13 +1,13 @@
-// The four rewards of thesis §3.1.2, computed offline from logged states (THESIS_CODE_NOTES §4,
-// DECISIONS.md where text and code differ). Pure functions over per-step arrays of one
+// The four rewards of thesis §3.1.2, computed offline from logged states (thesis_code_differences.md §4,
+// its Decisions where text and code differ). Pure functions over per-step arrays of one
 // trajectory, plus compute_rewards (one trajectory, from a Track) and compute_dataset_rewards
 // (every trajectory of a Dataset, OpenMP over trajectories, bit-identical for any thread count).
 //
 // Index conventions: arrays have one entry per logged step t = 0..n-1; r_t is the reward of the
 // transition (s_t, a_t, s_{t+1}). The termination index T of a trajectory is its last step
-// (DECISIONS.md) and r_t = 0 for t >= T ("reward 0 at the termination step": no s_{T+1} exists;
+// (thesis_code_differences.md §4.3) and r_t = 0 for t >= T ("reward 0 at the termination step": no s_{T+1};
 // Eq. 3.3 lifetime = 1 - T_t). For truncated trajectories the same convention is the default,
-// matching the ground truth of THESIS_CODE_NOTES §4.4 (lifetime of a never-crashing 250-step
+// matching the ground truth of thesis_code_differences.md §4.4 (lifetime of a never-crashing 250-step
 // trajectory = sum_{t<249} 0.99^t = 91.81); RewardOptions::truncated_last_step_reward keeps the
 // ordinary reward at the last step of a truncated trajectory (the §4.5 relabelling convention).
 #pragma once
@@ -22,16 +22,16 @@ namespace f1ope::data {
 
 struct RewardOptions {
   double progress_scale = 100.0;        ///< C_p of Eq. 3.1
-  bool progress_clip_negative = false;  ///< max(0, .) on progress steps (thesis code; DECISIONS: off)
+  bool progress_clip_negative = false;  ///< max(0, .) on progress steps (thesis code; Decisions: off)
   double seam_threshold = 0.5;          ///< |delta progress| above this is a start/finish crossing
   int num_checkpoints = 10;             ///< checkpoints per lap (Eq. 3.2), at progress k / num_checkpoints
   double checkpoint_reward = 10.0;      ///< C_c of Eq. 3.2
   double lifetime_reward = 1.0;         ///< Eq. 3.3 per surviving step
-  double steer_max = 0.4189;            ///< [rad] steer_max of Eq. 3.4 (THESIS_CODE_NOTES §4.2)
+  double steer_max = 0.4189;            ///< [rad] steer_max of Eq. 3.4 (thesis_code_differences.md §4.2)
   double window_forward_m = 20.0;       ///< [m] forward search window of the sequential projection
   double window_back_m = 1.0;           ///< [m] backward part of the window (reversing cars)
   /// [m] compute_rewards / compute_dataset_rewards project onto the centerline resampled at this
-  /// spacing when it is denser (THESIS_CODE_NOTES §4.1 resamples at 0.1 m): 10x fewer segments
+  /// spacing when it is denser (thesis_code_differences.md §4.1 resamples at 0.1 m): 10x fewer segments
   /// per window on a 0.01 m line; the foot point of a point d off the line moves by at most about
   /// d / R * spacing / 2 of arc (a few mm), and progress returns telescope, so errors do not
   /// accumulate. 0 = always use the track as is.
@@ -42,7 +42,7 @@ struct RewardOptions {
   [[nodiscard]] bool validate(std::string* error) const;
 };
 
-/// Sequential centerline progress of a trajectory (THESIS_CODE_NOTES §4.1): global projection at
+/// Sequential centerline progress of a trajectory (thesis_code_differences.md §4.1): global projection at
 /// the first pose, then each next pose projected only onto the segments from window_back_m behind
 /// to window_forward_m ahead of the previous foot segment. x, y: n world positions [m]. Returns n
 /// values in [0, 1). ShapeError (data.E201) if x and y differ in size.
@@ -68,7 +68,7 @@ Eigen::VectorXd checkpoint_reward(const Eigen::Ref<const Eigen::VectorXd>& progr
 Eigen::VectorXd lifetime_reward(Eigen::Index n, const RewardOptions& options = {});
 
 /// Eq. 3.4: r_t = 1 - (|steer_t| / steer_max)^2, steer_t = the absolute steering command issued
-/// at t [rad] (THESIS_CODE_NOTES §4.2). Not clipped: |steer| > steer_max gives r < 0.
+/// at t [rad] (thesis_code_differences.md §4.2). Not clipped: |steer| > steer_max gives r < 0.
 Eigen::VectorXd min_action_reward(const Eigen::Ref<const Eigen::VectorXd>& steer_abs, const RewardOptions& options = {});
 
 /// Sets r_t = 0 for t >= termination (no-op when termination >= r.size()).

@@ -83,7 +83,7 @@ std::shared_ptr<const ope::mb::DynamicsModel> dynamics_model_artifact(const Benc
 AgentEstimateEntry rollout_entry(const std::string& agent, const Eigen::MatrixXd& returns, data::Reward reward,
                                  int bootstrap, double level, std::uint64_t seed, int agent_index);
 
-/// FQE training settings (params.fqe_*; thesis defaults §4.2, THESIS_CODE_NOTES §8).
+/// FQE training settings (params.fqe_*; thesis defaults §4.2, docs/thesis_code_differences.md §8).
 /// Training defaults: ope::fqe::FqeOptions (the paper's, §4.2).
 struct FqeSettings {
   long long steps = ope::fqe::FqeOptions{}.num_steps;            ///< fqe_steps

@@ -1,4 +1,4 @@
-// OPE metrics of §5.1 (THESIS_CODE_NOTES §11) and the estimate / ground-truth files they read.
+// OPE metrics of §5.1 (thesis_code_differences.md §11) and the estimate / ground-truth files they read.
 //  - Spearman rank correlation (SRC): Pearson correlation of average ranks (ties get the mean of
 //    the ranks they span), as scipy.stats.spearmanr.
 //  - Regret@1 (Eq. 5.3-5.4): |max_i V_i - V_{argmax_i V^_i}| in raw return units (absolute, not

@@ -1,7 +1,7 @@
 // Planar lidar model (Hokuyo of thesis §3.1.1, car beam convention): beam i at car-frame angle
 // angle_min + i * angle_increment (default -135 deg + 0.25 deg * i, i = 0..1079), max range 30 m,
 // optional additive Gaussian range noise; plus the thesis preprocessing of Table 3.1
-// (THESIS_CODE_NOTES §1.6/§2.2).
+// (thesis_code_differences.md §1.6/§2.2).
 #pragma once
 
 #include <Eigen/Core>
@@ -68,7 +68,7 @@ class Lidar {
   Eigen::VectorXf angles_, cos_, sin_;
 };
 
-// Thesis preprocessing (Table 3.1, THESIS_CODE_NOTES §1.6/§2.2): keep beams 0,20,...,1060
+// Thesis preprocessing (Table 3.1, thesis_code_differences.md §1.6/§2.2): keep beams 0,20,...,1060
 // (54 rays at (5k-135) deg), clip at 10 m, divide by 10.
 constexpr int kPreprocessedRays = 54;
 constexpr int kBeamSubsample = 20;

@@ -1,5 +1,5 @@
 // Closed centerline of a race track with arc-length parameterisation, progress and signed lateral
-// offset (thesis §3.3 starting points, §4.5 progress reward; THESIS_CODE_NOTES §4.1).
+// offset (thesis §3.3 starting points, §4.5 progress reward; thesis_code_differences.md §4.1).
 //
 // Points are ordered in the driving direction. Orientation note: the lab track's CSV (and the
 // thesis' raceline files, whose TUM headings follow the point order) runs COUNTER-clockwise in the
@@ -59,7 +59,7 @@ class Track {
   /// O(segments near the point) instead of O(N).
   TrackProjection project(double x, double y) const;
   /// Projection searching only segments hint, hint+1, ..., hint+window (mod N), the forward
-  /// window of the thesis code (THESIS_CODE_NOTES §4.1: window 200 on a 0.1 m resampled line).
+  /// window of the thesis code (thesis_code_differences.md §4.1: window 200 on a 0.1 m resampled line).
   /// window >= N - 1 searches all segments.
   TrackProjection project(double x, double y, int hint_segment, int window) const;
   /// Progress of a point in [0, 1) (global projection).
@@ -121,7 +121,7 @@ class Track {
   std::filesystem::path source_;
 };
 
-/// Sequential progress along one trajectory, as the thesis code computes it (THESIS_CODE_NOTES
+/// Sequential progress along one trajectory, as the thesis code computes it (thesis_code_differences.md
 /// §4.1): reset() projects onto the globally nearest segment, update() searches only the forward
 /// window of segments starting at the previous one (there: 200 segments of 0.1 m = 20 m), so a
 /// car never jumps to a nearby other part of the track. The window is given in metres and

@@ -19,7 +19,7 @@
 namespace f1ope::nn {
 
 /// Hyper-parameters. Defaults are torch.optim.Adam's; the thesis MB models use lr 1e-3, wd 1e-4
-/// (Adam), FQE uses AdamW lr 1e-4, wd 1e-5 (THESIS_CODE_NOTES §7.5, §8).
+/// (Adam), FQE uses AdamW lr 1e-4, wd 1e-5 (thesis_code_differences.md §7.5, §8).
 struct AdamOptions {
   double lr = 1e-3;
   double beta1 = 0.9;

@@ -16,12 +16,12 @@ namespace f1ope::nn {
 double mse_loss(const Eigen::Ref<const Eigen::MatrixXf>& pred, const Eigen::Ref<const Eigen::MatrixXf>& target,
                 Eigen::Ref<Eigen::MatrixXf> d_pred, Eigen::Index batch_total = -1);
 
-/// Sum of squared errors over the batch (FQE-L2, Eq. 4.5 / THESIS_CODE_NOTES §8):
+/// Sum of squared errors over the batch (FQE-L2, Eq. 4.5 / thesis_code_differences.md §8):
 /// L = sum_ij (p_ij - y_ij)^2.
 double l2_sum_loss(const Eigen::Ref<const Eigen::MatrixXf>& pred, const Eigen::Ref<const Eigen::MatrixXf>& target,
                    Eigen::Ref<Eigen::MatrixXf> d_pred);
 
-/// Clamp applied to the log-variance head inside the Gaussian NLL (DECISIONS.md: [-10, 10]; the
+/// Clamp of the log-variance head inside the Gaussian NLL (thesis_code_differences.md §7.3: [-10, 10]; the
 /// clamp's gradient is zero outside the interval, like torch.clamp).
 struct LogVarClamp {
   float lo = -10.0f;
@@ -30,7 +30,7 @@ struct LogVarClamp {
 };
 
 /// Diagonal Gaussian negative log-likelihood with a mean head and a log-variance head (Eq. 4.3;
-/// the code's log-variance parameterisation, THESIS_CODE_NOTES §7.3), mean over the batch, sum
+/// the code's log-variance parameterisation, thesis_code_differences.md §7.3), mean over the batch, sum
 /// over dimensions, including the 0.5 log(2 pi) constant (torch Normal.log_prob):
 ///   L = (1/batch_total) sum_n sum_j 0.5 [ lv~_jn + (y_jn - mu_jn)^2 exp(-lv~_jn) + log 2 pi ],
 ///   lv~ = clamp(lv, lo, hi).

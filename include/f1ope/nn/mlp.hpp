@@ -57,7 +57,7 @@ enum class InitScheme {
   /// PyTorch nn.Linear default: W and b ~ U(-1/sqrt(fan_in), 1/sqrt(fan_in)).
   kUniformFanIn,
   /// Orthogonal W (torch.nn.init.orthogonal_, gain 1) with the default uniform fan-in bias, as
-  /// the thesis code uses (THESIS_CODE_NOTES §7.3, §8).
+  /// the thesis code uses (thesis_code_differences.md §7.3, §8).
   kOrthogonal,
 };
 
@@ -130,7 +130,7 @@ void predict(const Mlp& net, const Eigen::Ref<const MatrixXf>& X, MlpWorkspace& 
              Eigen::Ref<MatrixXf> out);
 
 /// Polyak/soft update of a target network: target <- tau * source + (1 - tau) * target
-/// (FQE, THESIS_CODE_NOTES §8, tau = 0.005). tau = 1 copies. Throws ShapeError (nn.E002) when
+/// (FQE, thesis_code_differences.md §8, tau = 0.005). tau = 1 copies. Throws ShapeError (nn.E002) when
 /// the shapes differ and ConfigError (nn.E003) when tau is outside [0, 1].
 void soft_update(Mlp& target, const Mlp& source, float tau);
 /// The checks of soft_update(): ShapeError (nn.E002) when the shapes differ, ConfigError

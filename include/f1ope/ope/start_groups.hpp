@@ -1,4 +1,4 @@
-// Start-state grouping and averaging of §4.3.6 (THESIS_CODE_NOTES §9.3), shared by every
+// Start-state grouping and averaging of §4.3.6 (thesis_code_differences.md §9.3), shared by every
 // estimator family (IS, MB, FQE, DR):
 //  - for each evaluation start e of the target agent, the behaviour (training) trajectories whose
 //    start lies within r_start = 1 m of e in (x, y) (Euclidean, strict <) form the set G(e);

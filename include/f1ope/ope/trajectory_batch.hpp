@@ -2,7 +2,7 @@
 // trajectories padded to a common horizon H, with per-step log importance ratios, per-step rewards
 // and the termination index of each trajectory.
 //
-// Conventions (THESIS_CODE_NOTES §9.1, DECISIONS.md):
+// Conventions (thesis_code_differences.md §9.1 and Decisions):
 //  - Steps are 0-based, t = 0..H-1; the discount of step t is gamma^t (the thesis's gamma^{t-1}
 //    with 1-based t).
 //  - termination_index(i) = T(i) = LAST valid step of trajectory i, inclusive ("terminations are
@@ -22,7 +22,7 @@
 namespace f1ope::ope {
 
 /// Per-dimension clipping of log-probabilities before summing over the action dimensions (the
-/// thesis code's [-7, 2], "as in DOPE"; DECISIONS.md: off by default).
+/// thesis code's [-7, 2], "as in DOPE"; thesis_code_differences.md, Decisions: off by default).
 struct LogProbClip {
   double lo = -7.0;
   double hi = 2.0;

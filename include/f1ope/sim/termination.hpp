@@ -1,4 +1,4 @@
-// Episode termination (thesis Eq. 3.5, DECISIONS.md): the safety cone on the observed rays,
+// Episode termination (Eq. 3.5, thesis_code_differences.md §3.1): the safety cone on the observed rays,
 // truncation after 250 steps, operator intervention, and — beyond the thesis — a collision of the
 // car body (a width x length rectangle centred on the pose) with the occupancy map.
 #pragma once

@@ -1,4 +1,4 @@
-// The f1tenth_gym vehicle (branch v1.0.0, THESIS_CODE_NOTES §6): the CommonRoad single-track
+// The f1tenth_gym vehicle (branch v1.0.0, thesis_code_differences.md §6): the CommonRoad single-track
 // (ST) model that switches to a kinematic model below 0.5 m/s, its input constraints, the
 // speed/steer controller that turns target steering angle and target speed into steering velocity
 // and acceleration, classic RK4 over any f, the 2-step steering FIFO, and yaw wrapping. This is
@@ -30,7 +30,7 @@ using StInput = Eigen::Vector2d;
 constexpr double kGravity = 9.81;          ///< [m/s^2] as in f1tenth_gym.
 constexpr double kKinematicSwitchV = 0.5;  ///< [m/s] |v| below which the kinematic model is used.
 
-/// Vehicle parameters; defaults are f1tenth_gym's default_config (THESIS_CODE_NOTES §6.1).
+/// Vehicle parameters; defaults are f1tenth_gym's default_config (thesis_code_differences.md §6.1).
 struct VehicleParams {
   double mu = 1.0489;       ///< surface friction coefficient [-]
   double C_Sf = 4.718;      ///< front cornering stiffness [1/rad] (normalised by the axle load)
@@ -133,7 +133,7 @@ inline double accel_constraint(double v, double accl, const VehicleParams& p) {
   return std::min(std::max(accl, -p.a_max), pos_limit);
 }
 
-/// Kinematic single-track model at the CoG in the 7-state layout (THESIS_CODE_NOTES §6.2 4.,
+/// Kinematic single-track model at the CoG in the 7-state layout (thesis_code_differences.md §6.2 4.,
 /// CommonRoad KS with slip), for an already-constrained input u. beta_k = atan(tan(delta) lr/l).
 inline StState ks_dynamics_cog(const StState& x, const StInput& u, const VehicleParams& p) {
   const double l = p.wheelbase();
@@ -157,7 +157,7 @@ inline StState ks_dynamics_cog(const StState& x, const StInput& u, const Vehicle
 
 /// f1tenth_gym vehicle_dynamics_st: applies steering_constraint / accel_constraint to the raw
 /// input u, then the kinematic model if |v| < 0.5 m/s, else the dynamic single track
-/// (THESIS_CODE_NOTES §6.2 4.; Althoff et al., CommonRoad vehicle models 2017, ST).
+/// (thesis_code_differences.md §6.2 4.; Althoff et al., CommonRoad vehicle models 2017, ST).
 inline StState st_dynamics(const StState& x, const StInput& u_raw, const VehicleParams& p) {
   const StInput u(steering_constraint(x[kDelta], u_raw[0], p), accel_constraint(x[kV], u_raw[1], p));
   if (std::abs(x[kV]) < kKinematicSwitchV) return ks_dynamics_cog(x, u, p);
@@ -229,7 +229,7 @@ inline StState st_dynamics_pacejka(const StState& x, const StInput& u_raw, const
   return f;
 }
 
-/// f1tenth_gym `pid` controller (THESIS_CODE_NOTES §6.2 2.): target speed and steering angle ->
+/// f1tenth_gym `pid` controller (thesis_code_differences.md §6.2 2.): target speed and steering angle ->
 /// [steering velocity, acceleration] given the current speed v and steering angle delta.
 inline StInput speed_steer_controller(double speed_target, double steer_target, double v, double delta,
                                       const VehicleParams& p) {
@@ -271,7 +271,7 @@ inline void wrap_yaw_gym(StState& x) {
 enum class TyreModel : int { kLinear = 0, kPacejka = 1 };
 
 /// The gym race car at the physics rate: steering FIFO (2 physics steps), speed/steer
-/// controller, RK4, yaw wrap (THESIS_CODE_NOTES §6.2 1.-5.). Value type, no allocation.
+/// controller, RK4, yaw wrap (thesis_code_differences.md §6.2 1.-5.). Value type, no allocation.
 class Vehicle {
  public:
   static constexpr int kSteerDelaySteps = 2;

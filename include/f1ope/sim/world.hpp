@@ -7,7 +7,7 @@
 //       each 20 Hz observation holds whatever arrived last (stale by variable amounts);
 //   (c) the pose from localisation: the particle filter of sim/localization.hpp fed by the
 //       noisy lidar and the slipping wheel odometry (or a documented correlated-noise fallback);
-//       velocities from odometry (DECISIONS.md), vy = 0 as on the car;
+//       velocities from odometry (thesis_code_differences.md, Decisions), vy = 0 as on the car;
 //   (d) IMU noise and bias; lidar range noise and dropouts (max range / 0);
 //   (e) first-order servo and motor lags in front of the gym controller;
 //   (f) saturating Pacejka tyres, lower friction, front/rear grip balance with lateral load

@@ -1,4 +1,4 @@
-// Doubly robust OPE (§4.4; Thomas & Brunskill 2016, arXiv:1604.00923; THESIS_CODE_NOTES §10):
+// Doubly robust OPE (§4.4; Thomas & Brunskill 2016, arXiv:1604.00923; thesis_code_differences.md §10):
 // the per-step rewards are replaced by their temporal-difference corrections under a Q model
 //   r^_t = r_t + gamma V(s_{t+1}) - Q(s_t, a_t),   V(s') = (1/N) sum_k Q(s', a'_k), a'_k ~ pi(s')
 // (Eq. 4.25, N = 5), any IS estimator of ope/is/estimators.hpp is applied to r^, and the mean

@@ -1,7 +1,7 @@
 // Categorical (C51) value distributions for FQE-DD (§4.2.2, Eq. 4.6-4.8; Bellemare, Dabney,
 // Munos 2017, arXiv:1707.06887, Alg. 1): a fixed support of K equally spaced atoms
 // z_j = v_min + j dz on [v_min, v_max], a softmax pmf over the atoms, and the projection of the
-// distributional Bellman target r + disc z onto the support (THESIS_CODE_NOTES §8).
+// distributional Bellman target r + disc z onto the support (thesis_code_differences.md §8).
 #pragma once
 
 #include <Eigen/Core>
@@ -24,7 +24,7 @@ struct Support {
   [[nodiscard]] bool validate(std::string* error) const;
 };
 
-/// C51 projection of the Bellman target distribution onto `support` (THESIS_CODE_NOTES §8):
+/// C51 projection of the Bellman target distribution onto `support` (thesis_code_differences.md §8):
 /// for every column n and atom j,
 ///   Tz = clamp(r_n + disc_n z_j, v_min, v_max),  b = (Tz - v_min) / dz,  l = floor b, u = ceil b,
 ///   out(l, n) += p(j, n) (u + [l == u] - b),  out(u, n) += p(j, n) (b - l)

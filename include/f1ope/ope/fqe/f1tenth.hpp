@@ -1,6 +1,6 @@
 // F1TENTH adapter of FQE / DR: Dataset rows -> the Q network's normalised state and action
 // features (F1tenthFeatures: the thesis text's Table 4.2 state + time obs and normalised absolute
-// action, §4.1.3 / §4.2.2, or the thesis code's 10-dim state and raw delta, THESIS_CODE_NOTES §2.1,
+// action, §4.1.3 / §4.2.2, or the thesis code's 10-dim state and raw delta, thesis_code_differences.md §2.1,
 // §2.3, §8), transitions with the bootstrap mask and self-looped last next state (§2.4, §8), and
 // a next-action sampler that runs the stochastic target agent at given observations, optionally
 // with lidar ray-cast from the map at the pose (§8: FQE; §10: DR uses the recorded scans), and
@@ -27,7 +27,7 @@ namespace f1ope::ope::fqe {
 ///  - kTable42 (default; issue #7 and the thesis text, §4.2.2 = §4.1.3 + time obs): state
 ///    [x, y, sin theta, cos theta, v_x, v_y, omega, t / 250] (Table 4.2 order, 8 dims), action
 ///    the absolute command prev + delta (speed clipped as the car wrapper does), both normalised.
-///  - kThesisCode (THESIS_CODE_NOTES §2.1, §8): state [x, y, sin theta, cos theta, omega, v_x,
+///  - kThesisCode (thesis_code_differences.md §2.1, §8): state [x, y, sin theta, cos theta, omega, v_x,
 ///    v_y, prev_steer, prev_speed, t / 250] (10 dims, normalised), action the raw delta.
 enum class FeatureSet { kTable42, kThesisCode };
 /// "table-4.2" | "thesis-code".

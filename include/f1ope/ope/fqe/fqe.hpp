@@ -1,4 +1,4 @@
-// Fitted Q-Evaluation (§2.4.2, §4.2, Alg. 2.1; THESIS_CODE_NOTES §8, DECISIONS.md) over a generic
+// Fitted Q-Evaluation (§2.4.2, §4.2, Alg. 2.1; thesis_code_differences.md §8 and Decisions) over a generic
 // transition set, so it runs on small synthetic MDPs as well as on F1TENTH datasets.
 //
 //  - Q(s, a) is an MLP over concat(state features, action features) (F1TENTH: f1tenth.hpp
@@ -10,7 +10,7 @@
 //    r + gamma m z under the target network's pmf at (s', a'), cross-entropy (mean over batch).
 //  - m = 1 - d is the per-transition bootstrap mask (0 at every trajectory end, §8).
 //  - Target network Q': copy at init, Polyak update tau = 0.005 after every AdamW step
-//    (lr 1e-4, wd 1e-5); the value is read from the target network (DECISIONS.md).
+//    (lr 1e-4, wd 1e-5); the value is read from the target network (thesis_code_differences.md, Decisions).
 //  - Mini-batches: each epoch (ceil(N / batch) steps, last batch shorter, like a shuffled
 //    DataLoader) visits a fresh permutation; the target policy's next actions a' ~ pi(s') are
 //    re-sampled for all transitions at the start of every epoch (§8).
@@ -59,7 +59,7 @@ struct FqeOptions {
   double lr = 1e-4;             ///< AdamW learning rate
   double weight_decay = 1e-5;   ///< AdamW decoupled weight decay
   int batch_size = 256;
-  long long num_steps = 200000;  ///< paper default; DECISIONS.md `eval_step: 190000` = stop earlier
+  long long num_steps = 200000;  ///< paper; the code read step 190 000 (thesis_code_differences.md §8)
   double tau = 0.005;           ///< Polyak rate of the target network
   float value_scale = 100.0f;   ///< FQE-L2 output scale, 1/(1 - gamma)
   Support support{};            ///< FQE-DD atoms; [v_min, v_max] is also the FQE-L2 target clamp
@@ -165,7 +165,7 @@ class FqeTrainer {
   /// every step if given. Returns the mean loss of the steps run (0 if none).
   double train(long long n, const std::function<void(long long, double)>& on_step = {});
 
-  /// The current Q estimate (target network, DECISIONS.md).
+  /// The current Q estimate (target network, thesis_code_differences.md, Decisions).
   FqeModel model() const;
 
   /// Checkpoint = nn bundle (kind "fqe-checkpoint", format 2): q, q_target, AdamW m/v/t, step,

@@ -12,7 +12,7 @@
 // sign * exp(log|value|); `log_abs_value` is always finite-or--inf even when `value` is not
 // representable in double (status kOverflow).
 //
-// Fill conventions after termination (THESIS_CODE_NOTES §9.1–9.2):
+// Fill conventions after termination (thesis_code_differences.md §9.1–9.2):
 //   IS, PDIS, WIS: only t <= T is used.
 //   PDWIS (C):     log_ratio := 0 after T, i.e. c(i,t) = c(i,T) for t > T ("constant extension",
 //                  the code's fill "zero"); every trajectory stays in every per-step normaliser.
@@ -21,7 +21,7 @@
 //   PDWIS (Zero), TPDWIS: trajectories with T < t are excluded at step t (Eq. 4.14, 4.15).
 //   PHWIS, HPHWIS: w(i, min(t, T)) in the W_t denominator (Eq. 4.10).
 //
-// Variants (DECISIONS.md): Variant::kEquations (default) implements the thesis's equations;
+// Variants (thesis_code_differences.md §9.2): Variant::kEquations (default) implements the equations;
 // Variant::kThesisCode reproduces the authors' code where it deviates:
 //   TPDWIS: S_{t+1} = S_t (1 - S_t h_t), loop stopped once S_t <= 1e-8 (Eq. 4.16: S_t (1 - h_t));
 //   PHWIS/HPHWIS: inner return sum excludes step T (sum_{k<T}) instead of R(i);

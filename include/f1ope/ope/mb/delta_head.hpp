@@ -1,4 +1,4 @@
-// The Delta Model's output head (thesis Eq. 4.4; THESIS_CODE_NOTES §7.3), shared by DM (MSE/LL)
+// The Delta Model's output head (thesis Eq. 4.4; thesis_code_differences.md §7.3), shared by DM (MSE/LL)
 // and ADM: the A and B networks output, per column, the row-major entries of matrices
 // A (h*7 x 7) and B (h*7 x 2) (h = 2 for LL models, whose second half of dx is the
 // log-variance), and

@@ -1,4 +1,4 @@
-// Learned dynamics models of model-based OPE (thesis §4.1, Table 4.1; THESIS_CODE_NOTES §7):
+// Learned dynamics models of model-based OPE (thesis §4.1, Table 4.1; thesis_code_differences.md §7):
 // Naive Model (MSE / LL), Delta Model (MSE / LL, Eq. 4.4), Autoregressive Model (Alg. 4.1/4.2),
 // Autoregressive Delta Model (§4.1.5), each optionally an ensemble trained on per-batch bootstrap
 // resamples (§7.4), with a batch predict(states, actions) -> next states.
@@ -10,8 +10,8 @@
 // the Delta models is exact in normalised space; §2.3 of the notes). Matrices are column-major
 // `dim x n` (one column per transition).
 //
-// Choices where the text is silent (THESIS_CODE_NOTES §7): log-variance heads with the loss clamp
-// [-10, 10] for every LL model (DECISIONS.md); LL losses are the mean over the batch of the
+// Choices where the text is silent (thesis_code_differences.md §7): log-variance heads with the loss clamp
+// [-10, 10] for every LL model (thesis_code_differences.md §7.3); LL losses are the batch mean of the
 // summed per-dimension Gaussian NLL; the output clamp to the training-state range (x, y widened by
 // 2 normalised units) is applied at prediction time only; inference uses the means.
 #pragma once

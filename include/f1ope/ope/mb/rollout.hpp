@@ -1,4 +1,4 @@
-// Model-based OPE rollouts (thesis §4.1.6; THESIS_CODE_NOTES §7.6): from each recorded initial
+// Model-based OPE rollouts (thesis §4.1.6; thesis_code_differences.md §7.6): from each recorded initial
 // state of a target agent's evaluation trajectories, one rollout with the stochastic target agent
 // in the loop at 20 Hz for up to `horizon` (250) steps. Each step t, for every live rollout:
 //   observation o_t (Table 3.1): pose (x, y, theta = atan2(sin, cos) wrapped to [0, 2pi)) and
@@ -66,7 +66,7 @@ RolloutStarts rollout_starts(const data::Dataset& ds, const std::string& agent);
 
 struct RolloutOptions {
   int horizon = 250;             ///< max states per rollout (Eq. 3.5 truncation)
-  int batch_size = 256;          ///< rollouts per chunk (THESIS_CODE_NOTES §7.6)
+  int batch_size = 256;          ///< rollouts per chunk (thesis_code_differences.md §7.6)
   std::uint64_t seed = 0;        ///< rollout i: Rng(derive_seed(seed, i))
   double gamma = data::kDefaultGamma;
   double speed_min = agents::kSpeedCommandMin;  ///< [m/s] clamp of the absolute speed command (car wrapper)
