@@ -157,10 +157,13 @@ def _all_estimates(tmp_path, tag, train, eval_):
     fqe = str(tmp_path / f"{tag}_fqe.bin")
     run_cli("train-fqe", "--variant", "l2", "--target", TARGET, "--reward", "progress", "--data", train, "--steps",
             "30", "--out", fqe, "--map", MAP, "--quiet")
+    fqe_dd = str(tmp_path / f"{tag}_fqe_dd.bin")  # the DR methods take the FQE-DD model (Eq. 4.26)
+    run_cli("train-fqe", "--variant", "dd", "--target", TARGET, "--reward", "progress", "--data", train, "--steps",
+            "30", "--out", fqe_dd, "--map", MAP, "--quiet")
     runs = [("mb", ["--model", dyn, "--all-eval"]), ("simulation", ["--all-eval"]),
             ("fqe", ["--model", fqe, "--target", TARGET])]
-    runs += [(m, ["--model", fqe, "--target", TARGET, "--data", train]) for m in ("dr-is", "dr-pdis", "dr-wis",
-                                                                                    "dr-tpdwis")]
+    runs += [(m, ["--model", fqe_dd, "--target", TARGET, "--data", train]) for m in ("dr-is", "dr-pdis", "dr-wis",
+                                                                                       "dr-tpdwis")]
     for m, extra in runs:
         f = str(tmp_path / f"{tag}_{m}.json")
         run_cli("estimate", "--method", m, "--eval", eval_, "--reward", "progress", "--map", MAP, "--out", f, *extra)
