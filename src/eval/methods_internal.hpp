@@ -1,26 +1,41 @@
-// Internal glue of the benchmark's model methods (methods_mb.cpp, methods_fqe.cpp,
-// methods_common.cpp): registration into the library registry and shared helpers.
+// Internal glue of the registered methods (methods_is.cpp, methods_mb.cpp, methods_fqe.cpp,
+// methods_common.cpp): their registration into the method registry (registry.hpp) and shared
+// helpers.
 #pragma once
 
 #include <map>
 #include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
 #include "f1ope/agents/stochastic_agent.hpp"
 #include "f1ope/eval/benchmark.hpp"
+#include "f1ope/eval/registry.hpp"
 #include "f1ope/map/lidar.hpp"
 #include "f1ope/map/track_map.hpp"
+#include "f1ope/ope/trajectory_batch.hpp"
 #include "f1ope/sim/world_config.hpp"
 
 namespace f1ope::eval::detail {
 
-void register_mb_methods(std::map<std::string, MethodFn>& fns);
-void register_fqe_methods(std::map<std::string, MethodFn>& fns);
+/// The built-in methods of each file, in thesis order (called once by the registry).
+void add_is_methods(std::vector<MethodInfo>& out);
+void add_mb_methods(std::vector<MethodInfo>& out);
+void add_fqe_methods(std::vector<MethodInfo>& out);
 
-/// Throws ConfigError (eval.E130) on a params.* key with a method-family prefix that no method
-/// knows (typos must not silently fall back to defaults).
-void validate_params(const BenchmarkConfig& cfg);
+/// A params.* setting declaration (SettingSpec with param = true).
+SettingSpec param_spec(std::string key, SettingType type, std::string default_value, double min, double max,
+                       std::string doc);
+/// A seeds list params.<key> (int list, not in the cache key: each job's seed is).
+SettingSpec seeds_spec(const std::string& key);
+/// The common settings `keys` (registry common_settings()) followed by `more`.
+std::vector<SettingSpec> settings_of(const std::vector<std::string>& keys, std::vector<SettingSpec> more = {});
+
+/// "lo,hi" -> the clip; "" -> none. ConfigError (eval.E1506) on another text.
+std::optional<ope::LogProbClip> parse_logprob_clip(const std::string& text);
+/// Lengths of the training trajectories (stored one after another: ConfigError eval.E1507 otherwise).
+Eigen::VectorXi trajectory_lengths(const data::Dataset& train);
 
 /// in.artifacts, else a process-wide memory-only store.
 ArtifactStore& store_of(const BenchmarkInputs& in);
@@ -28,8 +43,11 @@ ArtifactStore& store_of(const BenchmarkInputs& in);
 std::vector<std::string> job_targets(const BenchmarkInputs& in, const Job& job);
 /// A world YAML ("" = the built-in sim world), loaded once per path.
 std::shared_ptr<const sim::WorldConfig> world_artifact(const BenchmarkInputs& in, const std::string& path);
-/// The beam fan of FQE's ray casts: the lidar of the benchmark's world (`world`, the collection
-/// world that MB's rollouts default to), else of the eval dataset's recorded world.
+/// The world of the casts: `path` when not empty, else the world the eval dataset records
+/// (data::dataset_world), loaded once.
+std::shared_ptr<const sim::WorldConfig> collection_world(const BenchmarkInputs& in, const std::string& path);
+/// The beam fan of FQE's ray casts: collection_world(in, cfg.world)'s lidar (`world` is the
+/// collection world of the benchmark; `estimate` leaves it empty: the eval dataset's world).
 map::LidarConfig cast_lidar_config(const BenchmarkInputs& in, const BenchmarkConfig& cfg);
 /// The map of the rollouts / ray casts (in.map_path, else the eval file's), loaded once per path.
 std::shared_ptr<const map::TrackMap> benchmark_track(const BenchmarkInputs& in);

@@ -220,7 +220,9 @@ TEST(CliEstimate, BadInputsFailWithIds) {
   const Fixture& f = fixture();
   auto r = test::run_cli(base_args(f) + " --method tpdwiss --all-eval");
   EXPECT_EQ(r.exit_code, 2);
-  EXPECT_NE(r.err.find("[f1ope.cli.E501] --method 'tpdwiss': unknown"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("[f1ope.eval.E1502] method 'tpdwiss' is not registered (did you mean 'tpdwis'?)"),
+            std::string::npos)
+      << r.err;
   r = test::run_cli(base_args(f) + " --method wis");
   EXPECT_EQ(r.exit_code, 2);
   EXPECT_NE(r.err.find("[f1ope.cli.E502]"), std::string::npos) << r.err;
@@ -237,10 +239,13 @@ TEST(CliEstimate, BadInputsFailWithIds) {
   EXPECT_NE(r.err.find("[f1ope.ope.E011]"), std::string::npos) << r.err;
   r = test::run_cli(base_args(f) + " --method wis --all-eval --logprob-clip 2");
   EXPECT_EQ(r.exit_code, 2);
-  EXPECT_NE(r.err.find("[f1ope.cli.E001] --logprob-clip"), std::string::npos) << r.err;
-  r = test::run_cli(base_args(f) + " --method wis --all-eval --param novalue");
+  EXPECT_NE(r.err.find("[f1ope.eval.E1506] setting 'logprob_clip'"), std::string::npos) << r.err;
+  r = test::run_cli(base_args(f) + " --method wis --all-eval --set novalue");
   EXPECT_EQ(r.exit_code, 2);
-  EXPECT_NE(r.err.find("[f1ope.cli.E510] --param 'novalue'"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("[f1ope.eval.E1500] --set 'novalue'"), std::string::npos) << r.err;
+  r = test::run_cli(base_args(f) + " --method wis --all-eval --set fqe_stpes=3");
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.err.find("did you mean 'fqe_steps'"), std::string::npos) << r.err;
   r = test::run_cli("estimate --data " + f.train.string() + " --eval " + f.eval.string() +
                     " --reward speed --method wis --all-eval");
   EXPECT_EQ(r.exit_code, 2);
@@ -249,6 +254,22 @@ TEST(CliEstimate, BadInputsFailWithIds) {
   r = test::run_cli("estimate --eval " + f.eval.string() + " --reward progress --method tpdwis --all-eval");
   EXPECT_EQ(r.exit_code, 2);
   EXPECT_NE(r.err.find("[f1ope.cli.E511] --method tpdwis needs --data"), std::string::npos) << r.err;
+}
+
+TEST(CliEstimateBadInput, MixedTrainEvalSetIsRefused) {
+  // An interrupted rebuild: a train.h5 of another collection (seed 1) beside this eval.h5.
+  const Fixture& f = fixture();
+  data::Dataset other = f.train_ds;
+  other.meta.seed = 1;
+  other.meta.collection_id.clear();  // write_dataset derives it from the metadata
+  const fs::path train1 = f.dir / "train_seed1.h5";
+  data::write_dataset(train1, other);
+  const auto r = test::run_cli("estimate --data " + train1.string() + " --eval " + f.eval.string() +
+                               " --reward progress --method tpdwis --all-eval --out " + (f.dir / "mixed.json").string());
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.err.find("[f1ope.data.E1702]"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("collection ids differ"), std::string::npos) << r.err;
+  EXPECT_FALSE(fs::exists(f.dir / "mixed.json"));
 }
 
 }  // namespace

@@ -68,6 +68,15 @@ TEST(Collection, ProtocolLogsConsistentRows) {
     }
     EXPECT_EQ(log.t_action[t], log.t_state[t]);  // sim: no latency
   }
+  // The final observation (after the last action, Minari's last observation): the state one
+  // tick after the last row, timestep T, previous action = the last command.
+  const Eigen::Index T = log.length();
+  ASSERT_EQ(log.final_obs.size(), 1);
+  EXPECT_EQ(log.final_obs.timestep[0], T);
+  EXPECT_EQ(log.final_obs.prev_steer[0], log.abs_actions(T - 1, 0));
+  EXPECT_EQ(log.final_obs.prev_speed[0], log.abs_actions(T - 1, 1));
+  const double moved = std::hypot(log.final_obs.x[0] - log.obs.x[T - 1], log.final_obs.y[0] - log.obs.y[T - 1]);
+  EXPECT_NEAR(moved, 0.05 * log.obs.vx[T - 1], 0.05) << "one 20 Hz tick of driving";
   // Logged log-probs are the agent's exact density of the logged deltas (independent call).
   agents::LogProbsX lp;
   agent->log_prob(log.obs, log.delta_actions, &lp);
@@ -96,6 +105,8 @@ TEST(Collection, DeterministicAndThreadCountIndependent) {
       EXPECT_TRUE(a[i].log_prob == b[i].log_prob);
       EXPECT_TRUE(a[i].t_action == b[i].t_action);
       EXPECT_TRUE(a[i].true_pose == b[i].true_pose);
+      EXPECT_TRUE(a[i].final_obs.scans == b[i].final_obs.scans);
+      EXPECT_TRUE(a[i].final_obs.x == b[i].final_obs.x);
     }
   }
 }
@@ -115,6 +126,11 @@ TEST(Collection, ConeTerminationEndsAtFirstViolatingRow) {
     const Eigen::Index T = log.length();
     EXPECT_TRUE(sim::cone_terminated(log.obs.scans.row(T - 1).data()));
     for (Eigen::Index t = 0; t + 1 < T; ++t) EXPECT_FALSE(sim::cone_terminated(log.obs.scans.row(t).data())) << t;
+    // The stop command was never executed: the final observation is the state at the same tick.
+    ASSERT_EQ(log.final_obs.size(), 1);
+    EXPECT_EQ(log.final_obs.x[0], log.obs.x[T - 1]);
+    EXPECT_EQ(log.final_obs.timestep[0], T);
+    EXPECT_EQ(log.final_obs.prev_speed[0], log.abs_actions(T - 1, 1));
   }
   EXPECT_GT(ended, 0);
 }
@@ -293,12 +309,14 @@ TEST_F(LabMap, ShortLookaheadPurePursuitDeviatesAndTerminatesMoreInReal) {
   const Summary r = summarize(run_episodes(world_cfg("real"), tm, *agent, requests(20, 6)), ref);
   print(name, "sim", s);
   print(name, "real", r);
-  // The real car's steering oscillates (sign changes, RMS steering rate), it leaves the line far
-  // more and terminates far more often. (The reversal rate is printed, not asserted.)
-  EXPECT_GT(r.sign_changes, 1.4 * s.sign_changes);
-  EXPECT_GT(r.rate_rms, 1.3 * s.rate_rms);
+  // The real car leaves the line far more and terminates more often. Since issue 20 (the
+  // understeering front damps the yaw response) this 0.5 m lookahead oscillates less than on the
+  // earlier emulated car (sign changes 1.2x, was > 1.4x; 3 of 20 terminated, was >= 10); the
+  // thesis's group (< 0.5 m) is asserted on the bundled track. (Reversals printed, not asserted.)
+  EXPECT_GT(r.sign_changes, 1.1 * s.sign_changes);
+  EXPECT_GT(r.rate_rms, 1.1 * s.rate_rms);
   EXPECT_GT(r.lat_rms, 2.0 * s.lat_rms);
-  EXPECT_GE(r.terminated, s.terminated + 10);
+  EXPECT_GT(r.terminated, s.terminated);
 }
 
 TEST_F(LabMap, VeryFastFtgBehavesDifferentlyInReal) {
@@ -330,6 +348,21 @@ void print(const char* what, const char* world, const RolloutSummary& s) {
               s.lateral_error_rms_m, s.mean_true_speed, s.progress_m, s.pose_error_rms_m);
 }
 
+// The same agent, episodes and seeds in `sim` and `real`, summarised against `ref` and printed.
+struct SimReal {
+  RolloutSummary sim, real;
+};
+SimReal sim_and_real(const char* name, int episodes, std::uint64_t seed, const map::Track& ref) {
+  const auto& tm = bundled();
+  auto agent = make(name, *tm);
+  const auto req = round_robin_requests(episodes, seed);
+  SimReal out{summarize_episodes(run_episodes(world_cfg("sim"), tm, *agent, req), ref),
+              summarize_episodes(run_episodes(world_cfg("real"), tm, *agent, req), ref)};
+  print(name, "sim", out.sim);
+  print(name, "real", out.real);
+  return out;
+}
+
 TEST(BundledTrack, ModerateAgentsLapInSimWithoutTerminating) {
   // docs/worlds.md: 20 episodes each terminate 0 times; a few here keep the test short.
   const auto& tm = bundled();
@@ -355,21 +388,40 @@ TEST(BundledTrack, HalfMetreLookaheadPurePursuitOscillatesMoreInReal) {
   const RolloutSummary r = summarize_episodes(run_episodes(world_cfg("real"), tm, *agent, req), ref);
   print(name, "sim", s);
   print(name, "real", r);
-  EXPECT_GT(r.steer_sign_changes_per_s, 1.3 * s.steer_sign_changes_per_s);
-  EXPECT_GT(r.steer_rate_rms, 1.2 * s.steer_rate_rms);
+  // With the understeering front (issue 20: softer front cornering stiffness, lower front grip)
+  // the 0.5 m lookahead swings less often than on the earlier emulated car (sign changes about
+  // equal, were 1.5x): the steering-rate RMS, the lateral error and the crashes still grow.
+  EXPECT_GT(r.steer_rate_rms, 1.1 * s.steer_rate_rms);
   EXPECT_GT(r.lateral_error_rms_m, 1.5 * s.lateral_error_rms_m);
   EXPECT_GT(r.terminated, s.terminated);
 }
 
+// Thesis §5.2.1, Fig. 5.5/5.6, issue: the two mechanisms behind the Simulation baseline's poor
+// ranking, on small episode counts. Fast FTG cuts the first corner at speed and hits the inside
+// in sim; the real car's front axle saturates first (understeer), it drifts to the outside of
+// the curve, where the Eq. 3.6 speed rule slows it, and it survives far longer.
+TEST(BundledTrack, FastFtgSurvivesLongerInReal) {
+  // An evaluation agent of the thesis's fast-FTG group.
+  const auto [s, r] = sim_and_real("StochasticContinousFTGAgent_0.5_2_0.7_0.03_0.1_5.0_0.3_0.5", 6, 11, bundled()->track);
+  EXPECT_EQ(s.terminated, 6);  // every sim episode ends at the first corner
+  EXPECT_LT(s.mean_length, 60.0);
+  EXPECT_LE(r.terminated, 3);
+  EXPECT_GT(r.mean_length, 3.0 * s.mean_length);
+  EXPECT_GT(r.progress_m, 5.0 * s.progress_m);
+}
+
+// Short-lookahead PP (0.3 m): clean in sim, oscillating and crashing on the real car (latency,
+// lags, dead band), so Simulation overestimates it.
+TEST(BundledTrack, ShortLookaheadPurePursuitCrashesMoreInReal) {
+  // An evaluation agent of the thesis's short-lookahead PP group.
+  const auto [s, r] = sim_and_real("pure_pursuit2_0.4_0.3_raceline4_0.3_0.5", 10, 1, bundled()->track);
+  EXPECT_EQ(s.terminated, 0);
+  EXPECT_GE(r.terminated, 5);  // 8 of 10 measured; 35 of 50 in the seed-0 dataset
+  EXPECT_LT(r.mean_length, 0.7 * s.mean_length);
+}
+
 TEST(BundledTrack, VeryFastFtgBehavesDifferentlyInReal) {
-  const auto& tm = bundled();
-  const char* name = "StochasticContinousFTGAgent_0.4_0_0.8_0.03_0.1_5.0_0.3_0.5";
-  auto agent = make(name, *tm);
-  const auto req = round_robin_requests(20, 7);
-  const RolloutSummary s = summarize_episodes(run_episodes(world_cfg("sim"), tm, *agent, req), tm->track);
-  const RolloutSummary r = summarize_episodes(run_episodes(world_cfg("real"), tm, *agent, req), tm->track);
-  print(name, "sim", s);
-  print(name, "real", r);
+  const auto [s, r] = sim_and_real("StochasticContinousFTGAgent_0.4_0_0.8_0.03_0.1_5.0_0.3_0.5", 20, 7, bundled()->track);
   // Latency and actuator lags: the real car reacts later (longer episodes, more steering effort).
   EXPECT_GT(r.mean_length, 1.1 * s.mean_length);
   EXPECT_GT(r.steer_rate_rms, 1.2 * s.steer_rate_rms);
