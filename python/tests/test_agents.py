@@ -84,7 +84,7 @@ def test_mean_is_the_mode_and_samples_are_reproducible(train: f1ope.Dataset, tra
 def test_yaml_spec_and_name_string_agree(track: f1ope.Map) -> None:
     a = f1ope.Agent("agents/ftg_fast.yaml")
     b = f1ope.Agent(a.name)
-    assert a.name == b.name and a.spec == b.spec and a.spec["family"] == "ftg"
+    assert a.name == b.name and a.spec == b.spec and a.spec["family"] == "FTG"
 
 
 def test_pure_pursuit_without_map_raises_with_the_id() -> None:

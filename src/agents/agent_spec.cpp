@@ -74,6 +74,23 @@ bool parse_times_ten(const std::string& s, double* out) {
   return parse_double_strict(t, out);
 }
 
+// v / 10 as text without float artefacts, the inverse of parse_times_ten: the shortest digits of v
+// with the decimal point moved one place left (11.8 -> "1.18", 7.0 -> "0.7"), so that parsing the
+// text back gives exactly v (11.8 / 10 in doubles would print "1.1800000000000002").
+std::string format_tenth(double v) {
+  const std::string s = format_number(v);
+  const size_t dot = s.find('.');
+  if (dot == std::string::npos || s.find_first_not_of("-0123456789.") != std::string::npos)
+    return format_number(v / 10.0);  // exponent notation, nan, inf: divide
+  const bool negative = s[0] == '-';
+  std::string digits = s.substr(negative ? 1 : 0);
+  const size_t d = digits.find('.');
+  digits.erase(d, 1);
+  std::string t = d == 1 ? "0." + digits : digits.substr(0, d - 1) + "." + digits.substr(d - 1);
+  while (t.size() > t.find('.') + 2 && t.back() == '0') t.pop_back();  // keep one decimal: "0.7", "12.0"
+  return negative ? "-" + t : t;
+}
+
 double name_number(const std::string& name, const std::string& field, const std::string& token) {
   double v;
   if (!parse_double_strict(token, &v))
@@ -244,8 +261,8 @@ std::string agent_name(const AgentSpec& s) {
   const DeltaLimits def_limits;
   const ActionNoise def_noise;
   if (s.family == AgentFamily::kFollowTheGap) {
-    return std::string(kFtgPrefix) + format_number(s.ftg.speed_coefficient_m / 10.0) + "_" +
-           std::to_string(s.ftg.gap_blocker) + "_" + format_number(s.ftg.horizon_m / 10.0) + "_" +
+    return std::string(kFtgPrefix) + format_tenth(s.ftg.speed_coefficient_m) + "_" +
+           std::to_string(s.ftg.gap_blocker) + "_" + format_tenth(s.ftg.horizon_m) + "_" +
            format_number(s.noise.sigma_steer) + "_" + format_number(s.noise.sigma_speed) + "_" +
            format_number(s.limits.v_max) + "_" + format_number(s.limits.max_delta) + "_" + format_number(s.limits.v_min);
   }

@@ -107,7 +107,7 @@ std::shared_ptr<const sim::WorldConfig> collection_world(const BenchmarkInputs& 
 }
 
 map::LidarConfig cast_lidar_config(const BenchmarkInputs& in, const BenchmarkConfig& cfg) {
-  return collection_world(in, cfg.world)->lidar;
+  return data::dataset_world(in.eval.meta, cfg.world).lidar;  // no store: cache keys need it too
 }
 
 std::shared_ptr<const map::TrackMap> benchmark_track(const BenchmarkInputs& in) {

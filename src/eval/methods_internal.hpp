@@ -46,8 +46,9 @@ std::shared_ptr<const sim::WorldConfig> world_artifact(const BenchmarkInputs& in
 /// The world of the casts: `path` when not empty, else the world the eval dataset records
 /// (data::dataset_world), loaded once.
 std::shared_ptr<const sim::WorldConfig> collection_world(const BenchmarkInputs& in, const std::string& path);
-/// The beam fan of FQE's ray casts: collection_world(in, cfg.world)'s lidar (`world` is the
-/// collection world of the benchmark; `estimate` leaves it empty: the eval dataset's world).
+/// The beam fan of FQE's ray casts: the lidar of collection_world(in, cfg.world) (`world` is the
+/// collection world of the benchmark; `estimate` leaves it empty: the eval dataset's world), read
+/// without the artifact store (the FQE model key needs it).
 map::LidarConfig cast_lidar_config(const BenchmarkInputs& in, const BenchmarkConfig& cfg);
 /// The map of the rollouts / ray casts (in.map_path, else the eval file's), loaded once per path.
 std::shared_ptr<const map::TrackMap> benchmark_track(const BenchmarkInputs& in);

@@ -16,6 +16,8 @@ using f1ope::agents::AgentSpec;
 using f1ope::agents::agent_name;
 using f1ope::agents::parse_agent_name;
 using f1ope::agents::parse_agent_spec_yaml;
+using f1ope::agents::family_from_text;
+using f1ope::agents::family_name;
 
 TEST(AgentSpec, ParsesFtgNameWithNormalisedUnits) {
   const AgentSpec s = parse_agent_name("StochasticContinousFTGAgent_0.5_2_0.7_0.03_0.1_5.0_0.3_0.5");

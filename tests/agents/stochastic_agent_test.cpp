@@ -501,7 +501,7 @@ TEST(StochasticAgent, ShapeAndConfigErrors) {
   EXPECT_THROW_MSG(make_agent(parse_agent_name("pure_pursuit2_0.6_1.0_raceline2_0.3_0.5")), f1ope::ConfigError,
                    "[f1ope.agents.E030] agent 'pure_pursuit2_0.6_1.0_raceline2_0.3_0.5': Pure Pursuit needs a raceline resolver");
   EXPECT_THROW_MSG(FollowTheGapAgent(parse_agent_name("pure_pursuit2_0.6_1.0_raceline2_0.3_0.5")), f1ope::ConfigError,
-                   "[f1ope.agents.E030] FollowTheGapAgent: spec family is pure_pursuit");
+                   "[f1ope.agents.E030] FollowTheGapAgent: spec family is PP");
   EXPECT_EQ(agent->name(), "StochasticContinousFTGAgent_0.5_2_0.7_0.03_0.1_5.0_0.3_0.5");
   const auto line = circle(2.0, 100);
   EXPECT_EQ(pp_agent(line)->name(), "pure_pursuit2_0.6_1.0_raceline2_0.3_0.5");

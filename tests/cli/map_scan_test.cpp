@@ -148,7 +148,7 @@ TEST(CliMapScan, BadInputExitsNonZeroWithMessage) {
   EXPECT_NE(r.err.find("num_beams"), std::string::npos) << r.err;
   r = f1ope::test::run_cli("map scan " + box() + " --pose 0,0,0 --beams 100 --preprocess");
   EXPECT_EQ(r.exit_code, 2);
-  EXPECT_NE(r.err.find("--beams >= 1061"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("needs >= 1061 beams, got 100"), std::string::npos) << r.err;
   r = f1ope::test::run_cli("map scan " + box() + " --pose -5,0,0 --summary");  // off the map
   EXPECT_EQ(r.exit_code, 0);
   EXPECT_NE(r.err.find("warning"), std::string::npos) << r.err;
