@@ -13,6 +13,7 @@
 #include <iomanip>
 #include <iostream>
 #include <memory>
+#include <optional>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -25,6 +26,7 @@
 #include "f1ope/data/protocol.hpp"
 #include "f1ope/data/ground_truth.hpp"
 #include "f1ope/eval/benchmark.hpp"
+#include "f1ope/eval/gap_severity.hpp"
 #include "f1ope/eval/job_cache.hpp"
 #include "f1ope/eval/report.hpp"
 #include "settings_options.hpp"
@@ -35,7 +37,7 @@ using namespace f1ope;
 namespace fs = std::filesystem;
 
 struct BenchmarkArgs {
-  std::string profile = "quick", out = "out/benchmark", data_dir, only;
+  std::string profile = "quick", out = "out/benchmark", data_dir, only, worlds;
   std::vector<std::string> sets;
   int jobs = 1;
   bool list_jobs = false, quiet = false;
@@ -77,23 +79,23 @@ std::vector<std::string> eval_targets(const eval::BenchmarkConfig& cfg, const fs
   return names;
 }
 
-void run_benchmark(const BenchmarkArgs& a) {
-  const fs::path profile = cli::resolve_profile(a.profile);
-  eval::BenchmarkConfig cfg = eval::load_profile(profile);
-  for (const auto& kv : a.sets) eval::apply_override(cfg, kv);
-  const fs::path out = a.out;
-  const fs::path data_dir = a.data_dir.empty() ? out / "data" : fs::path(a.data_dir);
+// One world's grid: dataset, jobs, report into `out`. Returns the cells when the whole grid has a
+// result (the report was written), else nullopt.
+std::optional<std::vector<eval::CellResult>> run_world(const BenchmarkArgs& a, const eval::BenchmarkConfig& cfg,
+                                                       const fs::path& profile, const fs::path& out,
+                                                       const fs::path& data_dir, bool data_given,
+                                                       eval::BenchmarkInputs* loaded) {
   const std::vector<eval::Job> grid = eval::make_grid(cfg, eval_targets(cfg, data_dir));
   const std::vector<eval::Job> jobs = a.only.empty() ? grid : eval::filter_jobs(grid, a.only);
   if (a.list_jobs) {
     for (const auto& j : jobs) std::cout << j.id() << "\n";
     std::cerr << jobs.size() << " of " << grid.size() << " jobs (profile " << cfg.profile << ")\n";
-    return;
+    return std::nullopt;
   }
   if (jobs.empty()) F1OPE_THROW(ConfigError, "cli.E703", "--only '", a.only, "': matches none of the ", grid.size(), " jobs");
 
   if (!has_data(data_dir)) {
-    if (!a.data_dir.empty())
+    if (data_given)
       F1OPE_THROW(IoError, "cli.E704", "--data-dir ", data_dir.string(),
                   ": needs train.h5, eval.h5 and ground_truth.json");
     build_dataset(cfg, data_dir, a.jobs, a.quiet);
@@ -143,17 +145,69 @@ void run_benchmark(const BenchmarkArgs& a) {
   if (missing > 0) {
     std::cout << "benchmark: " << missing << " of " << grid.size()
               << " grid jobs have no result yet; the report is written when the grid is complete\n";
-    return;
+    return std::nullopt;
   }
-  const std::vector<eval::CellResult> cells = eval::aggregate(grid, results, inputs.ground_truth_path);
+  std::vector<eval::CellResult> cells = eval::aggregate(grid, results, inputs.ground_truth_path);
   const eval::ReportFiles report = eval::write_report(out, cells, cfg, inputs);
-  std::vector<std::string> rewards;
-  for (const auto& c : cells)
-    if (std::find(rewards.begin(), rewards.end(), c.reward) == rewards.end()) rewards.push_back(c.reward);
-  for (const auto& r : rewards) std::cout << "\nreward " << r << "\n" << eval::reward_table_markdown(cells, r);
+  for (const auto& r : eval::report_rewards(cells))
+    std::cout << "\nreward " << r << "\n" << eval::reward_table_markdown(cells, r);
   std::cout << "\nwrote " << (out / "results.json").string() << ", " << (out / "results.csv").string() << ", "
             << (out / "report.md").string() << " and " << report.pngs.size() << " plots\n";
   for (const auto& n : report.notes) std::cout << "benchmark: note: " << n << "\n";
+  if (loaded) *loaded = std::move(inputs);
+  return cells;
+}
+
+// The profile over several worlds (`worlds` / --worlds): one sub-benchmark per world under
+// <out>/worlds/<stem>/, then the gap-severity report in <out> (eval/gap_severity.hpp).
+void run_worlds(const BenchmarkArgs& a, const eval::BenchmarkConfig& cfg, const fs::path& profile) {
+  if (!a.data_dir.empty())
+    F1OPE_THROW(ConfigError, "cli.E1802", "benchmark: --data-dir names one dataset, but the profile runs ",
+                cfg.worlds.size(), " worlds (each collects its own under <out>/worlds/<name>/data)");
+  std::vector<eval::WorldResult> worlds;
+  bool complete = true;
+  for (const auto& w : cfg.worlds) {
+    const std::string name = fs::path(w).stem().string();
+    for (const auto& other : worlds)
+      if (other.name == name)
+        F1OPE_THROW(ConfigError, "cli.E1803", "benchmark worlds: '", w, "' and '", other.world,
+                    "' have the same name '", name, "' (the sub-directory of <out>/worlds/)");
+    eval::BenchmarkConfig one = cfg;
+    one.world = w;
+    one.worlds.clear();
+    const fs::path out = fs::path(a.out) / "worlds" / name;
+    std::cout << "benchmark: world " << name << " (" << w << ")\n" << std::flush;
+    if (a.list_jobs) std::cout << "# world " << name << "\n";
+    eval::BenchmarkInputs inputs;
+    auto cells = run_world(a, one, profile, out, out / "data", false, &inputs);
+    worlds.push_back({w, name, {}, {}, {}});
+    if (!cells) {
+      complete = false;
+      continue;
+    }
+    worlds.back().cells = std::move(*cells);
+    worlds.back().train = inputs.train.composition();
+    worlds.back().eval = inputs.eval.composition();
+  }
+  if (a.list_jobs) return;
+  if (!complete) {
+    std::cout << "benchmark: not every world's grid is complete; the gap-severity report is written when they are\n";
+    return;
+  }
+  const fs::path png = eval::write_gap_severity_report(a.out, worlds, cfg);
+  std::cout << "\n" << eval::gap_severity_markdown(worlds) << "\nwrote " << (fs::path(a.out) / "report.md").string()
+            << ", " << (fs::path(a.out) / "gap_severity.json").string() << " and " << png.string() << "\n";
+}
+
+void run_benchmark(const BenchmarkArgs& a) {
+  const fs::path profile = cli::resolve_profile(a.profile);
+  eval::BenchmarkConfig cfg = eval::load_profile(profile);
+  for (const auto& kv : a.sets) eval::apply_override(cfg, kv);
+  if (!a.worlds.empty()) eval::apply_override(cfg, "worlds=" + a.worlds);
+  if (!cfg.worlds.empty()) return run_worlds(a, cfg, profile);
+  const fs::path out = a.out;
+  const fs::path data_dir = a.data_dir.empty() ? out / "data" : fs::path(a.data_dir);
+  (void)run_world(a, cfg, profile, out, data_dir, !a.data_dir.empty(), nullptr);
 }
 
 F1OPE_REGISTER_COMMANDS(70, [](CLI::App& root) {
@@ -164,6 +218,9 @@ F1OPE_REGISTER_COMMANDS(70, [](CLI::App& root) {
   c->add_option("--set", args->sets, "override a profile value key=value (repeatable; lists comma-separated)");
   c->add_option("--out", args->out, "output directory (jobs/, data/, results.json, results.csv, report.md)")
       ->capture_default_str();
+  c->add_option("--worlds", args->worlds, "run the profile over several world YAMLs (comma-separated, e.g. "
+                                          "worlds/real-mild.yaml,worlds/real.yaml,worlds/real-harsh.yaml): one "
+                                          "sub-benchmark each under <out>/worlds/<stem>/ and the gap-severity report");
   c->add_option("--data-dir", args->data_dir, "reuse a dataset directory (train.h5, eval.h5, ground_truth.json)");
   c->add_option("--jobs", args->jobs, "parallel jobs (never changes results)")->capture_default_str();
   c->add_flag("--list-jobs", args->list_jobs, "print the job ids of the grid (after --only) and exit");

@@ -97,7 +97,7 @@ const std::vector<std::string>& config_keys() {
   static const std::vector<std::string> k = {
       "profile",   "methods",      "rewards", "seeds", "target", "gamma",        "variant",       "radius",
       "min_group", "group_fallback", "t_start", "bootstrap", "level", "logprob_clip", "model",  "world",
-      "map",       "dataset_seed", "dataset_scale", "split_targets"};
+      "worlds",    "map",       "dataset_seed", "dataset_scale", "split_targets"};
   return k;
 }
 
@@ -159,6 +159,8 @@ void set_key(BenchmarkConfig& c, const std::string& key, const std::string& v) {
     c.model = v;
   } else if (key == "world") {
     c.world = v;
+  } else if (key == "worlds") {
+    c.worlds = split_list(v);
   } else if (key == "map") {
     c.map = v;
   } else if (key == "dataset_seed") {

@@ -242,10 +242,11 @@ Image8 render_scatter(const std::vector<ScatterPanel>& panels, const std::string
     for (std::size_t i = 0; i < m; ++i) {
       if (!std::isfinite(pan.truth[i]) || !std::isfinite(pan.estimate[i])) continue;
       const cv::Point c(left + px(pan.truth[i]), top + s - px(pan.estimate[i]));
+      const cv::Scalar colour = cv_color(i < pan.point_color.size() ? pan.point_color[i] : pan.color);
       if (i < pan.square.size() && pan.square[i])
-        cv::rectangle(img, c - cv::Point(3, 3), c + cv::Point(3, 3), cv_color(pan.color), cv::FILLED, cv::LINE_8);
+        cv::rectangle(img, c - cv::Point(3, 3), c + cv::Point(3, 3), colour, cv::FILLED, cv::LINE_8);
       else
-        cv::circle(img, c, 3, cv_color(pan.color), cv::FILLED, cv::LINE_8);
+        cv::circle(img, c, 3, colour, cv::FILLED, cv::LINE_8);
     }
   }
   return to_image(img);

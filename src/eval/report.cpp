@@ -15,10 +15,13 @@
 #include "f1ope/data/dataset_map.hpp"
 #include "f1ope/data/protocol.hpp"
 #include "f1ope/data/render.hpp"
+#include "f1ope/eval/gap_severity.hpp"
 #include "f1ope/map/track_map.hpp"
 #include "f1ope/nn/cpu_dispatch.hpp"
 #include "f1ope/ope/is/estimators.hpp"
 #include "f1ope/ope/trajectory_batch.hpp"
+#include "f1ope/sim/world_config.hpp"
+#include "methods_internal.hpp"
 
 namespace f1ope::eval {
 
@@ -311,6 +314,7 @@ std::vector<ScatterPanel> scatter_panels(const std::vector<CellResult>& cells, c
       }
       p.truth.push_back(v);
       p.estimate.push_back(sum / n);
+      p.agents.push_back(agent);
       const int ai = eval ? eval->agent_index(agent) : -1;
       p.square.push_back(ai >= 0 && eval->agents[static_cast<std::size_t>(ai)].family == "FTG");
     }
@@ -402,6 +406,7 @@ ReportFiles write_report(const std::filesystem::path& dir, const std::vector<Cel
   config["bootstrap"] = cfg.bootstrap;
   config["split_targets"] = cfg.split_targets;
   config["world"] = cfg.world;
+  if (!cfg.worlds.empty()) config["worlds"] = cfg.worlds;
   config["map"] = cfg.map;
   config["dataset_seed"] = cfg.dataset_seed;
   config["dataset_scale"] = cfg.dataset_scale;
@@ -483,6 +488,34 @@ ReportFiles write_report(const std::filesystem::path& dir, const std::vector<Cel
     }
   }
   for (Metric m : kMetrics) png("family_" + metric_key(m) + ".png", render_bar_chart(cross_family_bar_chart(cells, m)));
+  // §5.2.1: the Simulation baseline against the ground truth with the two gap groups (Fig. 5.5),
+  // and one agent of each group driven in both worlds from the same start (Fig. 5.6).
+  std::vector<GapRollout> gap_rollouts;
+  try {
+    const std::vector<ScatterPanel> gap = simulation_gap_panels(cells, rewards, in.ground_truth_path, in.eval);
+    if (!gap.empty())
+      png("simulation_gap.png",
+          render_scatter(gap, "Simulation estimate vs ground truth (Fig. 5.5): orange short-lookahead PP, green fast "
+                              "FTG (squares: FTG), grey others; red: y = x"));
+  } catch (const Error& e) {
+    files.notes.push_back("simulation_gap.png not drawn: " + std::string(e.what()));
+  }
+  try {
+    const sim::WorldConfig real = sim::parse_world_config(in.eval.meta.world_yaml, "eval.h5 world_yaml");
+    if (real.type != sim::WorldType::kReal)
+      F1OPE_THROW(ConfigError, "eval.E1800", "the evaluation data was collected in a '", sim::to_string(real.type),
+                  "' world, not an emulated real car");
+    const std::string sim_path = detail::param_string(cfg, "sim_world", "");
+    const sim::WorldConfig simw = sim_path.empty() ? sim::WorldConfig{} : sim::load_world_config(sim_path);
+    const auto track = detail::benchmark_track(in);
+    for (const auto& agent : gap_group_examples(in.eval))
+      if (!agent.empty()) gap_rollouts.push_back(gap_rollout(simw, real, track, agent, 0, cfg.dataset_seed));
+    if (gap_rollouts.empty())
+      F1OPE_THROW(ConfigError, "eval.E1801", "no evaluation agent is a short-lookahead PP or a fast FTG agent");
+    png("gap_rollouts.png", render_gap_rollouts(gap_rollouts, *track));
+  } catch (const Error& e) {
+    files.notes.push_back("gap_rollouts.png not drawn: " + std::string(e.what()));
+  }
   const std::string ratio_target = default_ratio_target(in.eval);
   std::size_t n_curves = 0;
   if (ratio_target.empty()) {
@@ -539,6 +572,23 @@ ReportFiles write_report(const std::filesystem::path& dir, const std::vector<Cel
     md << "### " << metric_label(m) << (higher_is_better(m) ? " ↑" : " ↓") << "\n\n"
        << cross_family_table_markdown(cells, m) << "\n"
        << image_link(metric_label(m) + " of the best method of each family", "family_" + metric_key(m) + ".png");
+  }
+  md << "## Simulation vs reality (§5.2.1, Figs. 5.5/5.6)\n\n"
+     << "The Simulation baseline's estimate against the ground truth of each evaluation agent. The thesis explains "
+     << "its errors with two groups: short-lookahead Pure Pursuit (lookahead < " << kShortLookaheadM
+     << " m; oscillates and crashes on the real car, so Simulation overestimates it: above the diagonal) and fast "
+     << "Follow-the-Gap (speed coefficient k < " << kFastFtgSpeedCoefficientM
+     << " m; crashes sooner in the simulator than on the real car: below the diagonal).\n\n"
+     << image_link("Simulation estimate vs ground truth", "simulation_gap.png");
+  if (!gap_rollouts.empty()) {
+    md << "One agent of each group from start point " << gap_rollouts.front().start << " with episode seed "
+       << gap_rollouts.front().seed << " in the idealised simulator (blue) and in the data's world (red), true "
+       << "poses; black dots mark terminations:\n\n";
+    for (const auto& g : gap_rollouts)
+      md << "- " << gap_group_label(g.group) << " `" << g.agent << "`: sim " << g.sim.length() << " steps ("
+         << (g.sim.terminal() ? "terminated" : "truncated") << "), real " << g.real.length() << " steps ("
+         << (g.real.terminal() ? "terminated" : "truncated") << ")\n";
+    md << "\n" << image_link("Real vs simulated rollout from the same start", "gap_rollouts.png");
   }
   md << "## Cumulative IS ratios (Fig. 4.1)\n\n";
   if (n_curves > 0)

@@ -249,12 +249,15 @@ TEST(Report, WritesResultsJsonCsvMarkdownAndEveryPlot) {
   EXPECT_NE(md.find("| Nr. Trajectories | 7 | 7 | 14 |"), std::string::npos) << md;  // Table 3.4
   EXPECT_NE(md.find("\"profile\": \"quick\""), std::string::npos);
 
-  // Every figure: 3 metrics x 2 rewards + 2 scatters + 3 cross-family + IS ratios + trajectories.
-  EXPECT_TRUE(files.notes.empty()) << files.notes.front();
+  // Every figure: 3 metrics x 2 rewards + 2 scatters + 3 cross-family + the Simulation gap
+  // scatter + IS ratios + trajectories. The gap rollouts need the data's world, which the
+  // synthetic dataset's YAML is not (gap_severity_test draws them).
+  ASSERT_EQ(files.notes.size(), 1u);
+  EXPECT_EQ(files.notes.front().rfind("gap_rollouts.png not drawn: ", 0), 0u) << files.notes.front();
   const std::vector<std::string> expected = {
       "src_progress.png", "r1_progress.png", "mae_progress.png", "scatter_progress.png", "src_lifetime.png",
       "r1_lifetime.png",  "mae_lifetime.png", "scatter_lifetime.png", "family_src.png", "family_r1.png",
-      "family_mae.png",   "is_ratios.png",   "trajectories.png"};
+      "family_mae.png",   "simulation_gap.png", "is_ratios.png",   "trajectories.png"};
   EXPECT_EQ(files.pngs.size(), expected.size());
   for (const auto& name : expected) {
     EXPECT_TRUE(fs::is_regular_file(dir / name)) << name;

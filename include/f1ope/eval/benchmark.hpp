@@ -56,6 +56,11 @@ struct BenchmarkConfig {
   bool split_targets = false;
   // Dataset step (used only when the data directory lacks train.h5/eval.h5/ground_truth.json).
   std::string world = "worlds/real.yaml";                 ///< world YAML of the collection
+  /// Several world YAMLs (e.g. the gap-severity family real-mild, real, real-harsh): `benchmark`
+  /// then runs the profile once per world (world = each entry, its own dataset and cache under
+  /// <out>/worlds/<stem>/) and writes the "estimator quality vs gap severity" report
+  /// (gap_severity.hpp). Empty: the single `world`.
+  std::vector<std::string> worlds;
   std::string map = "maps/lab_circuit/lab_circuit.yaml";  ///< map YAML (also the PP racelines)
   std::uint64_t dataset_seed = 0;
   double dataset_scale = 1.0;  ///< trajectories per agent multiplier (dataset build --scale)

@@ -26,7 +26,8 @@
 // radius 3 centred at
 //   (left + round((t - lo) / (hi - lo) * kScatterSize), top + kScatterSize - round((e - lo) / (hi - lo) * kScatterSize)).
 // A point flagged `square` (FTG agents in the report) is a filled square of half-side 3 at the
-// same centre instead. Grid lines at the multiples of nice_ceil((hi - lo) / 5) inside [lo, hi].
+// same centre instead; a point with an entry in `point_color` is drawn in that colour instead of
+// the panel's. Grid lines at the multiples of nice_ceil((hi - lo) / 5) inside [lo, hi].
 // Image width kScatterLeft + n_panels * kScatterPitch, height kScatterTop + kScatterSize + 50.
 //
 // Cumulative IS ratios (render_ratio_plot; Fig. 4.1): plot area columns [kRatioLeft, kRatioLeft +
@@ -104,6 +105,8 @@ struct ScatterPanel {
   std::string title;
   std::vector<double> truth, estimate;  ///< same size; one point per agent
   std::vector<bool> square;             ///< per point: square marker (empty: all discs)
+  std::vector<map::Bgr> point_color;    ///< per point: marker colour (empty: `color` for all)
+  std::vector<std::string> agents;      ///< per point: the agent it stands for (not drawn; may be empty)
   map::Bgr color{180, 119, 31};
   int n_left_out = 0;  ///< agents without a finite estimate (noted under the panel)
 };
