@@ -153,7 +153,7 @@ Image8 render_gap_rollouts(const std::vector<GapRollout>& rollouts, const map::T
     map::RenderOptions o;
     o.scale = scale;
     o.draw_racelines = false;
-    o.title = gap_group_label(g.group) + ": " + g.agent + ", start " + std::to_string(g.start);
+    o.title = gap_group_label(g.group) + ", start " + std::to_string(g.start);  // the agent: report.md
     std::vector<map::Marker> ends;
     for (const auto* log : {&g.sim, &g.real})
       if (log->terminal() && log->length() > 0)
