@@ -4,8 +4,8 @@
 # (docs/worlds.md, "Gap-severity family").
 type: real
 tyre:
-  mu_scale: 0.62          # mu = 0.65 (BayesRace's F1/10 set: 0.52-0.7)
-  front_mu_rel: 0.34      # front peak friction / rear
+  mu_scale: 0.55          # mu = 0.58 (BayesRace's F1/10 set: 0.52-0.7)
+  front_mu_rel: 0.36      # front peak friction / rear (front mu 0.21)
   front_cs_rel: 0.34      # front cornering stiffness / C_Sf (steering compliance)
 drivetrain:
   accel_max_mps2: 4.5

@@ -19,9 +19,9 @@ termination:
   half_angle_deg: 50
   body_collision: true
 latency:            # (a) state estimate -> action emission
-  median_s: 0.040   # lognormal median [s]
+  median_s: 0.060   # lognormal median [s]: scan -> ROS 2 stack -> VESC command (docs/worlds.md)
   sigma_log: 0.30   # std of log latency
-  spike_prob: 0.02  # chance per step of a large spike
+  spike_prob: 0.04  # chance per step of a large spike (scheduling / executor stalls)
   spike_min_s: 0.15 # spike ~ U(min, max) [s]
   spike_max_s: 0.30
 sensors:            # (b, d) best-effort sensors; observations hold the latest sample of each
@@ -30,7 +30,7 @@ sensors:            # (b, d) best-effort sensors; observations hold the latest s
   imu_hz: 100.0
   odom_hz: 50.0
   dropout_max_prob: 0.003   # beam returns max range
-  dropout_zero_prob: 0.00001  # beam returns 0 (a 0 inside the safety cone stops the car: ~5% of episodes)
+  dropout_zero_prob: 0.00003  # beam returns 0: no/invalid echo (a 0 inside the safety cone stops the car: ~10% of episodes)
   gyro_std: 0.02            # [rad/s]
   gyro_bias_std: 0.01       # [rad/s] per episode
   odom_speed_std: 0.02      # [m/s]
@@ -48,11 +48,11 @@ actuators:          # (e) first-order lags in front of the gym controller
   steer_deadband_rad: 0.003  # servo dead band: ~3 us of the +-500 us pulse range for +-0.42 rad
 tyre:               # (f) saturating lateral tyre force, lower grip, understeering grip balance
   model: pacejka    # pacejka | linear
-  mu_scale: 0.70    # mu = 0.70 * 1.0489 = 0.73 (rear axle)
+  mu_scale: 0.60    # mu = 0.60 * 1.0489 = 0.63 (rear axle; BayesRace F1/10 sets 0.52-0.7)
   C: 1.3
   D: 1.0
   E: 0.3
-  front_mu_rel: 0.40      # front-axle peak friction / rear: the front saturates first (understeer,
+  front_mu_rel: 0.42      # front-axle peak friction / rear (front mu 0.26): the front saturates first (understeer,
                           # "drifts to the outside of curves", thesis §5.2.1); docs/worlds.md
   front_cs_rel: 0.40      # front effective cornering stiffness / C_Sf: steering compliance
   load_sensitivity: 0.3   # friction loss per relative wheel-load change (Pacejka p_Dy2 ~ -0.3)

@@ -316,3 +316,44 @@ TEST(CliBenchmark, ModelMethodsTrainOnceResumeAndIgnoreJobs) {
   ASSERT_EQ(r.exit_code, 0) << r.err;
   EXPECT_EQ(artifact_count(r.out, "trained:mb"), 1) << r.out;
 }
+
+// A profile over several worlds (issue 20, the gap-severity family): one sub-benchmark per world
+// under <out>/worlds/<stem>/ with its own dataset and report, and the "estimator quality vs gap
+// severity" report over them in <out>.
+TEST(CliBenchmark, WorldsRunOneBenchmarkEachAndTheGapSeverityReport) {
+  const fs::path out = test::temp_dir("cli_benchmark_worlds");
+  const std::string worlds = test::source_path("worlds/real-mild.yaml").string() + "," +
+                             test::source_path("worlds/real.yaml").string();
+  const auto r = test::run_cli("benchmark" + grid_args() + " --set methods=simulation,wis --set rewards=progress" +
+                               " --worlds " + worlds + " --out " + out.string());
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  for (const char* w : {"real-mild", "real"}) {
+    EXPECT_TRUE(fs::is_regular_file(out / "worlds" / w / "data" / "eval.h5")) << w;
+    const std::string md = read_file(out / "worlds" / w / "report.md");
+    EXPECT_NE(md.find("## Simulation vs reality (§5.2.1, Figs. 5.5/5.6)"), std::string::npos) << w;
+    EXPECT_TRUE(fs::is_regular_file(out / "worlds" / w / "simulation_gap.png")) << w;
+    EXPECT_TRUE(fs::is_regular_file(out / "worlds" / w / "gap_rollouts.png")) << w;
+  }
+  const std::string md = read_file(out / "report.md");
+  EXPECT_NE(md.find("## Estimator quality vs gap severity"), std::string::npos) << md;
+  EXPECT_NE(md.find("| Family | real-mild | real |"), std::string::npos) << md;
+  EXPECT_TRUE(fs::is_regular_file(out / "gap_severity.png"));
+  const auto j = nlohmann::json::parse(read_file(out / "gap_severity.json"));
+  ASSERT_EQ(j["worlds"].size(), 2u);
+  EXPECT_EQ(j["worlds"][0]["name"], "real-mild");
+  // Each world's Simulation SRC in the summary is the one of its own report.
+  const auto sub = nlohmann::json::parse(read_file(out / "worlds" / "real" / "results.json"));
+  for (const auto& c : sub["results"])
+    if (c["method"] == "simulation")
+      EXPECT_EQ(j["worlds"][1]["spearman"]["simulation"]["progress"], c["spearman"]["mean"]);
+
+  // One --data-dir cannot serve several worlds; two worlds may not share a sub-directory name.
+  auto e = test::run_cli("benchmark" + grid_args() + " --worlds " + worlds + " --data-dir " + data_dir().string() +
+                         " --out " + (out / "e").string());
+  EXPECT_EQ(e.exit_code, 2);
+  EXPECT_NE(e.err.find("cli.E1802"), std::string::npos) << e.err;
+  e = test::run_cli("benchmark" + grid_args() + " --list-jobs --worlds " + test::source_path("worlds/real.yaml").string() +
+                    "," + (out / "real.yaml").string() + " --out " + (out / "e").string());
+  EXPECT_EQ(e.exit_code, 2);
+  EXPECT_NE(e.err.find("cli.E1803"), std::string::npos) << e.err;
+}

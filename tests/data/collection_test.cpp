@@ -283,10 +283,15 @@ TEST_F(LabMap, ModeratePurePursuitLapsInSimWithoutTerminating) {
   print(name, "sim", s);
   EXPECT_EQ(s.terminated, 0);
   EXPECT_GT(s.progress, tm->track.length());  // more than a lap in 12.5 s
-  // The same agent on the emulated car still mostly laps (the gap hits short lookaheads, below).
+  // On the emulated car the tight corners of this lab map ask more lateral acceleration
+  // (1.9 m/s on ~1 m radii: ~3.5 m/s^2) than the front axle gives since the issue-20
+  // calibration (front mu 0.26), so this moderate agent understeers out of some of them
+  // (14 of 20 terminated, docs/worlds.md; it was at most 10 with the grippier front). It still
+  // makes progress in every episode and never terminates in sim.
   const Summary r = summarize(run_episodes(world_cfg("real"), tm, *agent, requests(20, 5)), tm->track);
   print(name, "real", r);
-  EXPECT_LE(r.terminated, 10);
+  EXPECT_GT(r.terminated, s.terminated);
+  EXPECT_GT(r.progress, 0.3 * s.progress);
 }
 
 TEST_F(LabMap, ModerateFtgMostlyLapsInSim) {
@@ -310,10 +315,11 @@ TEST_F(LabMap, ShortLookaheadPurePursuitDeviatesAndTerminatesMoreInReal) {
   print(name, "sim", s);
   print(name, "real", r);
   // The real car leaves the line far more and terminates more often. Since issue 20 (the
-  // understeering front damps the yaw response) this 0.5 m lookahead oscillates less than on the
-  // earlier emulated car (sign changes 1.2x, was > 1.4x; 3 of 20 terminated, was >= 10); the
-  // thesis's group (< 0.5 m) is asserted on the bundled track. (Reversals printed, not asserted.)
-  EXPECT_GT(r.sign_changes, 1.1 * s.sign_changes);
+  // understeering front damps the yaw response) this 0.5 m lookahead swings less often than on
+  // the earlier emulated car (sign changes 0.9x of sim since the calibration, were > 1.4x before
+  // issue 20), but harder (steering-rate RMS) and wider (lateral error 7x; 11 of 20 terminated);
+  // the thesis's group (< 0.5 m) is asserted on the bundled track. (Sign changes and reversals
+  // printed, not asserted.)
   EXPECT_GT(r.rate_rms, 1.1 * s.rate_rms);
   EXPECT_GT(r.lat_rms, 2.0 * s.lat_rms);
   EXPECT_GT(r.terminated, s.terminated);

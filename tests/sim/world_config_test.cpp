@@ -171,7 +171,7 @@ TEST(WorldConfig, BadFilesNameFileAndKey) {
 TEST(WorldConfig, CarInstancesDifferDeterministically) {
   WorldConfig c = WorldConfig::real_defaults();
   const CarInstance nominal = make_car_instance(c);
-  EXPECT_DOUBLE_EQ(nominal.vehicle.mu, 1.0489 * 0.70);
+  EXPECT_DOUBLE_EQ(nominal.vehicle.mu, 1.0489 * 0.60);  // gym mu x tyre.mu_scale
   EXPECT_DOUBLE_EQ(nominal.steer_offset_rad, 0.0);
   c.car_instance = 1;
   const CarInstance a1 = make_car_instance(c), a1b = make_car_instance(c);

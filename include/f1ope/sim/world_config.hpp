@@ -46,9 +46,9 @@ const char* to_string(WorldType t);
 /// (a) Latency between the state estimate and the action emission (real only): lognormal with
 /// the given median and log-std, plus with probability spike_prob a uniform spike.
 struct LatencyConfig {
-  double median_s = 0.040;     ///< [s] median of the lognormal part (> 0)
+  double median_s = 0.060;     ///< [s] median of the lognormal part (> 0)
   double sigma_log = 0.30;     ///< std of log(latency) (>= 0)
-  double spike_prob = 0.02;    ///< probability of a spike per agent step, [0, 1]
+  double spike_prob = 0.04;    ///< probability of a spike per agent step, [0, 1]
   double spike_min_s = 0.15;   ///< [s] spike ~ U(spike_min_s, spike_max_s)
   double spike_max_s = 0.30;   ///< [s] (>= spike_min_s)
 };
@@ -60,7 +60,7 @@ struct SensorConfig {
   double imu_hz = 100.0;           ///< IMU rate [Hz]
   double odom_hz = 50.0;           ///< wheel-odometry (VESC) rate [Hz]
   double dropout_max_prob = 0.003; ///< per beam: returns max range (no echo)
-  double dropout_zero_prob = 1e-5; ///< per beam: returns 0 (invalid echo); a 0 in the cone stops the car
+  double dropout_zero_prob = 3e-5; ///< per beam: returns 0 (invalid echo); a 0 in the cone stops the car
   double gyro_std = 0.02;          ///< [rad/s] white gyro noise
   double gyro_bias_std = 0.01;     ///< [rad/s] constant per-episode gyro bias ~ N(0, std)
   double odom_speed_std = 0.02;    ///< [m/s] white wheel-speed noise
@@ -114,13 +114,13 @@ constexpr double kAirDensity = 1.2;  ///< [kg/m^3] at 20 C, sea level
 /// (f) Tyres and friction of the real car.
 struct TyreConfig {
   TyreModel model = TyreModel::kPacejka;
-  double mu_scale = 0.70;     ///< real mu = mu_scale * vehicle.mu (rear axle), (0, 2]
+  double mu_scale = 0.60;     ///< real mu = mu_scale * vehicle.mu (rear axle), (0, 2]
   /// Shape and grip balance (front_mu_rel, front_cs_rel, load_sensitivity, track_m, roll_share_front; see
   /// PacejkaTyre): the real car's defaults.
   PacejkaTyre pacejka = real_car_tyre();
   static PacejkaTyre real_car_tyre() {
     PacejkaTyre t;
-    t.front_mu_rel = 0.40;
+    t.front_mu_rel = 0.42;
     t.front_cs_rel = 0.40;
     t.load_sensitivity = 0.3;
     t.track_m = 0.29;
