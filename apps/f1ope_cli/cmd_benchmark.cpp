@@ -9,6 +9,8 @@
 // <out>/models, see eval/methods.hpp).
 #include <algorithm>
 #include <chrono>
+#include <cstdlib>
+#include <thread>
 #include <filesystem>
 #include <iomanip>
 #include <iostream>
@@ -27,6 +29,11 @@
 #include "f1ope/eval/benchmark.hpp"
 #include "f1ope/eval/job_cache.hpp"
 #include "f1ope/eval/report.hpp"
+#include "f1ope/eval/slurm.hpp"
+#include "f1ope/eval/task_graph.hpp"
+#include "f1ope/eval/task_runner.hpp"
+#include "f1ope/core/atomic_file.hpp"
+#include "f1ope/core/stop_request.hpp"
 #include "settings_options.hpp"
 
 namespace {
@@ -39,6 +46,14 @@ struct BenchmarkArgs {
   std::vector<std::string> sets;
   int jobs = 1;
   bool list_jobs = false, quiet = false;
+  // Task graph and executors (issue 18, docs/cluster.md).
+  std::string plan, executor = "local", run_tasks;
+  int task_index = -1;
+  bool status = false, wait = false;
+  std::string partition, account, qos;
+  std::vector<std::string> sbatch_flags, slurm_setup;
+  double slurm_chunk = 60.0;
+  int training_cpus = 1;
 };
 
 bool has_data(const fs::path& d) {
@@ -66,7 +81,6 @@ void build_dataset(const eval::BenchmarkConfig& cfg, const fs::path& dir, int jo
 // Evaluation agents for split_targets: the dataset's when it exists, else the protocol's plan
 // (so --list-jobs works before the dataset is built).
 std::vector<std::string> eval_targets(const eval::BenchmarkConfig& cfg, const fs::path& data_dir) {
-  if (!cfg.split_targets || cfg.target != "all") return {};
   if (fs::is_regular_file(data_dir / "eval.h5"))
     return data::read_dataset(data_dir / "eval.h5").agent_names(data::AgentRole::kEval);
   data::ProtocolOptions po;
@@ -77,64 +91,30 @@ std::vector<std::string> eval_targets(const eval::BenchmarkConfig& cfg, const fs
   return names;
 }
 
-void run_benchmark(const BenchmarkArgs& a) {
-  const fs::path profile = cli::resolve_profile(a.profile);
-  eval::BenchmarkConfig cfg = eval::load_profile(profile);
-  for (const auto& kv : a.sets) eval::apply_override(cfg, kv);
-  const fs::path out = a.out;
-  const fs::path data_dir = a.data_dir.empty() ? out / "data" : fs::path(a.data_dir);
-  const std::vector<eval::Job> grid = eval::make_grid(cfg, eval_targets(cfg, data_dir));
-  const std::vector<eval::Job> jobs = a.only.empty() ? grid : eval::filter_jobs(grid, a.only);
-  if (a.list_jobs) {
-    for (const auto& j : jobs) std::cout << j.id() << "\n";
-    std::cerr << jobs.size() << " of " << grid.size() << " jobs (profile " << cfg.profile << ")\n";
-    return;
-  }
-  if (jobs.empty()) F1OPE_THROW(ConfigError, "cli.E703", "--only '", a.only, "': matches none of the ", grid.size(), " jobs");
+// The benchmark's arguments that rebuild the same graph in another process (a Slurm element).
+std::vector<std::string> graph_args(const BenchmarkArgs& a, const fs::path& profile) {
+  std::vector<std::string> v = {"--profile", fs::absolute(profile).string(), "--out", fs::absolute(a.out).string(),
+                                "--quiet"};
+  if (!a.data_dir.empty()) v.insert(v.end(), {"--data-dir", fs::absolute(a.data_dir).string()});
+  if (!a.only.empty()) v.insert(v.end(), {"--only", a.only});
+  for (const auto& kv : a.sets) v.insert(v.end(), {"--set", kv});
+  v.insert(v.end(), {"--training-cpus", std::to_string(a.training_cpus)});
+  return v;
+}
 
-  if (!has_data(data_dir)) {
-    if (!a.data_dir.empty())
-      F1OPE_THROW(IoError, "cli.E704", "--data-dir ", data_dir.string(),
-                  ": needs train.h5, eval.h5 and ground_truth.json");
-    build_dataset(cfg, data_dir, a.jobs, a.quiet);
-  }
-  eval::BenchmarkInputs inputs = eval::load_inputs(data_dir, cfg.map);
-  // Before any work: the ground truth must be of the profile's gamma (scores would be meaningless).
-  data::check_ground_truth_gamma(data::read_ground_truth(inputs.ground_truth_path).gamma,
-                                 inputs.ground_truth_path.string(), cfg.gamma, "benchmark");
-  inputs.artifacts = std::make_shared<eval::ArtifactStore>(out / "models");
-  const eval::JobCache cache(out);
-  auto keys_of = [&](const std::vector<eval::Job>& js) {
-    std::vector<std::string> k;
-    for (const auto& j : js) k.push_back(eval::job_key(j, cfg, inputs.data_hash));
-    return k;
-  };
-  const std::vector<std::string> keys = keys_of(jobs);
-  std::cout << "benchmark: profile " << cfg.profile << " (" << profile.string() << "), " << jobs.size() << " of "
-            << grid.size() << " jobs, " << a.jobs << " worker(s), cache " << cache.dir().string() << "\n"
-            << std::flush;
-  const auto t0 = std::chrono::steady_clock::now();
-  std::vector<double> costs;
-  for (const auto& j : jobs) costs.push_back(eval::estimate_job_cost(j, cfg));
-  const eval::RunStats st = eval::run_jobs(
-      jobs, keys, cache, [&](const eval::Job& j) { return eval::run_method(inputs, cfg, j); }, a.jobs, !a.quiet,
-      costs);
-  const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  std::cout << "benchmark: " << st.executed << " executed, " << st.cached << " cached (of " << st.total << ") in "
-            << std::setprecision(3) << secs << " s\n";
-  const auto counts = inputs.artifacts->counts();
-  if (!counts.empty()) {
-    std::cout << "benchmark: artifacts (" << inputs.artifacts->dir().string() << "):";
-    for (const auto& [k, v] : counts) std::cout << " " << k << "=" << v;
-    std::cout << "\n";
-  }
+std::string self_executable() {
+  std::error_code ec;
+  const fs::path exe = fs::read_symlink("/proc/self/exe", ec);
+  return ec ? std::string("f1ope_cli") : exe.string();
+}
 
-  // Report once the whole grid is in the cache.
-  const std::vector<std::string> grid_keys = keys_of(grid);
+// Report once the whole grid is in the cache; false (and a message) otherwise.
+bool write_benchmark_report(const std::vector<eval::Job>& grid, const eval::BenchmarkConfig& cfg,
+                            const eval::BenchmarkInputs& inputs, const eval::JobCache& cache, const fs::path& out) {
   std::vector<eval::EstimatesFile> results;
   int missing = 0;
-  for (const auto& k : grid_keys) {
-    auto r = cache.load(k);
+  for (const auto& j : grid) {
+    auto r = cache.load(eval::job_key(j, cfg, inputs.data_hash));
     if (r)
       results.push_back(std::move(*r));
     else
@@ -143,7 +123,7 @@ void run_benchmark(const BenchmarkArgs& a) {
   if (missing > 0) {
     std::cout << "benchmark: " << missing << " of " << grid.size()
               << " grid jobs have no result yet; the report is written when the grid is complete\n";
-    return;
+    return false;
   }
   const std::vector<eval::CellResult> cells = eval::aggregate(grid, results, inputs.ground_truth_path);
   const eval::ReportFiles report = eval::write_report(out, cells, cfg, inputs);
@@ -154,6 +134,207 @@ void run_benchmark(const BenchmarkArgs& a) {
   std::cout << "\nwrote " << (out / "results.json").string() << ", " << (out / "results.csv").string() << ", "
             << (out / "report.md").string() << " and " << report.pngs.size() << " plots\n";
   for (const auto& n : report.notes) std::cout << "benchmark: note: " << n << "\n";
+  return true;
+}
+
+// Inputs of the grid with the artifact store under <out>/models; the ground truth's gamma checked.
+eval::BenchmarkInputs grid_inputs(const eval::BenchmarkConfig& cfg, const fs::path& data_dir, const fs::path& out) {
+  eval::BenchmarkInputs inputs = eval::load_inputs(data_dir, cfg.map);
+  // Before any work: the ground truth must be of the profile's gamma (scores would be meaningless).
+  data::check_ground_truth_gamma(data::read_ground_truth(inputs.ground_truth_path).gamma,
+                                 inputs.ground_truth_path.string(), cfg.gamma, "benchmark");
+  inputs.artifacts = std::make_shared<eval::ArtifactStore>(out / "models");
+  return inputs;
+}
+
+// Data files as the task outputs name them: relative to <out> when inside it.
+std::string data_dir_name(const fs::path& out, const fs::path& data_dir) {
+  const fs::path rel = fs::absolute(data_dir).lexically_relative(fs::absolute(out));
+  return !rel.empty() && rel.begin()->string() != ".." ? rel.string() : fs::absolute(data_dir).string();
+}
+
+// One Slurm array element: the tasks of line --task-index of --run-tasks, in order.
+void run_task_list(const BenchmarkArgs& a, const eval::BenchmarkConfig& cfg, const std::vector<eval::Job>& grid,
+                   const std::vector<eval::Job>& jobs, const fs::path& data_dir) {
+  install_stop_on_sigterm();  // a pre-empted task checkpoints and exits 75; the script requeues it
+  const fs::path out = a.out;
+  const std::vector<std::string> ids = eval::read_task_line(a.run_tasks, a.task_index);
+  const char* log_env = std::getenv("F1OPE_TASK_LOG");
+  const std::string log = log_env ? log_env : "(no log: run outside Slurm)";
+  std::string current;
+  try {
+    std::unique_ptr<eval::BenchmarkInputs> inputs;
+    std::unique_ptr<eval::JobCache> cache;
+    eval::TaskGraph graph;
+    const auto t0 = std::chrono::steady_clock::now();
+    for (const std::string& id : ids) {
+      current = id;
+      const auto ts = std::chrono::steady_clock::now();
+      if (id == "dataset") {
+        if (!has_data(data_dir)) build_dataset(cfg, data_dir, 1, a.quiet);
+      } else {
+        if (!inputs) {
+          if (!has_data(data_dir))
+            F1OPE_THROW(IoError, "cli.E1720", "task ", id, ": the dataset ", data_dir.string(), " is missing");
+          inputs = std::make_unique<eval::BenchmarkInputs>(grid_inputs(cfg, data_dir, out));
+          cache = std::make_unique<eval::JobCache>(out);
+          eval::TaskGraphOptions go;
+          go.data_dir = data_dir_name(out, data_dir);
+          go.targets = eval_targets(cfg, data_dir);
+          go.inputs = inputs.get();
+          go.training_cpus = a.training_cpus;
+          graph = eval::make_task_graph(cfg, jobs, go);
+        }
+        std::size_t i = graph.tasks.size();
+        for (std::size_t k = 0; k < graph.tasks.size(); ++k)
+          if (graph.tasks[k].id == id) i = k;
+        if (i == graph.tasks.size())
+          F1OPE_THROW(ConfigError, "cli.E1721", "task '", id, "' is not in the graph of these arguments");
+        eval::TaskContext ctx;
+        ctx.cfg = &cfg;
+        ctx.out = out;
+        ctx.inputs = inputs.get();
+        ctx.cache = cache.get();
+        ctx.write_report = [&] {
+          if (!write_benchmark_report(grid, cfg, *inputs, *cache, out))
+            F1OPE_THROW(EstimationError, "cli.E1722", "report: grid jobs are missing");
+        };
+        const eval::TaskRunStats st = eval::run_task(graph, i, ctx);
+        std::cout << "benchmark: task " << id << " done in " << std::setprecision(3)
+                  << std::chrono::duration<double>(std::chrono::steady_clock::now() - ts).count() << " s ("
+                  << st.jobs_executed << " jobs executed, " << st.jobs_cached << " cached)\n"
+                  << std::flush;
+      }
+      eval::clear_task_failed(out, id);
+    }
+    std::cout << "benchmark: " << ids.size() << " task(s) in "
+              << std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count() << " s\n";
+  } catch (const Interrupted& e) {
+    std::cout << "benchmark: task " << current << " interrupted: " << e.what() << "\n" << std::flush;
+    throw;
+  } catch (const std::exception& e) {
+    eval::mark_task_failed(out, current, e.what(), log);
+    throw;
+  }
+}
+
+void run_benchmark(const BenchmarkArgs& a) {
+  const fs::path profile = cli::resolve_profile(a.profile);
+  eval::BenchmarkConfig cfg = eval::load_profile(profile);
+  for (const auto& kv : a.sets) eval::apply_override(cfg, kv);
+  if (a.executor != "local" && a.executor != "slurm")
+    F1OPE_THROW(ConfigError, "cli.E1723", "--executor '", a.executor, "': must be local|slurm");
+  if (a.training_cpus < 1 || a.training_cpus > 2)
+    F1OPE_THROW(ConfigError, "cli.E1725", "--training-cpus ", a.training_cpus, ": must be 1 or 2");
+  const fs::path out = a.out;
+  const fs::path data_dir = a.data_dir.empty() ? out / "data" : fs::path(a.data_dir);
+  const std::vector<std::string> targets = eval_targets(cfg, data_dir);
+  const std::vector<eval::Job> grid =
+      eval::make_grid(cfg, cfg.split_targets && cfg.target == "all" ? targets : std::vector<std::string>{});
+  const std::vector<eval::Job> jobs = a.only.empty() ? grid : eval::filter_jobs(grid, a.only);
+  if (a.list_jobs) {
+    for (const auto& j : jobs) std::cout << j.id() << "\n";
+    std::cerr << jobs.size() << " of " << grid.size() << " jobs (profile " << cfg.profile << ")\n";
+    return;
+  }
+  if (jobs.empty()) F1OPE_THROW(ConfigError, "cli.E703", "--only '", a.only, "': matches none of the ", grid.size(), " jobs");
+  if (!a.run_tasks.empty()) return run_task_list(a, cfg, grid, jobs, data_dir);
+
+  // The graph as the planner, --status and the Slurm executor see it: with the dataset task when the
+  // data are missing, real file names when they exist.
+  const bool data_present = has_data(data_dir);
+  if (!a.plan.empty() || a.status || a.executor == "slurm") {
+    if (!data_present && !a.data_dir.empty())
+      F1OPE_THROW(IoError, "cli.E704", "--data-dir ", data_dir.string(),
+                  ": needs train.h5, eval.h5 and ground_truth.json");
+    std::unique_ptr<eval::BenchmarkInputs> inputs;
+    if (data_present) inputs = std::make_unique<eval::BenchmarkInputs>(grid_inputs(cfg, data_dir, out));
+    eval::TaskGraphOptions go;
+    go.dataset = !data_present;
+    go.data_dir = data_dir_name(out, data_dir);
+    go.targets = targets;
+    go.inputs = inputs.get();
+    go.training_cpus = a.training_cpus;
+    const eval::TaskGraph graph = eval::make_task_graph(cfg, jobs, go);
+    if (!a.plan.empty()) {
+      write_file_atomically(a.plan, eval::plan_json(graph, cfg));
+      std::cout << eval::plan_summary(graph) << "wrote " << a.plan << "\n";
+      return;
+    }
+    if (a.status) {
+      std::cout << eval::slurm_status(graph, out).text;
+      return;
+    }
+    eval::SlurmOptions so;
+    so.partition = a.partition.empty() ? cfg.slurm_partition : a.partition;
+    so.account = a.account.empty() ? cfg.slurm_account : a.account;
+    so.qos = a.qos.empty() ? cfg.slurm_qos : a.qos;
+    so.extra = cfg.slurm_flags;
+    so.extra.insert(so.extra.end(), a.sbatch_flags.begin(), a.sbatch_flags.end());
+    so.setup = a.slurm_setup;
+    so.cli = self_executable();
+    so.args = graph_args(a, profile);
+    so.chunk_s = a.slurm_chunk;
+    fs::create_directories(out);
+    const eval::SlurmSubmitResult r = eval::submit_slurm(graph, out, so);
+    std::cout << r.text << "slurm: submitted " << r.tasks << " tasks in " << r.arrays << " arrays (" << r.elements
+              << " elements); skipped " << r.done << " done, " << r.live << " in live jobs\n"
+              << std::flush;
+    if (!a.wait) return;
+    const auto t0 = std::chrono::steady_clock::now();
+    for (;;) {
+      std::this_thread::sleep_for(std::chrono::seconds(2));
+      const eval::SlurmStatus st = eval::slurm_status(graph, out);
+      if (st.complete || !st.active) {
+        std::cout << st.text << "slurm: waited "
+                  << std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count() << " s\n";
+        if (!st.complete)
+          F1OPE_THROW(EstimationError, "cli.E1724", "benchmark via Slurm ended incomplete: ", st.failed.size(),
+                      " failed task(s) (see --status)");
+        return;
+      }
+    }
+  }
+
+  if (!data_present) {
+    if (!a.data_dir.empty())
+      F1OPE_THROW(IoError, "cli.E704", "--data-dir ", data_dir.string(),
+                  ": needs train.h5, eval.h5 and ground_truth.json");
+    build_dataset(cfg, data_dir, a.jobs, a.quiet);
+  }
+  eval::BenchmarkInputs inputs = grid_inputs(cfg, data_dir, out);
+  const eval::JobCache cache(out);
+  std::cout << "benchmark: profile " << cfg.profile << " (" << profile.string() << "), " << jobs.size() << " of "
+            << grid.size() << " jobs, " << a.jobs << " worker(s), cache " << cache.dir().string() << "\n"
+            << std::flush;
+  install_stop_on_sigterm();  // SIGTERM: running FQE trainings checkpoint, no new task starts
+  const auto t0 = std::chrono::steady_clock::now();
+  // The local executor: the graph's tasks (trainings, joins, estimate groups) on --jobs threads.
+  eval::TaskGraphOptions go;
+  go.data_dir = data_dir_name(out, data_dir);
+  go.targets = targets;
+  go.inputs = &inputs;
+  const eval::TaskGraph graph = eval::make_task_graph(cfg, jobs, go);
+  std::vector<char> needed = eval::needed_tasks(graph, out);
+  for (std::size_t i = 0; i < graph.tasks.size(); ++i)
+    if (graph.tasks[i].kind == eval::TaskKind::kReport) needed[i] = 0;  // written below for the whole grid
+  eval::TaskContext ctx;
+  ctx.cfg = &cfg;
+  ctx.out = out;
+  ctx.inputs = &inputs;
+  ctx.cache = &cache;
+  const eval::TaskRunStats st = eval::run_task_graph(
+      graph, needed, [&](std::size_t i) { return eval::run_task(graph, i, ctx); }, a.jobs, !a.quiet);
+  const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  std::cout << "benchmark: " << st.jobs_executed << " executed, " << jobs.size() - st.jobs_executed << " cached (of "
+            << jobs.size() << ") in " << std::setprecision(3) << secs << " s\n";
+  const auto counts = inputs.artifacts->counts();
+  if (!counts.empty()) {
+    std::cout << "benchmark: artifacts (" << inputs.artifacts->dir().string() << "):";
+    for (const auto& [k, v] : counts) std::cout << " " << k << "=" << v;
+    std::cout << "\n";
+  }
+  write_benchmark_report(grid, cfg, inputs, cache, out);
 }
 
 F1OPE_REGISTER_COMMANDS(70, [](CLI::App& root) {
@@ -170,6 +351,24 @@ F1OPE_REGISTER_COMMANDS(70, [](CLI::App& root) {
   c->add_option("--only", args->only, "run only jobs whose id (method/reward/target/seedN) matches this glob "
                                       "(no wildcard: substring)");
   c->add_flag("--quiet", args->quiet, "no progress bar");
+  c->add_option("--plan", args->plan, "write the task graph (JSON) to this file, print CPU-hours per family, the "
+                                      "critical path and the predicted wall time on 1/8/64/512 workers; run nothing");
+  c->add_option("--executor", args->executor, "local (threads of this process) | slurm (sbatch job arrays)")
+      ->capture_default_str();
+  c->add_flag("--status", args->status, "show done/running/pending/failed tasks per stage (cache + queue)");
+  c->add_flag("--wait", args->wait, "with --executor slurm: wait until the graph is done or stuck");
+  c->add_option("--partition", args->partition, "Slurm partition (default: profile slurm_partition)");
+  c->add_option("--account", args->account, "Slurm account (default: profile slurm_account)");
+  c->add_option("--qos", args->qos, "Slurm QOS (default: profile slurm_qos)");
+  c->add_option("--sbatch-flag", args->sbatch_flags, "extra sbatch flag (repeatable), e.g. --sbatch-flag=--constraint=avx2");
+  c->add_option("--slurm-setup", args->slurm_setup, "shell line run before each task (repeatable), e.g. 'module load hdf5'");
+  c->add_option("--slurm-chunk", args->slurm_chunk, "pack tasks into array elements of at least this many seconds")
+      ->capture_default_str();
+  c->add_option("--training-cpus", args->training_cpus,
+                "cores of each training longer than a minute in --plan / --executor slurm (1 or 2)")
+      ->capture_default_str();
+  c->add_option("--run-tasks", args->run_tasks, "(executors) run the tasks of line --task-index of this file");
+  c->add_option("--task-index", args->task_index, "(executors) line of --run-tasks");
   c->callback([args] { run_benchmark(*args); });
 });
 

@@ -4,6 +4,7 @@
 
 #include "command_registry.hpp"
 #include "f1ope/core/error.hpp"
+#include "f1ope/core/stop_request.hpp"
 #include "f1ope/core/version.hpp"
 
 int main(int argc, char** argv) {
@@ -23,6 +24,10 @@ int main(int argc, char** argv) {
     std::cerr << "f1ope_cli: error: " << f1ope::error_message("cli.E1612", "usage: ", e.what())
               << "\nRun with --help for more information.\n";
     return 2;
+  } catch (const f1ope::Interrupted& e) {
+    // Stopped on request after a checkpoint (SIGTERM of a pre-empted cluster job): rerun to resume.
+    std::cerr << "f1ope_cli: interrupted: " << e.what() << "\n";
+    return 75;
   } catch (const f1ope::ConfigError& e) {
     std::cerr << "f1ope_cli: error: " << e.what() << "\n";
     return 2;

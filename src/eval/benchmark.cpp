@@ -97,7 +97,8 @@ const std::vector<std::string>& config_keys() {
   static const std::vector<std::string> k = {
       "profile",   "methods",      "rewards", "seeds", "target", "gamma",        "variant",       "radius",
       "min_group", "group_fallback", "t_start", "bootstrap", "level", "logprob_clip", "model",  "world",
-      "map",       "dataset_seed", "dataset_scale", "split_targets"};
+      "map",       "dataset_seed", "dataset_scale", "split_targets", "slurm_partition", "slurm_account",
+      "slurm_qos", "slurm_flags"};
   return k;
 }
 
@@ -173,6 +174,14 @@ void set_key(BenchmarkConfig& c, const std::string& key, const std::string& v) {
     if (v != "true" && v != "false")
       F1OPE_THROW(ConfigError, "eval.E111", "benchmark config 'split_targets': '", v, "' must be true|false");
     c.split_targets = v == "true";
+  } else if (key == "slurm_partition") {
+    c.slurm_partition = v;
+  } else if (key == "slurm_account") {
+    c.slurm_account = v;
+  } else if (key == "slurm_qos") {
+    c.slurm_qos = v;
+  } else if (key == "slurm_flags") {
+    c.slurm_flags = split_list(v);
   } else if (key.rfind("params.", 0) == 0 && key.size() > 7) {
     c.params[key.substr(7)] = v;
   } else {

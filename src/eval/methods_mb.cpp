@@ -80,9 +80,12 @@ ope::mb::DynamicsModel train_dynamics_model(const BenchmarkInputs& in, const Ben
   return train_dynamics_model(in, cfg, type, ens, seed, on_step);
 }
 
-ope::mb::DynamicsModel train_dynamics_model(const BenchmarkInputs& in, const BenchmarkConfig& cfg,
-                                            ope::mb::ModelType type, int ens, std::uint64_t seed,
-                                            const std::function<void(int, double)>& on_step) {
+namespace {
+
+// Members [first, first + count) of the (ensemble) model `type` x ens of the config's settings.
+ope::mb::DynamicsModel train_members(const BenchmarkInputs& in, const BenchmarkConfig& cfg, ope::mb::ModelType type,
+                                     int ens, std::uint64_t seed, int first, int count,
+                                     const std::function<void(int, double)>& on_step) {
   const std::string method = ope::mb::to_string(type);
   const MbSettings s = mb_settings(cfg);
   ArtifactStore& store = store_of(in);
@@ -100,7 +103,32 @@ ope::mb::DynamicsModel train_dynamics_model(const BenchmarkInputs& in, const Ben
   opt.on_step = on_step;
   std::string err;
   if (!opt.validate(&err)) F1OPE_THROW(ConfigError, "eval.E133", "benchmark ", method, ": ", err);
-  return ope::mb::DynamicsModel::train(type, *tr, opt);
+  return ope::mb::DynamicsModel::train_members(type, *tr, opt, first, count);
+}
+
+}  // namespace
+
+ope::mb::DynamicsModel train_dynamics_model(const BenchmarkInputs& in, const BenchmarkConfig& cfg,
+                                            ope::mb::ModelType type, int ens, std::uint64_t seed,
+                                            const std::function<void(int, double)>& on_step) {
+  return train_members(in, cfg, type, ens, seed, 0, ens, on_step);
+}
+
+ope::mb::DynamicsModel train_dynamics_member(const BenchmarkInputs& in, const BenchmarkConfig& cfg,
+                                             const std::string& method, std::uint64_t seed, int member) {
+  ope::mb::ModelType type{};
+  int ens = 1;
+  kind_of(method, &type, &ens);
+  return train_members(in, cfg, type, ens, seed, member, 1, {});
+}
+
+void put_dynamics_model(const BenchmarkInputs& in, const BenchmarkConfig& cfg, const std::string& method,
+                        std::uint64_t seed, const ope::mb::DynamicsModel& model) {
+  ArtifactStore& store = store_of(in);
+  const fs::path path = store.path_for(dynamics_model_file(in, cfg, method, seed));
+  if (!path.empty()) model.save(path);
+  (void)store.get<ope::mb::DynamicsModel>("mb-model:" + dynamics_model_key(in, cfg, method, seed),
+                                          [&] { return std::make_shared<const ope::mb::DynamicsModel>(model); });
 }
 
 std::shared_ptr<const ope::mb::DynamicsModel> dynamics_model_artifact(const BenchmarkInputs& in,

@@ -8,6 +8,7 @@
 #include <utility>
 
 #include "f1ope/core/error.hpp"
+#include "f1ope/core/stop_request.hpp"
 #include "f1ope/core/rng.hpp"
 #include "f1ope/nn/denormals.hpp"
 #include "f1ope/nn/loss.hpp"
@@ -467,10 +468,23 @@ FqeModel train_fqe(const TransitionSet& data, const ActionSampler& next_action_s
   const bool ckpt = !checkpoint.empty();
   if (ckpt && std::filesystem::exists(checkpoint)) tr.load_checkpoint(checkpoint);
   const long long k = options.checkpoint_every;
+  // Pieces of at most kStopPoll steps: a stop request (SIGTERM of a pre-empted cluster job) is seen
+  // within one piece; the trainer's state is per step, so the pieces never change the result.
+  constexpr long long kStopPoll = 50;
   while (tr.step() < options.num_steps) {
     const long long remain = options.num_steps - tr.step();
     const long long n = k > 0 ? std::min(k - tr.step() % k, remain) : remain;
-    tr.train(n, on_step);
+    const long long end = tr.step() + n;
+    while (tr.step() < end) {
+      tr.train(std::min(kStopPoll, end - tr.step()), on_step);
+      if (stop_requested() && tr.step() < options.num_steps) {
+        if (!ckpt) F1OPE_THROW(Interrupted, "ope.E1702", "FQE training stopped on request at step ", tr.step(),
+                               " (no checkpoint file: the rerun starts over)");
+        tr.save_checkpoint(checkpoint);
+        F1OPE_THROW(Interrupted, "ope.E1702", "FQE training stopped on request at step ", tr.step(), " of ",
+                    options.num_steps, "; checkpoint ", checkpoint.string(), " (the rerun resumes from it)");
+      }
+    }
     if (ckpt && (k > 0 || tr.step() == options.num_steps)) tr.save_checkpoint(checkpoint);
   }
   return tr.model();

@@ -206,6 +206,29 @@ AutoregressiveBatch autoregressive_batch(ModelType type, const MatrixXf& s, cons
 }  // namespace
 
 DynamicsModel DynamicsModel::train(ModelType type, const Transitions& d, const DynamicsTrainOptions& o) {
+  return train_members(type, d, o, 0, o.ensemble);
+}
+
+DynamicsModel DynamicsModel::join(const std::vector<DynamicsModel>& parts) {
+  if (parts.empty()) F1OPE_THROW(ConfigError, "ope.E1701", "DynamicsModel::join: no parts");
+  DynamicsModel out = parts.front();
+  for (std::size_t i = 1; i < parts.size(); ++i) {
+    const DynamicsModel& p = parts[i];
+    const auto eq = [](const Eigen::VectorXf& a, const Eigen::VectorXf& b) { return a.size() == b.size() && a == b; };
+    const bool same = p.type_ == out.type_ && p.dt_ == out.dt_ && eq(p.clamp_lo_, out.clamp_lo_) &&
+                      eq(p.clamp_hi_, out.clamp_hi_) && eq(p.state_norm_.mean, out.state_norm_.mean) &&
+                      eq(p.state_norm_.std, out.state_norm_.std) && eq(p.action_norm_.mean, out.action_norm_.mean) &&
+                      eq(p.action_norm_.std, out.action_norm_.std);
+    if (!same)
+      F1OPE_THROW(ConfigError, "ope.E1701", "DynamicsModel::join: part ", i,
+                  " is not of the same training (kind, dt, normalisers or clamps differ)");
+    out.members_.insert(out.members_.end(), p.members_.begin(), p.members_.end());
+  }
+  return out;
+}
+
+DynamicsModel DynamicsModel::train_members(ModelType type, const Transitions& d, const DynamicsTrainOptions& o,
+                                           int first, int count) {
   std::string err;
   if (!o.validate(&err)) F1OPE_THROW(ConfigError, "ope.E103", err);
   const Index N = d.states.cols();
@@ -237,10 +260,15 @@ DynamicsModel DynamicsModel::train(ModelType type, const Transitions& d, const D
   const bool ll = is_ll(type), delta = is_delta(type), ar = is_autoregressive(type);
   const int h = ll ? 2 : 1;
   const int in_dim = ar ? kArInput : kStateDim + kActionDim;
-  const int members = o.ensemble;
+  if (first < 0 || count < 1 || first + count > o.ensemble)
+    F1OPE_THROW(ConfigError, "ope.E1700", "DynamicsModel::train_members: members [", first, ", ", first + count,
+                ") outside the ensemble of ", o.ensemble);
+  const int members = count;        // trained here: ensemble members first .. first + count - 1
+  const bool bootstrap = o.ensemble > 1;  // §7.4: every member of an ensemble trains on resamples
   model.members_.resize(static_cast<size_t>(members));
-  for (int m = 0; m < members; ++m) {
-    Member& mem = model.members_[static_cast<size_t>(m)];
+  for (int k = 0; k < members; ++k) {
+    const int m = first + k;
+    Member& mem = model.members_[static_cast<size_t>(k)];
     if (delta) {
       mem.a = Mlp(MlpShape{in_dim, o.hidden, h * kStateDim * kStateDim}, derive_seed(o.seed, 2000 + m, 0), o.init);
       mem.b = Mlp(MlpShape{in_dim, o.hidden, h * kStateDim * kActionDim}, derive_seed(o.seed, 2000 + m, 1), o.init);
@@ -260,7 +288,7 @@ DynamicsModel DynamicsModel::train(ModelType type, const Transitions& d, const D
   // bootstrap resamples of each batch from their own streams (§7.4).
   Rng data_rng(derive_seed(o.seed, 0));
   std::vector<Rng> boot_rng;
-  for (int m = 0; m < members; ++m) boot_rng.emplace_back(derive_seed(o.seed, 1000 + m));
+  for (int k = 0; k < members; ++k) boot_rng.emplace_back(derive_seed(o.seed, 1000 + first + k));
   std::vector<Index> perm(static_cast<size_t>(N));
   std::iota(perm.begin(), perm.end(), Index{0});
   size_t cursor = perm.size();
@@ -283,7 +311,7 @@ DynamicsModel DynamicsModel::train(ModelType type, const Transitions& d, const D
     double loss_sum = 0.0;
     for (int m = 0; m < members; ++m) {
       Member& mem = model.members_[static_cast<size_t>(m)];
-      if (members > 1)
+      if (bootstrap)
         for (Index k = 0; k < bs; ++k) idx[static_cast<size_t>(k)] = batch[boot_rng[static_cast<size_t>(m)].uniform_index(bs)];
       else
         idx = batch;

@@ -8,6 +8,7 @@
 
 #include <cmath>
 
+#include "f1ope/core/atomic_file.hpp"
 #include "f1ope/core/error.hpp"
 #include "f1ope/core/rng.hpp"
 #include "nn/detail/gemm.hpp"
@@ -401,6 +402,36 @@ TEST(DynamicsModel, SaveLoadReproducesPredictions) {
   nn::save_bundle(dir / "other.bin", other);
   EXPECT_THROW_MSG(DynamicsModel::load(dir / "other.bin"), IoError, "[f1ope.ope.E107] model file");
   EXPECT_THROW_MSG(DynamicsModel::load(dir / "absent.bin"), IoError, "[f1ope.nn.E051]");
+}
+
+// A cluster trains each ensemble member as a task of its own (train_members) and joins them: the
+// joined file must be byte-identical to the ensemble trained in one piece, for every model kind.
+TEST(DynamicsModel, MembersTrainedApartJoinBitIdenticalToTheEnsemble) {
+  const Transitions train = linear_system(300, 21);
+  const auto dir = test::temp_dir("mb_members");
+  for (ModelType t : {ModelType::kNmMse, ModelType::kDmLl, ModelType::kAdm}) {
+    DynamicsTrainOptions o = small_options(15);
+    o.ensemble = 3;
+    const DynamicsModel whole = DynamicsModel::train(t, train, o);
+    std::vector<DynamicsModel> parts;
+    for (int m = 2; m >= 0; --m) parts.insert(parts.begin(), DynamicsModel::train_members(t, train, o, m, 1));
+    const DynamicsModel joined = DynamicsModel::join(parts);
+    ASSERT_EQ(joined.ensemble_size(), 3);
+    whole.save(dir / "whole.bin");
+    joined.save(dir / "joined.bin");
+    EXPECT_EQ(read_file(dir / "whole.bin"), read_file(dir / "joined.bin")) << to_string(t);
+    // A member trained alone is that member of the ensemble, not a non-bootstrapped single model.
+    EXPECT_EQ(parts[1].member(0).a.params(), whole.member(1).a.params());
+    o.ensemble = 1;
+    EXPECT_NE(DynamicsModel::train(t, train, o).member(0).a.params(), whole.member(0).a.params());
+  }
+  DynamicsTrainOptions o = small_options(2);
+  o.ensemble = 2;
+  EXPECT_THROW_MSG(DynamicsModel::train_members(ModelType::kAm, train, o, 1, 2), ConfigError, "[f1ope.ope.E1700]");
+  EXPECT_THROW_MSG(DynamicsModel::join({}), ConfigError, "[f1ope.ope.E1701]");
+  const DynamicsModel a = DynamicsModel::train_members(ModelType::kAm, train, o, 0, 1);
+  const DynamicsModel b = DynamicsModel::train_members(ModelType::kNmMse, train, o, 1, 1);
+  EXPECT_THROW_MSG(DynamicsModel::join({a, b}), ConfigError, "[f1ope.ope.E1701]");
 }
 
 TEST(DynamicsModel, Errors) {

@@ -59,6 +59,10 @@ struct BenchmarkConfig {
   std::string map = "maps/lab_circuit/lab_circuit.yaml";  ///< map YAML (also the PP racelines)
   std::uint64_t dataset_seed = 0;
   double dataset_scale = 1.0;  ///< trajectories per agent multiplier (dataset build --scale)
+  // Slurm executor (`--executor slurm`, docs/cluster.md); the command line's options win. Never in
+  // a cache key.
+  std::string slurm_partition, slurm_account, slurm_qos;
+  std::vector<std::string> slurm_flags;  ///< extra sbatch flags (comma-separated in --set)
 };
 
 /// Loads a profile YAML. Throws IoError (eval.E110) on a missing/unparsable file, ConfigError

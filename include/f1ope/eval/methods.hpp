@@ -68,6 +68,14 @@ ope::mb::DynamicsModel train_dynamics_model(const BenchmarkInputs& in, const Ben
 ope::mb::DynamicsModel train_dynamics_model(const BenchmarkInputs& in, const BenchmarkConfig& cfg,
                                             ope::mb::ModelType type, int ensemble, std::uint64_t seed,
                                             const std::function<void(int, double)>& on_step = {});
+/// Member `member` of the ensemble of an MB method and seed, trained alone (a cluster task): the
+/// join of all members (ope::mb::DynamicsModel::join) is the model train_dynamics_model trains.
+ope::mb::DynamicsModel train_dynamics_member(const BenchmarkInputs& in, const BenchmarkConfig& cfg,
+                                             const std::string& method, std::uint64_t seed, int member);
+/// Stores a model as the artifact of (method, seed): its file under the store's folder (atomic) and
+/// the in-process entry dynamics_model_artifact returns.
+void put_dynamics_model(const BenchmarkInputs& in, const BenchmarkConfig& cfg, const std::string& method,
+                        std::uint64_t seed, const ope::mb::DynamicsModel& model);
 /// The dynamics model of an MB method and seed: the file `cfg.model` when set (its kind must be
 /// the method's: ConfigError eval.E1508), else trained or loaded from the store, once per key per
 /// process.

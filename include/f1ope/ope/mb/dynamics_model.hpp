@@ -74,6 +74,16 @@ class DynamicsModel {
   /// Trains `type` on `data`. Throws ShapeError (ope.E102) on inconsistent matrices, ConfigError
   /// (ope.E103) on invalid options or fewer than 2 transitions.
   static DynamicsModel train(ModelType type, const Transitions& data, const DynamicsTrainOptions& options);
+  /// Members [first, first + count) of the ensemble train() would train with `options` (same
+  /// initialisation, batches and bootstrap streams, §7.4), so a cluster trains each member as a task
+  /// of its own: join() of all parts in member order is bit-identical to train(). Throws as train()
+  /// and ConfigError (ope.E1700) on a range outside [0, options.ensemble).
+  static DynamicsModel train_members(ModelType type, const Transitions& data, const DynamicsTrainOptions& options,
+                                     int first, int count);
+  /// The ensemble of the members of `parts` in order (train_members outputs of one training).
+  /// Throws ConfigError (ope.E1701) on no parts or parts of other kinds, time steps, normalisers or
+  /// clamps.
+  static DynamicsModel join(const std::vector<DynamicsModel>& parts);
 
   /// Next states (7 x n, world units) for states (7 x n) and absolute actions (2 x n): the mean
   /// over members of each member's clamped mean prediction. Throws ShapeError (ope.E104).
