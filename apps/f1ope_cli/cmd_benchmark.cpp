@@ -183,6 +183,7 @@ void run_task_list(const BenchmarkArgs& a, const eval::BenchmarkConfig& cfg, con
           go.targets = eval_targets(cfg, data_dir);
           go.inputs = inputs.get();
           go.training_cpus = a.training_cpus;
+    go.report = jobs.size() == grid.size();
           graph = eval::make_task_graph(cfg, jobs, go);
         }
         std::size_t i = graph.tasks.size();
@@ -255,6 +256,7 @@ void run_benchmark(const BenchmarkArgs& a) {
     go.targets = targets;
     go.inputs = inputs.get();
     go.training_cpus = a.training_cpus;
+    go.report = jobs.size() == grid.size();
     const eval::TaskGraph graph = eval::make_task_graph(cfg, jobs, go);
     if (!a.plan.empty()) {
       write_file_atomically(a.plan, eval::plan_json(graph, cfg));
@@ -282,10 +284,12 @@ void run_benchmark(const BenchmarkArgs& a) {
               << std::flush;
     if (!a.wait) return;
     const auto t0 = std::chrono::steady_clock::now();
+    int idle = 0;  // consecutive polls with nothing queued (a just-finished element may still write)
     for (;;) {
       std::this_thread::sleep_for(std::chrono::seconds(2));
       const eval::SlurmStatus st = eval::slurm_status(graph, out);
-      if (st.complete || !st.active) {
+      idle = st.active ? 0 : idle + 1;
+      if (st.complete || idle >= 3) {
         std::cout << st.text << "slurm: waited "
                   << std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count() << " s\n";
         if (!st.complete)

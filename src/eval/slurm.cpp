@@ -36,10 +36,11 @@ std::string shell_quote(const std::string& s) {
   return q + "'";
 }
 
-std::map<std::string, QueueEntry> slurm_queue() {
-  std::map<std::string, QueueEntry> q;
+bool slurm_queue(std::map<std::string, QueueEntry>* queue) {
+  std::map<std::string, QueueEntry>& q = *queue;
+  q.clear();
   const CommandResult r = run_command("squeue -h -r -o '%i|%T|%r'");
-  if (r.status != 0) return q;
+  if (r.status != 0) return false;
   std::istringstream is(r.out);
   std::string line;
   while (std::getline(is, line)) {
@@ -48,7 +49,7 @@ std::map<std::string, QueueEntry> slurm_queue() {
     if (b == std::string::npos) continue;
     q[line.substr(0, a)] = QueueEntry{line.substr(a + 1, b - a - 1), line.substr(b + 1)};
   }
-  return q;
+  return true;
 }
 
 namespace {
@@ -125,7 +126,9 @@ SlurmSubmitResult submit_slurm(const TaskGraph& g, const fs::path& out, const Sl
   const fs::path dir = out / "slurm";
   fs::create_directories(dir / "logs");
   const std::vector<char> needed = needed_tasks(g, out);
-  const auto queue = slurm_queue();
+  std::map<std::string, QueueEntry> queue;
+  if (!slurm_queue(&queue))
+    F1OPE_THROW(IoError, "eval.E1715", "squeue does not answer: is Slurm running here? (", run_command("squeue").out, ")");
   const std::vector<Submitted> subs = read_submissions(out);
   const auto latest = latest_element(subs);
   // Where each task's output will come from: a live element of an earlier submission, or an
@@ -202,6 +205,7 @@ SlurmSubmitResult submit_slurm(const TaskGraph& g, const fs::path& out, const Sl
          << "#SBATCH --mem=" << static_cast<long long>(std::ceil(cls.first.second)) << "M\n"
          << "#SBATCH --time=" << minutes_text(o.time_margin * longest + 300.0) << "\n"
          << "#SBATCH --requeue\n"
+         << "#SBATCH --kill-on-invalid-dep=yes\n"
          << "#SBATCH --signal=TERM@" << o.signal_s << "\n"
          << "#SBATCH --open-mode=append\n"
          << "#SBATCH --output=" << log_pattern << "\n";
@@ -263,12 +267,19 @@ SlurmSubmitResult submit_slurm(const TaskGraph& g, const fs::path& out, const Sl
 
 SlurmStatus slurm_status(const TaskGraph& g, const fs::path& out) {
   SlurmStatus st;
-  const auto queue = slurm_queue();
+  std::map<std::string, QueueEntry> queue;
+  const bool queue_ok = slurm_queue(&queue);
+  st.active = !queue_ok && fs::is_regular_file(submissions_file(out));  // unknown: assume still running
   const std::vector<Submitted> subs = read_submissions(out);
   const auto latest = latest_element(subs);
   std::map<TaskKind, StageStatus> per;
   bool all_done = true;
-  for (const Task& t : g.tasks) {
+  int blocked = 0;
+  // A task waiting on a failed (or blocked) task is blocked: it counts as pending, but nothing in
+  // the queue will run it (Slurm drops it: --kill-on-invalid-dep).
+  std::vector<char> bad(g.tasks.size(), 0);
+  for (std::size_t i = 0; i < g.tasks.size(); ++i) {
+    const Task& t = g.tasks[i];
     StageStatus& s = per[t.kind];
     s.stage = task_kind_name(t.kind);
     if (task_done(t, out)) {
@@ -276,18 +287,33 @@ SlurmStatus slurm_status(const TaskGraph& g, const fs::path& out) {
       continue;
     }
     all_done = false;
+    bool waits_on_failure = false;
+    for (std::size_t d : t.deps) waits_on_failure = waits_on_failure || bad[d];
     const auto it = latest.find(t.id);
     const auto q = it == latest.end() ? queue.end() : queue.find(it->second->element());
     if (q != queue.end()) {
-      st.active = true;
-      if (is_running(q->second.state))
+      if (is_running(q->second.state)) {
         ++s.running;
-      else
+        st.active = true;
+      } else {
         ++s.pending;
+        if (q->second.reason.find("DependencyNeverSatisfied") != std::string::npos || waits_on_failure) {
+          bad[i] = 1;
+          ++blocked;
+        } else {
+          st.active = true;
+        }
+      }
       continue;
     }
     const fs::path marker = out / "slurm" / "failed" / file_name_of(t.id);
     std::error_code ec;
+    bad[i] = 1;
+    if (waits_on_failure && !fs::is_regular_file(marker, ec)) {
+      ++s.pending;
+      ++blocked;
+      continue;
+    }
     if (fs::is_regular_file(marker, ec)) {
       ++s.failed;
       const std::string text = read_file(marker);
@@ -299,6 +325,7 @@ SlurmStatus slurm_status(const TaskGraph& g, const fs::path& out) {
       ++s.failed;  // submitted, gone from the queue, no output: killed (time limit, node failure)
       st.failed.push_back(FailedTask{t.id, it->second->log, "no result and no longer in the queue (see the log)"});
     } else {
+      bad[i] = 0;
       ++s.unsubmitted;
     }
   }
@@ -319,6 +346,8 @@ SlurmStatus slurm_status(const TaskGraph& g, const fs::path& out) {
     while (!err.empty() && err.back() == '\n') err.pop_back();
     os << "failed: " << f.id << "\n  log: " << f.log << "\n  " << err << "\n";
   }
+  if (!queue_ok) os << "queue: squeue did not answer (running/pending unknown; shown as failed/unsubmitted)\n";
+  if (blocked > 0) os << "blocked: " << blocked << " pending task(s) wait on failed tasks (resubmit after fixing them)\n";
   os << (st.complete ? "status: complete\n" : st.active ? "status: in progress\n" : "status: incomplete (nothing queued)\n");
   st.text = os.str();
   return st;

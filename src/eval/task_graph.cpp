@@ -303,17 +303,18 @@ TaskGraph make_task_graph(const BenchmarkConfig& cfg, const std::vector<Job>& jo
         if (std::find(t.inputs.begin(), t.inputs.end(), o) == t.inputs.end()) t.inputs.push_back(o);
     }
   }
-  Task report;
-  report.kind = TaskKind::kReport;
-  report.family = "Report";
-  report.id = "report";
-  report.outputs = {"results.json", "results.csv", "report.md"};
-  report.cost = kReportCost + kTaskStartup;
-  report.mem_mb = 800;
-  for (const auto& [g, idx] : group_task) report.deps.push_back(idx);
-  std::sort(report.deps.begin(), report.deps.end());
-  const std::size_t rep = b.add(std::move(report));
-  (void)rep;
+  if (opt.report) {
+    Task report;
+    report.kind = TaskKind::kReport;
+    report.family = "Report";
+    report.id = "report";
+    report.outputs = {"results.json", "results.csv", "report.md"};
+    report.cost = kReportCost + kTaskStartup;
+    report.mem_mb = 800;
+    for (const auto& [g, idx] : group_task) report.deps.push_back(idx);
+    std::sort(report.deps.begin(), report.deps.end());
+    b.add(std::move(report));
+  }
 
   // Topological order by stage (dataset, trainings, joins, FQE, estimates, report), stable inside
   // a stage; deps renumbered.

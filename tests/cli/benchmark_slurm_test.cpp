@@ -115,7 +115,8 @@ TEST(CliBenchmarkSlurm, SigtermMidFqeTrainingRequeuesAndResumesIdentically) {
   ASSERT_TRUE(ckpt) << "no checkpoint appeared";
   auto again = test::run_cli("benchmark" + args + " --out " + out.string() + " --executor slurm");
   ASSERT_EQ(again.exit_code, 0) << again.err;
-  EXPECT_NE(again.out.find("1 in live jobs"), std::string::npos) << again.out;  // the training is not resubmitted
+  // The training (and its dependants) are in live elements: nothing is submitted again.
+  EXPECT_NE(again.out.find("submitted 0 tasks in 0 arrays"), std::string::npos) << again.out;
   const eval::CommandResult c = eval::run_command("scancel --signal=TERM " + job);
   ASSERT_EQ(c.status, 0) << c.out;
   // --status until complete (or 5 minutes).

@@ -45,8 +45,9 @@ std::string shell_quote(const std::string& s);
 struct QueueEntry {
   std::string state, reason;
 };
-/// The queue by job id ("123_4" for array elements); empty when squeue is not available.
-std::map<std::string, QueueEntry> slurm_queue();
+/// The queue by job id ("123_4" for array elements); false when squeue fails (no Slurm, or the
+/// controller does not answer).
+bool slurm_queue(std::map<std::string, QueueEntry>* queue);
 
 struct SlurmSubmitResult {
   int arrays = 0, elements = 0, tasks = 0;  ///< submitted now
@@ -69,7 +70,7 @@ struct SlurmStatus {
   std::vector<StageStatus> stages;  ///< in stage order (stages without tasks left out)
   std::vector<FailedTask> failed;
   bool complete = false;  ///< every task done
-  bool active = false;    ///< some task running or pending in the queue
+  bool active = false;    ///< some task running or pending in the queue (or the queue did not answer)
   std::string text;       ///< the table `benchmark --status` prints
 };
 /// Status of every task from the outputs, the queue and the failure markers.

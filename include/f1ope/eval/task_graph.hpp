@@ -66,6 +66,9 @@ struct TaskGraphOptions {
   /// Cores of a training task longer than a minute (1 or 2: 2 shortens the critical path by the
   /// measured 2-thread speedup, 1 gives the most throughput per core).
   int training_cpus = 1;
+  /// Add the report task (false for a subset of the grid, `--only`: no report until the grid is
+  /// complete).
+  bool report = true;
 };
 
 /// Builds the graph of `jobs` (a make_grid result, possibly filtered by --only). Training tasks are
