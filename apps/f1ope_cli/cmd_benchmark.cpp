@@ -15,6 +15,7 @@
 #include <iomanip>
 #include <iostream>
 #include <memory>
+#include <optional>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -27,6 +28,7 @@
 #include "f1ope/data/protocol.hpp"
 #include "f1ope/data/ground_truth.hpp"
 #include "f1ope/eval/benchmark.hpp"
+#include "f1ope/eval/gap_severity.hpp"
 #include "f1ope/eval/job_cache.hpp"
 #include "f1ope/eval/report.hpp"
 #include "f1ope/eval/slurm.hpp"
@@ -42,7 +44,7 @@ using namespace f1ope;
 namespace fs = std::filesystem;
 
 struct BenchmarkArgs {
-  std::string profile = "quick", out = "out/benchmark", data_dir, only;
+  std::string profile = "quick", out = "out/benchmark", data_dir, only, worlds;
   std::vector<std::string> sets;
   int jobs = 1;
   bool list_jobs = false, quiet = false;
@@ -108,8 +110,8 @@ std::string self_executable() {
   return ec ? std::string("f1ope_cli") : exe.string();
 }
 
-// Report once the whole grid is in the cache; false (and a message) otherwise.
-bool write_benchmark_report(const std::vector<eval::Job>& grid, const eval::BenchmarkConfig& cfg,
+// Report once the whole grid is in the cache: its cells; nullopt (and a message) otherwise.
+std::optional<std::vector<eval::CellResult>> write_benchmark_report(const std::vector<eval::Job>& grid, const eval::BenchmarkConfig& cfg,
                             const eval::BenchmarkInputs& inputs, const eval::JobCache& cache, const fs::path& out) {
   std::vector<eval::EstimatesFile> results;
   int missing = 0;
@@ -123,18 +125,16 @@ bool write_benchmark_report(const std::vector<eval::Job>& grid, const eval::Benc
   if (missing > 0) {
     std::cout << "benchmark: " << missing << " of " << grid.size()
               << " grid jobs have no result yet; the report is written when the grid is complete\n";
-    return false;
+    return std::nullopt;
   }
-  const std::vector<eval::CellResult> cells = eval::aggregate(grid, results, inputs.ground_truth_path);
+  std::vector<eval::CellResult> cells = eval::aggregate(grid, results, inputs.ground_truth_path);
   const eval::ReportFiles report = eval::write_report(out, cells, cfg, inputs);
-  std::vector<std::string> rewards;
-  for (const auto& c : cells)
-    if (std::find(rewards.begin(), rewards.end(), c.reward) == rewards.end()) rewards.push_back(c.reward);
-  for (const auto& r : rewards) std::cout << "\nreward " << r << "\n" << eval::reward_table_markdown(cells, r);
+  for (const auto& r : eval::report_rewards(cells))
+    std::cout << "\nreward " << r << "\n" << eval::reward_table_markdown(cells, r);
   std::cout << "\nwrote " << (out / "results.json").string() << ", " << (out / "results.csv").string() << ", "
             << (out / "report.md").string() << " and " << report.pngs.size() << " plots\n";
   for (const auto& n : report.notes) std::cout << "benchmark: note: " << n << "\n";
-  return true;
+  return cells;
 }
 
 // Inputs of the grid with the artifact store under <out>/models; the ground truth's gamma checked.
@@ -219,16 +219,12 @@ void run_task_list(const BenchmarkArgs& a, const eval::BenchmarkConfig& cfg, con
   }
 }
 
-void run_benchmark(const BenchmarkArgs& a) {
-  const fs::path profile = cli::resolve_profile(a.profile);
-  eval::BenchmarkConfig cfg = eval::load_profile(profile);
-  for (const auto& kv : a.sets) eval::apply_override(cfg, kv);
-  if (a.executor != "local" && a.executor != "slurm")
-    F1OPE_THROW(ConfigError, "cli.E1723", "--executor '", a.executor, "': must be local|slurm");
-  if (a.training_cpus < 1 || a.training_cpus > 2)
-    F1OPE_THROW(ConfigError, "cli.E1725", "--training-cpus ", a.training_cpus, ": must be 1 or 2");
-  const fs::path out = a.out;
-  const fs::path data_dir = a.data_dir.empty() ? out / "data" : fs::path(a.data_dir);
+// One world's grid: dataset, tasks (local threads or Slurm arrays), report into `out`. Returns the
+// cells when the whole grid has a result (the report was written), else nullopt.
+std::optional<std::vector<eval::CellResult>> run_world(const BenchmarkArgs& a, const eval::BenchmarkConfig& cfg,
+                                                       const fs::path& profile, const fs::path& out,
+                                                       const fs::path& data_dir, bool data_given,
+                                                       eval::BenchmarkInputs* loaded) {
   const std::vector<std::string> targets = eval_targets(cfg, data_dir);
   const std::vector<eval::Job> grid =
       eval::make_grid(cfg, cfg.split_targets && cfg.target == "all" ? targets : std::vector<std::string>{});
@@ -236,16 +232,19 @@ void run_benchmark(const BenchmarkArgs& a) {
   if (a.list_jobs) {
     for (const auto& j : jobs) std::cout << j.id() << "\n";
     std::cerr << jobs.size() << " of " << grid.size() << " jobs (profile " << cfg.profile << ")\n";
-    return;
+    return std::nullopt;
   }
   if (jobs.empty()) F1OPE_THROW(ConfigError, "cli.E703", "--only '", a.only, "': matches none of the ", grid.size(), " jobs");
-  if (!a.run_tasks.empty()) return run_task_list(a, cfg, grid, jobs, data_dir);
+  if (!a.run_tasks.empty()) {
+    run_task_list(a, cfg, grid, jobs, data_dir);
+    return std::nullopt;
+  }
 
   // The graph as the planner, --status and the Slurm executor see it: with the dataset task when the
   // data are missing, real file names when they exist.
   const bool data_present = has_data(data_dir);
   if (!a.plan.empty() || a.status || a.executor == "slurm") {
-    if (!data_present && !a.data_dir.empty())
+    if (!data_present && data_given)
       F1OPE_THROW(IoError, "cli.E704", "--data-dir ", data_dir.string(),
                   ": needs train.h5, eval.h5 and ground_truth.json");
     std::unique_ptr<eval::BenchmarkInputs> inputs;
@@ -261,11 +260,11 @@ void run_benchmark(const BenchmarkArgs& a) {
     if (!a.plan.empty()) {
       write_file_atomically(a.plan, eval::plan_json(graph, cfg));
       std::cout << eval::plan_summary(graph) << "wrote " << a.plan << "\n";
-      return;
+      return std::nullopt;
     }
     if (a.status) {
       std::cout << eval::slurm_status(graph, out).text;
-      return;
+      return std::nullopt;
     }
     eval::SlurmOptions so;
     so.partition = a.partition.empty() ? cfg.slurm_partition : a.partition;
@@ -282,7 +281,7 @@ void run_benchmark(const BenchmarkArgs& a) {
     std::cout << r.text << "slurm: submitted " << r.tasks << " tasks in " << r.arrays << " arrays (" << r.elements
               << " elements); skipped " << r.done << " done, " << r.live << " in live jobs\n"
               << std::flush;
-    if (!a.wait) return;
+    if (!a.wait) return std::nullopt;
     const auto t0 = std::chrono::steady_clock::now();
     int idle = 0;  // consecutive polls with nothing queued (a just-finished element may still write)
     for (;;) {
@@ -295,13 +294,13 @@ void run_benchmark(const BenchmarkArgs& a) {
         if (!st.complete)
           F1OPE_THROW(EstimationError, "cli.E1724", "benchmark via Slurm ended incomplete: ", st.failed.size(),
                       " failed task(s) (see --status)");
-        return;
+        return std::nullopt;
       }
     }
   }
 
   if (!data_present) {
-    if (!a.data_dir.empty())
+    if (data_given)
       F1OPE_THROW(IoError, "cli.E704", "--data-dir ", data_dir.string(),
                   ": needs train.h5, eval.h5 and ground_truth.json");
     build_dataset(cfg, data_dir, a.jobs, a.quiet);
@@ -338,8 +337,70 @@ void run_benchmark(const BenchmarkArgs& a) {
     for (const auto& [k, v] : counts) std::cout << " " << k << "=" << v;
     std::cout << "\n";
   }
-  write_benchmark_report(grid, cfg, inputs, cache, out);
+  const auto cells = write_benchmark_report(grid, cfg, inputs, cache, out);
+  if (loaded) *loaded = std::move(inputs);
+  return cells;
 }
+
+// The profile over several worlds (`worlds` / --worlds): one sub-benchmark per world under
+// <out>/worlds/<stem>/, then the gap-severity report in <out> (eval/gap_severity.hpp).
+void run_worlds(const BenchmarkArgs& a, const eval::BenchmarkConfig& cfg, const fs::path& profile) {
+  if (!a.plan.empty() || a.status || a.executor != "local" || !a.run_tasks.empty())
+    F1OPE_THROW(ConfigError, "cli.E1726", "benchmark: --plan, --status and --executor slurm take one world; run "
+                                         "them per world (--set world=W --out <out>/worlds/<name>)");
+  if (!a.data_dir.empty())
+    F1OPE_THROW(ConfigError, "cli.E1802", "benchmark: --data-dir names one dataset, but the profile runs ",
+                cfg.worlds.size(), " worlds (each collects its own under <out>/worlds/<name>/data)");
+  std::vector<eval::WorldResult> worlds;
+  bool complete = true;
+  for (const auto& w : cfg.worlds) {
+    const std::string name = fs::path(w).stem().string();
+    for (const auto& other : worlds)
+      if (other.name == name)
+        F1OPE_THROW(ConfigError, "cli.E1803", "benchmark worlds: '", w, "' and '", other.world,
+                    "' have the same name '", name, "' (the sub-directory of <out>/worlds/)");
+    eval::BenchmarkConfig one = cfg;
+    one.world = w;
+    one.worlds.clear();
+    const fs::path out = fs::path(a.out) / "worlds" / name;
+    std::cout << "benchmark: world " << name << " (" << w << ")\n" << std::flush;
+    if (a.list_jobs) std::cout << "# world " << name << "\n";
+    eval::BenchmarkInputs inputs;
+    auto cells = run_world(a, one, profile, out, out / "data", false, &inputs);
+    worlds.push_back({w, name, {}, {}, {}});
+    if (!cells) {
+      complete = false;
+      continue;
+    }
+    worlds.back().cells = std::move(*cells);
+    worlds.back().train = inputs.train.composition();
+    worlds.back().eval = inputs.eval.composition();
+  }
+  if (a.list_jobs) return;
+  if (!complete) {
+    std::cout << "benchmark: not every world's grid is complete; the gap-severity report is written when they are\n";
+    return;
+  }
+  const fs::path png = eval::write_gap_severity_report(a.out, worlds, cfg);
+  std::cout << "\n" << eval::gap_severity_markdown(worlds) << "\nwrote " << (fs::path(a.out) / "report.md").string()
+            << ", " << (fs::path(a.out) / "gap_severity.json").string() << " and " << png.string() << "\n";
+}
+
+void run_benchmark(const BenchmarkArgs& a) {
+  const fs::path profile = cli::resolve_profile(a.profile);
+  eval::BenchmarkConfig cfg = eval::load_profile(profile);
+  for (const auto& kv : a.sets) eval::apply_override(cfg, kv);
+  if (a.executor != "local" && a.executor != "slurm")
+    F1OPE_THROW(ConfigError, "cli.E1723", "--executor '", a.executor, "': must be local|slurm");
+  if (a.training_cpus < 1 || a.training_cpus > 2)
+    F1OPE_THROW(ConfigError, "cli.E1725", "--training-cpus ", a.training_cpus, ": must be 1 or 2");
+  if (!a.worlds.empty()) eval::apply_override(cfg, "worlds=" + a.worlds);
+  if (!cfg.worlds.empty()) return run_worlds(a, cfg, profile);
+  const fs::path out = a.out;
+  const fs::path data_dir = a.data_dir.empty() ? out / "data" : fs::path(a.data_dir);
+  (void)run_world(a, cfg, profile, out, data_dir, !a.data_dir.empty(), nullptr);
+}
+
 
 F1OPE_REGISTER_COMMANDS(70, [](CLI::App& root) {
   auto args = std::make_shared<BenchmarkArgs>();
@@ -349,6 +410,9 @@ F1OPE_REGISTER_COMMANDS(70, [](CLI::App& root) {
   c->add_option("--set", args->sets, "override a profile value key=value (repeatable; lists comma-separated)");
   c->add_option("--out", args->out, "output directory (jobs/, data/, results.json, results.csv, report.md)")
       ->capture_default_str();
+  c->add_option("--worlds", args->worlds, "run the profile over several world YAMLs (comma-separated, e.g. "
+                                          "worlds/real-mild.yaml,worlds/real.yaml,worlds/real-harsh.yaml): one "
+                                          "sub-benchmark each under <out>/worlds/<stem>/ and the gap-severity report");
   c->add_option("--data-dir", args->data_dir, "reuse a dataset directory (train.h5, eval.h5, ground_truth.json)");
   c->add_option("--jobs", args->jobs, "parallel jobs (never changes results)")->capture_default_str();
   c->add_flag("--list-jobs", args->list_jobs, "print the job ids of the grid (after --only) and exit");
