@@ -256,7 +256,7 @@ std::optional<std::vector<eval::CellResult>> run_world(const BenchmarkArgs& a, c
     go.inputs = inputs.get();
     go.training_cpus = a.training_cpus;
     go.report = jobs.size() == grid.size();
-    const eval::TaskGraph graph = eval::make_task_graph(cfg, jobs, go);
+    eval::TaskGraph graph = eval::make_task_graph(cfg, jobs, go);
     if (!a.plan.empty()) {
       write_file_atomically(a.plan, eval::plan_json(graph, cfg));
       std::cout << eval::plan_summary(graph) << "wrote " << a.plan << "\n";
@@ -286,6 +286,12 @@ std::optional<std::vector<eval::CellResult>> run_world(const BenchmarkArgs& a, c
     int idle = 0;  // consecutive polls with nothing queued (a just-finished element may still write)
     for (;;) {
       std::this_thread::sleep_for(std::chrono::seconds(2));
+      if (go.dataset && has_data(data_dir)) {  // the dataset task is done: the real file names
+        inputs = std::make_unique<eval::BenchmarkInputs>(grid_inputs(cfg, data_dir, out));
+        go.dataset = false;
+        go.inputs = inputs.get();
+        graph = eval::make_task_graph(cfg, jobs, go);
+      }
       const eval::SlurmStatus st = eval::slurm_status(graph, out);
       idle = st.active ? 0 : idle + 1;
       if (st.complete || idle >= 3) {
