@@ -495,6 +495,10 @@ double estimate_job_cost(const Job& job, const BenchmarkConfig& cfg) {
   return 1.0;
 }
 
+void check_worker_count(int n_threads) {
+  if (n_threads < 1) F1OPE_THROW(ConfigError, "eval.E117", "--jobs ", n_threads, ": must be >= 1");
+}
+
 RunStats run_jobs(const std::vector<Job>& jobs, const std::vector<std::string>& keys, const JobCache& cache,
                   const std::function<EstimatesFile(const Job&)>& run, int n_threads, bool progress,
                   const std::vector<double>& job_costs) {
@@ -502,7 +506,7 @@ RunStats run_jobs(const std::vector<Job>& jobs, const std::vector<std::string>& 
     F1OPE_THROW(ShapeError, "eval.E116", "run_jobs: ", jobs.size(), " jobs but ", keys.size(), " keys");
   if (!job_costs.empty() && job_costs.size() != jobs.size())
     F1OPE_THROW(ShapeError, "eval.E116", "run_jobs: ", jobs.size(), " jobs but ", job_costs.size(), " job costs");
-  if (n_threads < 1) F1OPE_THROW(ConfigError, "eval.E117", "--jobs ", n_threads, ": must be >= 1");
+  check_worker_count(n_threads);
   RunStats st;
   st.total = static_cast<int>(jobs.size());
   std::vector<std::size_t> todo;

@@ -142,7 +142,7 @@ TaskRunStats run_task(const TaskGraph& g, std::size_t i, TaskContext& ctx) {
 
 TaskRunStats run_task_graph(const TaskGraph& g, const std::vector<char>& needed,
                             const std::function<TaskRunStats(std::size_t)>& run, int n_threads, bool progress) {
-  if (n_threads < 1) F1OPE_THROW(ConfigError, "eval.E1717", "--jobs ", n_threads, ": must be >= 1");
+  check_worker_count(n_threads);
   const std::size_t n = g.tasks.size();
   if (needed.size() != n)
     F1OPE_THROW(ShapeError, "eval.E1713", "run_task_graph: ", n, " tasks but ", needed.size(), " needed flags");

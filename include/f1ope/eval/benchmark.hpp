@@ -167,6 +167,8 @@ struct RunStats {
 /// (ArtifactBusy) is re-queued behind the others instead of waiting; retried jobs wait.
 /// `job_costs` (one per job, any unit; empty: equal costs) weigh the progress ETA: elapsed time x
 /// cost left / cost done (core/progress.hpp).
+/// ConfigError (eval.E117) unless n_threads >= 1 (`--jobs`; every executor).
+void check_worker_count(int n_threads);
 RunStats run_jobs(const std::vector<Job>& jobs, const std::vector<std::string>& keys, const JobCache& cache,
                   const std::function<EstimatesFile(const Job&)>& run, int n_threads, bool progress,
                   const std::vector<double>& job_costs = {});
