@@ -99,7 +99,7 @@ add_dependencies(f1ope_core f1ope_provenance)
 target_sources(f1ope_core PRIVATE ${F1OPE_PROVENANCE_CPP})
 target_link_libraries(f1ope_map PRIVATE opencv_core opencv_imgproc opencv_imgcodecs yaml-cpp)
 target_link_libraries(f1ope_sim PRIVATE yaml-cpp)
-target_link_libraries(f1ope_agents PRIVATE yaml-cpp)
+target_link_libraries(f1ope_agents PRIVATE yaml-cpp nlohmann_json::nlohmann_json)
 target_link_libraries(f1ope_data PRIVATE HDF5::HDF5 nlohmann_json::nlohmann_json)
 target_link_libraries(f1ope_eval PRIVATE opencv_core opencv_imgproc opencv_imgcodecs nlohmann_json::nlohmann_json yaml-cpp)
 # Eigen's heap and static alignment fixed for library and consumers alike, whatever -march either

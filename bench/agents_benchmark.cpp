@@ -85,7 +85,7 @@ const Data& data(Eigen::Index n) {
   return d;
 }
 
-std::unique_ptr<StochasticAgent> agent(bool pp) {
+std::unique_ptr<TruncatedNormalDeltaAgent> agent(bool pp) {
   if (!pp) return make_agent(parse_agent_name("StochasticContinousFTGAgent_0.5_2_0.7_0.03_0.1_5.0_0.3_0.5"));
   return make_agent(parse_agent_name("pure_pursuit2_0.6_1.0_raceline2_0.3_0.5"),
                     [](const std::string&) -> const f1ope::map::Raceline& { return raceline(); });

@@ -29,7 +29,7 @@ foreach(_t IN LISTS _tests)
   if(_module STREQUAL "cli")
     add_dependencies(${_name} f1ope_cli)
   endif()
-  if(_name STREQUAL "cli_toy_method_test" AND TARGET f1ope_cli_commands)  # drives the CLI's subcommands in-process
+  if((_name STREQUAL "cli_toy_method_test" OR _name STREQUAL "cli_policy_family_test") AND TARGET f1ope_cli_commands)  # drives the CLI's subcommands in-process
     target_link_libraries(${_name} PRIVATE f1ope_cli_commands)
   endif()
   gtest_discover_tests(${_name} DISCOVERY_TIMEOUT 60 PROPERTIES LABELS ${_module}

@@ -236,6 +236,7 @@ struct BuildArgs {
   std::uint64_t seed = 0;
   int jobs = 0;
   double scale = 1.0;
+  std::vector<std::string> eval_agents;
   bool quiet = false;
 };
 
@@ -247,6 +248,7 @@ void build(const BuildArgs& a) {
   o.out = a.out;
   o.seed = a.seed;
   o.scale = a.scale;
+  o.eval_agents = a.eval_agents;
   o.threads = a.jobs;
   o.quiet = a.quiet;
   std::cout << data::build_benchmark_dataset(o).text;
@@ -270,6 +272,9 @@ F1OPE_REGISTER_COMMANDS(30, [](CLI::App& root) {
         ->check(CLI::Range(0, 1024));
     c->add_option("--scale", args->scale, "multiply the trajectories per agent (e.g. 0.02 for a tiny test set)")
         ->capture_default_str();
+    c->add_option("--eval-agents", args->eval_agents,
+                  "evaluation agents: policy names or YAML spec files of any registered family (default: the "
+                  "thesis's 15)");
     c->add_flag("--quiet", args->quiet, "no progress bar");
     c->callback([args] { build(*args); });
   }

@@ -25,7 +25,10 @@
 #include "f1ope/core/error.hpp"
 #include "f1ope/data/dataset.hpp"
 #include "f1ope/data/dataset_set.hpp"
+#include "f1ope/data/start_states.hpp"
+#include "f1ope/agents/policy_family.hpp"
 #include "f1ope/eval/benchmark.hpp"
+#include "f1ope/eval/job_cache.hpp"
 #include "f1ope/eval/methods.hpp"
 #include "f1ope/eval/metrics.hpp"
 #include "f1ope/eval/registry.hpp"
@@ -41,7 +44,7 @@ namespace fs = std::filesystem;
 
 /// Parsed `estimate` flags.
 struct EstimateArgs {
-  std::string method, data, eval, reward, out, diagnostics, dump_weights, map, models;
+  std::string method, data, eval, reward, out, diagnostics, dump_weights, map, models, starts = "eval";
   std::vector<std::string> targets;
   bool all_eval = false;
   std::uint64_t seed = 0;
@@ -129,12 +132,31 @@ void run_estimate(const EstimateArgs& a) {
   if (method.needs.training_data && a.data.empty())
     F1OPE_THROW(ConfigError, "cli.E511", "--method ", method.name, " needs --data (the training dataset",
                 method.needs.start_groups ? ": start groups and target log-probs)" : ": it trains its model)");
-  eval::BenchmarkInputs in =
-      eval::load_dataset_inputs(method.needs.training_data ? fs::path(a.data) : fs::path(), a.eval, a.map);
-  in.artifacts = std::make_shared<eval::ArtifactStore>(a.models);
-  if (method.needs.training_data) data::check_same_collection({{a.data, &in.train.meta}, {a.eval, &in.eval.meta}});
-  if (method.needs.start_groups) in.train.require_log_probs("estimate --method " + method.name);
+  const data::StartSet start_set = data::parse_start_set(a.starts);
+  if (start_set == data::StartSet::kEval && a.eval.empty())
+    F1OPE_THROW(ConfigError, "cli.E1770", "estimate: needs --eval FILE (or --starts behaviour|track with --data)");
+  const bool never_driven = start_set != data::StartSet::kEval;
   std::vector<std::string> targets = a.targets;
+  eval::BenchmarkInputs in;
+  if (never_driven) {
+    // A policy never driven (issue 19): its starts come from the behaviour data.
+    if (a.all_eval) F1OPE_THROW(ConfigError, "cli.E1770", "--starts ", a.starts, ": pass --target, not --all-eval");
+    if (a.data.empty())
+      F1OPE_THROW(ConfigError, "cli.E1770", "--starts ", a.starts, ": needs --data (the behaviour data the starts come from)");
+    if (!a.eval.empty())
+      F1OPE_THROW(ConfigError, "cli.E1770", "--starts ", a.starts, ": the starts replace --eval; drop --eval ", a.eval);
+    in = eval::load_dataset_inputs(a.data, fs::path(), a.map);
+    for (std::string& t : targets) t = agents::canonical_policy_name(t);  // names or YAML spec files
+    in.eval = data::start_states_dataset(in.train, targets, start_set);
+    std::string names;
+    for (const auto& t : targets) names += t + ";";
+    in.data_hash = eval::cache_key({in.train_hash, in.eval.meta.split, names, a.map});
+  } else {
+    in = eval::load_dataset_inputs(method.needs.training_data ? fs::path(a.data) : fs::path(), a.eval, a.map);
+    if (method.needs.training_data) data::check_same_collection({{a.data, &in.train.meta}, {a.eval, &in.eval.meta}});
+  }
+  in.artifacts = std::make_shared<eval::ArtifactStore>(a.models);
+  if (method.needs.start_groups) in.train.require_log_probs("estimate --method " + method.name);
   if (a.all_eval) {
     targets = in.eval.agent_names(data::AgentRole::kEval);
     if (targets.empty()) F1OPE_THROW(ConfigError, "cli.E504", "--all-eval: ", a.eval, " has no agent with role 'eval'");
@@ -142,12 +164,14 @@ void run_estimate(const EstimateArgs& a) {
   std::cout << "estimate: method " << method.name << " (" << eval::family_name(method.family) << "), reward "
             << a.reward << ", gamma " << cfg.gamma << ", ";
   if (method.needs.training_data) std::cout << in.train.num_trajectories() << " training trajectories, ";
-  std::cout << targets.size() << " target agent(s)";
+  std::cout << targets.size() << " target agent(s), start set " << data::start_set_name(start_set);
+  if (never_driven) std::cout << " (" << in.eval.num_trajectories() / static_cast<Eigen::Index>(targets.size()) << " starts)";
   if (cfg.bootstrap > 0) std::cout << ", bootstrap " << cfg.bootstrap << " (seed " << a.seed << ")";
   std::cout << "\n" << std::flush;
 
   eval::EstimatesFile file = eval::make_estimates_file(method.name, cfg.variant, data::reward_name(reward), cfg.gamma,
                                                        cfg.bootstrap, a.seed, cfg.level);
+  file.start_set = data::start_set_name(start_set);
   std::string diag_csv = "agent,start,group_size,t,n_alive,ess_alive,ess_constant,alive_mass,hazard,survival\n";
   std::string weights_csv = "agent,trajectory,behaviour_agent,termination_index";
   Eigen::Index max_len = 0;
@@ -157,7 +181,8 @@ void run_estimate(const EstimateArgs& a) {
 
   for (const std::string& name : targets) {
     if (in.eval.agent_index(name) < 0)
-      F1OPE_THROW(ConfigError, "cli.E506", "--target '", name, "': not an agent of ", a.eval);
+      F1OPE_THROW(ConfigError, "cli.E506", "--target '", name, "': not an agent of ", a.eval,
+                  " (a policy without evaluation runs: --starts behaviour or --starts track)");
     if (in.eval.agent_trajectories(name).empty())
       F1OPE_THROW(EstimationError, "cli.E507", "--target '", name, "': no evaluation trajectories in ", a.eval);
     const eval::Job job{method.name, data::reward_name(reward), name, a.seed};
@@ -199,10 +224,15 @@ F1OPE_REGISTER_COMMANDS(50, [](CLI::App& root) {
   c->add_option("--method", args->method, "registered method (or its display name): " + names)->required();
   c->add_option("--data", args->data, "training (behaviour) dataset, train.h5 (methods that need training data)")
       ->check(CLI::ExistingFile);
-  c->add_option("--eval", args->eval, "evaluation dataset, eval.h5 (target agents and their start states)")
-      ->required()
+  c->add_option("--eval", args->eval, "evaluation dataset, eval.h5 (target agents and their start states; --starts eval)")
       ->check(CLI::ExistingFile);
-  c->add_option("--target", args->targets, "target agent name (repeatable)");
+  c->add_option("--target", args->targets,
+                "target policy (repeatable): an agent of --eval, or with --starts behaviour|track any policy name or "
+                "YAML spec file of a registered family (`f1ope_cli policies`)");
+  c->add_option("--starts", args->starts,
+                "start states: eval (the target's evaluation trajectories in --eval), behaviour (every training "
+                "trajectory's start in --data), track (one per start point of the track, from --data)")
+      ->capture_default_str();
   c->add_flag("--all-eval", args->all_eval, "every agent with role eval in --eval");
   c->add_option("--reward", args->reward, "progress|checkpoint|lifetime|min_action")->required();
   c->add_option("--seed", args->seed, "job seed (model training, rollouts, action sampling, bootstrap)")

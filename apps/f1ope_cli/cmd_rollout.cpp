@@ -6,6 +6,7 @@
 
 #include "command_registry.hpp"
 #include "f1ope/agents/agent_spec.hpp"
+#include "f1ope/agents/policy_family.hpp"
 #include "f1ope/agents/stochastic_agent.hpp"
 #include "f1ope/core/error.hpp"
 #include "f1ope/data/collection.hpp"
@@ -31,12 +32,14 @@ struct RolloutArgs {
 
 // `rollout --episodes N --summary`: driving and localisation figures of N episodes.
 void run_summary(const RolloutArgs& a, const f1ope::sim::WorldConfig& cfg,
-                 const std::shared_ptr<const f1ope::map::TrackMap>& tm, const f1ope::agents::AgentSpec& spec,
-                 const f1ope::agents::StochasticAgent& agent) {
+                 const std::shared_ptr<const f1ope::map::TrackMap>& tm, const f1ope::agents::StochasticAgent& agent) {
   using namespace f1ope;
   const int n = a.episodes > 0 ? a.episodes : 1;
   std::string ref = a.reference;
-  if (ref.empty()) ref = spec.family == agents::AgentFamily::kPurePursuit ? spec.pp.raceline : "centerline";
+  if (ref.empty()) {  // a Pure Pursuit agent's own raceline, else the centerline
+    const auto* tn = dynamic_cast<const agents::TruncatedNormalDeltaAgent*>(&agent);
+    ref = tn && tn->spec().family == agents::AgentFamily::kPurePursuit ? tn->spec().pp.raceline : "centerline";
+  }
   const map::Raceline& line = tm->raceline(ref);
   const map::Track reference = map::Track::from_points(line.x, line.y);
   const auto logs = data::run_episodes(cfg, tm, agent, data::round_robin_requests(n, a.seed), {}, a.jobs);
@@ -75,10 +78,9 @@ void run_rollout(const RolloutArgs& a) {
     cfg.car_instance = a.car_instance;
   }
   auto tm = std::make_shared<const map::TrackMap>(map::load_track_map(a.map));
-  const agents::AgentSpec spec = agents::resolve_agent_spec(a.agent);
-  auto agent = agents::make_agent(spec, [&](const std::string& n) -> const map::Raceline& { return tm->raceline(n); });
+  auto agent = agents::make_policy(a.agent, [&](const std::string& n) -> const map::Raceline& { return tm->raceline(n); });
   if (a.summary) {
-    run_summary(a, cfg, tm, spec, *agent);
+    run_summary(a, cfg, tm, *agent);
     return;
   }
   if (a.episodes > 0) F1OPE_THROW(ConfigError, "cli.E203", "rollout --episodes: needs --summary");

@@ -15,6 +15,7 @@
 #include <vector>
 
 #include "f1ope/agents/agent_spec.hpp"
+#include "f1ope/agents/policy_family.hpp"
 #include "f1ope/agents/stochastic_agent.hpp"
 #include "f1ope/core/atomic_file.hpp"
 #include "f1ope/core/error.hpp"
@@ -35,8 +36,8 @@ void run_model_rollout(const ModelRolloutArgs& a) {
   const ope::mb::DynamicsModel model = ope::mb::DynamicsModel::load(a.model);
   const data::Dataset eval = data::read_dataset(a.eval);
   const auto tm = data::load_dataset_map(eval.meta, a.map, "rollout --model");
-  const auto agent = agents::make_agent(agents::resolve_agent_spec(a.agent),
-                                        [&](const std::string& n) -> const map::Raceline& { return tm->raceline(n); });
+  const auto agent = agents::make_policy(a.agent,
+                                         [&](const std::string& n) -> const map::Raceline& { return tm->raceline(n); });
   const ope::mb::RolloutStarts starts = ope::mb::rollout_starts(eval, a.agent);
   ope::mb::RolloutOptions opt;
   opt.seed = a.seed;

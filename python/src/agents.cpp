@@ -12,6 +12,8 @@
 
 #include "common.hpp"
 #include "f1ope/agents/agent_spec.hpp"
+#include "f1ope/agents/policy_family.hpp"
+#include "f1ope/core/error.hpp"
 #include "f1ope/agents/delta_action.hpp"
 #include "f1ope/agents/stochastic_agent.hpp"
 #include "f1ope/core/rng.hpp"
@@ -149,24 +151,27 @@ void bind_agents(nb::module_& m) {
       nb::arg("prev_action"), nb::arg("delta"),
       "The absolute command (N x 2) a delta action produces (§4.1.3): steer = prev + delta, speed clipped");
   m.def("thesis_eval_agent_names", &agents::thesis_eval_agent_names, "The 15 evaluation agents of the thesis");
-  m.def("canonical_name", [](const std::string& s) { return agents::agent_name(agents::resolve_agent_spec(s)); },
+  m.def("canonical_name", [](const std::string& s) { return agents::canonical_policy_name(s); },
         nb::arg("name_or_yaml"), "Canonical thesis-style name of an agent name string or YAML spec file");
 
   nb::class_<AgentHandle>(m, "Agent", "A stochastic FTG / Pure Pursuit agent (§3.2) with exact log-densities")
       .def(
           "__init__",
           [](AgentHandle* self, const std::string& spec, const std::optional<MapHandle>& track) {
-            const agents::AgentSpec s = agents::resolve_agent_spec(spec);
             std::shared_ptr<const map::TrackMap> tm = track ? track->map : nullptr;
             agents::RacelineResolver resolver;
             if (tm) resolver = [tm](const std::string& name) -> const map::Raceline& { return tm->raceline(name); };
-            new (self) AgentHandle{tm, std::shared_ptr<const StochasticAgent>(agents::make_agent(s, resolver))};
+            new (self) AgentHandle{tm, std::shared_ptr<const StochasticAgent>(agents::make_policy(spec, resolver))};
           },
           nb::arg("spec"), nb::arg("map").none() = nb::none(),
           "From a thesis agent name string or a YAML spec file; Pure Pursuit agents need the map of their raceline "
           "(a ConfigError without it).")
       .def_prop_ro("name", [](const AgentHandle& h) { return h.agent->name(); })
-      .def_prop_ro("spec", [](const AgentHandle& h) { return spec_dict(h.agent->spec()); })
+      .def_prop_ro("spec", [](const AgentHandle& h) -> nb::object {
+        const auto* tn = dynamic_cast<const agents::TruncatedNormalDeltaAgent*>(h.agent.get());
+        if (tn) return spec_dict(tn->spec());
+        return nb::none();  // a family without an AgentSpec (registered outside FTG / PP)
+      })
       .def(
           "log_prob",
           [](const AgentHandle& h, const nb::object& obs, const std::optional<Array2<double>>& prev_action,
@@ -200,10 +205,14 @@ void bind_agents(nb::module_& m) {
           "targets",
           [](const AgentHandle& h, const nb::object& obs, const std::optional<Array2<double>>& prev_action) {
             const Observations o = resolve(obs, prev_action);
+            const auto* tn = dynamic_cast<const agents::TruncatedNormalDeltaAgent*>(h.agent.get());
+            if (!tn)
+              F1OPE_THROW(ConfigError, "agents.E1751", "Agent.targets: policy '", h.agent->name(),
+                          "' has no deterministic target controller (only FTG / Pure Pursuit style agents do)");
             sim::ActionsX g;
             {
               nb::gil_scoped_release unlocked;
-              h.agent->targets(*o.batch, &g);
+              tn->targets(*o.batch, &g);
             }
             return to_numpy(std::move(g));
           },

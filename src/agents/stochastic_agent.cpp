@@ -7,15 +7,15 @@
 
 namespace f1ope::agents {
 
-// --- StochasticAgent ------------------------------------------------------------------------
+// --- TruncatedNormalDeltaAgent ---------------------------------------------------------------
 
-void StochasticAgent::check_observation(const sim::ObservationBatch& obs) const {
+void TruncatedNormalDeltaAgent::check_observation(const sim::ObservationBatch& obs) const {
   const Eigen::Index n = obs.size();
   F1OPE_CHECK_SIZE("agent observation: prev_steer rows", obs.prev_steer.size(), n);
   F1OPE_CHECK_SIZE("agent observation: prev_speed rows", obs.prev_speed.size(), n);
 }
 
-StochasticAgent::RowDistribution StochasticAgent::row_distribution(const sim::ObservationBatch& obs,
+TruncatedNormalDeltaAgent::RowDistribution TruncatedNormalDeltaAgent::row_distribution(const sim::ObservationBatch& obs,
                                                                    Eigen::Index i) const {
   const DeltaLimits& lim = spec_.limits;
   RowDistribution r;
@@ -30,7 +30,7 @@ StochasticAgent::RowDistribution StochasticAgent::row_distribution(const sim::Ob
   return r;
 }
 
-double StochasticAgent::dim_log_prob(const RowDistribution& r, int d, double x) const {
+double TruncatedNormalDeltaAgent::dim_log_prob(const RowDistribution& r, int d, double x) const {
   if (std::isnan(x) || std::isnan(r.mean[d]) || std::isnan(r.lo[d]) || std::isnan(r.hi[d]))
     return std::numeric_limits<double>::quiet_NaN();
   if (!(r.hi[d] > r.lo[d])) return 0.0;  // point mass (thesis_code_differences.md §1.2)
@@ -108,7 +108,7 @@ void PreparedActionDistribution::sample(Rng* rngs, sim::ActionsX* delta, LogProb
     }
 }
 
-void StochasticAgent::targets(const sim::ObservationBatch& obs, sim::ActionsX* out) const {
+void TruncatedNormalDeltaAgent::targets(const sim::ObservationBatch& obs, sim::ActionsX* out) const {
   check_observation(obs);
   const Eigen::Index n = obs.size();
   out->resize(n, 2);
@@ -116,7 +116,7 @@ void StochasticAgent::targets(const sim::ObservationBatch& obs, sim::ActionsX* o
   for (Eigen::Index i = 0; i < n; ++i) target_row(obs, i, &(*out)(i, 0), &(*out)(i, 1));
 }
 
-void StochasticAgent::action_distribution(const sim::ObservationBatch& obs, ActionDistribution* out) const {
+void TruncatedNormalDeltaAgent::action_distribution(const sim::ObservationBatch& obs, ActionDistribution* out) const {
   check_observation(obs);
   const Eigen::Index n = obs.size();
   out->target.resize(n, 2);
@@ -136,7 +136,7 @@ void StochasticAgent::action_distribution(const sim::ObservationBatch& obs, Acti
   }
 }
 
-void StochasticAgent::mean_action(const sim::ObservationBatch& obs, sim::ActionsX* delta) const {
+void TruncatedNormalDeltaAgent::mean_action(const sim::ObservationBatch& obs, sim::ActionsX* delta) const {
   check_observation(obs);
   const Eigen::Index n = obs.size();
   delta->resize(n, 2);
@@ -148,14 +148,14 @@ void StochasticAgent::mean_action(const sim::ObservationBatch& obs, sim::Actions
   }
 }
 
-void StochasticAgent::sample(const sim::ObservationBatch& obs, Rng& rng, sim::ActionsX* delta,
+void TruncatedNormalDeltaAgent::sample(const sim::ObservationBatch& obs, Rng& rng, sim::ActionsX* delta,
                              LogProbsX* log_prob) const {
   ActionDistribution dist;
   action_distribution(obs, &dist);
   sample(dist, rng, delta, log_prob);
 }
 
-void StochasticAgent::sample(const sim::ObservationBatch& obs, Rng* rngs, sim::ActionsX* delta,
+void TruncatedNormalDeltaAgent::sample(const sim::ObservationBatch& obs, Rng* rngs, sim::ActionsX* delta,
                              LogProbsX* log_prob) const {
   ActionDistribution dist;
   action_distribution(obs, &dist);
@@ -189,7 +189,7 @@ void StochasticAgent::sample(const ActionDistribution& dist, Rng* rngs, sim::Act
     }
 }
 
-void StochasticAgent::log_prob(const sim::ObservationBatch& obs, const Eigen::Ref<const sim::ActionsX>& delta,
+void TruncatedNormalDeltaAgent::log_prob(const sim::ObservationBatch& obs, const Eigen::Ref<const sim::ActionsX>& delta,
                                LogProbsX* per_dim) const {
   check_observation(obs);
   const Eigen::Index n = obs.size();
@@ -201,6 +201,13 @@ void StochasticAgent::log_prob(const sim::ObservationBatch& obs, const Eigen::Re
     (*per_dim)(i, 0) = dim_log_prob(r, 0, delta(i, 0));
     (*per_dim)(i, 1) = dim_log_prob(r, 1, delta(i, 1));
   }
+}
+
+bool StochasticAgent::truncated_normal_law(const sim::ObservationBatch&, ActionDistribution*) const { return false; }
+
+bool TruncatedNormalDeltaAgent::truncated_normal_law(const sim::ObservationBatch& obs, ActionDistribution* out) const {
+  action_distribution(obs, out);
+  return true;
 }
 
 Eigen::VectorXd StochasticAgent::sum_log_probs(const LogProbsX& per_dim, const LogProbClip* clip) {
@@ -228,7 +235,7 @@ Eigen::VectorXd StochasticAgent::log_prob_sum(const sim::ObservationBatch& obs,
 
 // --- Follow-the-Gap -------------------------------------------------------------------------
 
-FollowTheGapAgent::FollowTheGapAgent(const AgentSpec& spec) : StochasticAgent(spec) {
+FollowTheGapAgent::FollowTheGapAgent(const AgentSpec& spec) : TruncatedNormalDeltaAgent(spec) {
   if (spec.family != AgentFamily::kFollowTheGap)
     F1OPE_THROW(ConfigError, "agents.E030", "FollowTheGapAgent: spec family is ", family_name(spec.family));
   if (!(spec.ftg.speed_coefficient_m > 0.0) || spec.ftg.gap_blocker < 0)
@@ -236,7 +243,7 @@ FollowTheGapAgent::FollowTheGapAgent(const AgentSpec& spec) : StochasticAgent(sp
 }
 
 void FollowTheGapAgent::check_observation(const sim::ObservationBatch& obs) const {
-  StochasticAgent::check_observation(obs);
+  TruncatedNormalDeltaAgent::check_observation(obs);
   F1OPE_CHECK_SIZE("FTG observation: scans rows", obs.scans.rows(), obs.size());
 }
 
@@ -254,7 +261,7 @@ double FollowTheGapAgent::current_speed(double prev_speed) const {
 // --- Pure Pursuit ---------------------------------------------------------------------------
 
 PurePursuitAgent::PurePursuitAgent(const AgentSpec& spec, const map::Raceline& raceline)
-    : StochasticAgent(spec), controller_(spec.pp, raceline) {
+    : TruncatedNormalDeltaAgent(spec), controller_(spec.pp, raceline) {
   if (spec.family != AgentFamily::kPurePursuit)
     F1OPE_THROW(ConfigError, "agents.E030", "PurePursuitAgent: spec family is ", family_name(spec.family));
   if (!(spec.pp.lookahead_m > 0.0))
@@ -262,7 +269,7 @@ PurePursuitAgent::PurePursuitAgent(const AgentSpec& spec, const map::Raceline& r
 }
 
 void PurePursuitAgent::check_observation(const sim::ObservationBatch& obs) const {
-  StochasticAgent::check_observation(obs);
+  TruncatedNormalDeltaAgent::check_observation(obs);
   F1OPE_CHECK_SIZE("PP observation: y rows", obs.y.size(), obs.size());
   F1OPE_CHECK_SIZE("PP observation: theta rows", obs.theta.size(), obs.size());
 }
@@ -274,7 +281,7 @@ void PurePursuitAgent::target_row(const sim::ObservationBatch& obs, Eigen::Index
   *speed = t.speed;
 }
 
-std::unique_ptr<StochasticAgent> make_agent(const AgentSpec& spec, const RacelineResolver& racelines) {
+std::unique_ptr<TruncatedNormalDeltaAgent> make_agent(const AgentSpec& spec, const RacelineResolver& racelines) {
   if (spec.family == AgentFamily::kFollowTheGap) return std::make_unique<FollowTheGapAgent>(spec);
   if (!racelines)
     F1OPE_THROW(ConfigError, "agents.E030", "agent '", agent_name(spec), "': Pure Pursuit needs a raceline resolver for '",

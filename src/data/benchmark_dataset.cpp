@@ -25,7 +25,7 @@ namespace {
 
 Dataset make_split(const SplitPlan& split, std::vector<EpisodeLog> logs, const map::Track& track, DatasetMetadata meta) {
   std::vector<AgentRecord> records;
-  for (const auto& pa : split.agents) records.push_back(agent_record(pa.spec, split.role));
+  for (const auto& pa : split.agents) records.push_back(agent_record(pa.name, split.role));
   Dataset ds = Dataset::from_episodes(logs, std::move(records), std::move(meta));
   compute_dataset_rewards(ds, track);
   return ds;
@@ -39,6 +39,46 @@ std::string fixed2(double v) {
 
 }  // namespace
 
+GroundTruth policy_ground_truth(const PolicyGroundTruthOptions& o, Dataset* episodes_out) {
+  if (o.episodes < 1 || o.targets.empty())
+    F1OPE_THROW(ConfigError, "data.E1763", "policy ground truth: need episodes >= 1 (got ", o.episodes,
+                ") and at least one target");
+  const sim::WorldConfig cfg = sim::load_world_config(o.world);
+  const auto tm = std::make_shared<const map::TrackMap>(map::load_track_map(o.map));
+  const agents::RacelineResolver resolver = [tm](const std::string& name) -> const map::Raceline& {
+    return tm->raceline(name);
+  };
+  std::vector<AgentRecord> records;
+  std::vector<std::unique_ptr<agents::StochasticAgent>> owned;
+  std::vector<EpisodeJob> jobs;
+  std::vector<std::string> names;
+  const CollectionOptions copt;
+  for (std::size_t k = 0; k < o.targets.size(); ++k) {
+    records.push_back(agent_record(o.targets[k], AgentRole::kEval));
+    owned.push_back(agents::make_policy(records.back().name, resolver));
+    for (const EpisodeRequest& r : round_robin_requests(o.episodes, derive_seed(o.seed, k), copt.num_start_points)) {
+      jobs.push_back({owned.back().get(), r.start, r.seed});
+      names.push_back(records.back().name);
+    }
+  }
+  std::vector<EpisodeLog> logs = run_episode_jobs(cfg, tm, jobs, copt, o.threads);
+  for (std::size_t i = 0; i < logs.size(); ++i) logs[i].agent_name = names[i];
+  DatasetMetadata meta;
+  meta.world_yaml = read_file(resolve_data_path(o.world));
+  meta.map_path = o.map;
+  meta.map_hash = map::track_map_hash(*tm);
+  meta.seed = o.seed;
+  meta.split = "eval";
+  meta.f1ope_version = version();
+  Dataset ds = Dataset::from_episodes(logs, std::move(records), std::move(meta));
+  compute_dataset_rewards(ds, tm->track);
+  GroundTruthOptions gopt;
+  gopt.gamma = o.gamma;
+  GroundTruth gt = compute_ground_truth(ds, gopt);
+  if (episodes_out) *episodes_out = std::move(ds);
+  return gt;
+}
+
 BenchmarkDatasetSummary build_benchmark_dataset(const BenchmarkDatasetOptions& a) {
   const auto t0 = std::chrono::steady_clock::now();
   const sim::WorldConfig cfg = sim::load_world_config(a.world);
@@ -46,6 +86,7 @@ BenchmarkDatasetSummary build_benchmark_dataset(const BenchmarkDatasetOptions& a
   ProtocolOptions po;
   po.seed = a.seed;
   po.scale = a.scale;
+  po.eval_agents = a.eval_agents;
   const CollectionPlan plan = make_collection_plan(po);
   DatasetMetadata meta;
   meta.world_yaml = read_file(resolve_data_path(a.world));
@@ -74,7 +115,7 @@ BenchmarkDatasetSummary build_benchmark_dataset(const BenchmarkDatasetOptions& a
   std::vector<const std::string*> names;
   for (const SplitPlan* split : {&plan.train, &plan.eval}) {
     const std::size_t first = owned.size();
-    for (const auto& pa : split->agents) owned.push_back(agents::make_agent(pa.spec, resolver));
+    for (const auto& pa : split->agents) owned.push_back(agents::make_policy(pa.name, resolver));
     for (const auto& e : split->episodes) {
       jobs.push_back({owned[first + static_cast<std::size_t>(e.agent)].get(), e.start_index, e.seed});
       names.push_back(&split->agents[static_cast<std::size_t>(e.agent)].name);

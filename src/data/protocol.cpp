@@ -122,31 +122,16 @@ std::vector<agents::AgentSpec> sample_training_agents(std::uint64_t seed, int n_
 }
 
 AgentRecord agent_record(const agents::AgentSpec& spec, AgentRole role) {
+  return agent_record(agents::agent_name(spec), role);
+}
+
+AgentRecord agent_record(const std::string& policy_name, AgentRole role) {
   AgentRecord r;
-  r.name = agents::agent_name(spec);
+  r.name = agents::canonical_policy_name(policy_name);
   r.role = role;
-  nlohmann::ordered_json j;
-  if (spec.family == agents::AgentFamily::kFollowTheGap) {
-    r.family = "FTG";
-    j["family"] = "ftg";
-    j["gap_blocker"] = spec.ftg.gap_blocker;
-    j["horizon_m"] = spec.ftg.horizon_m;
-    j["speed_coefficient_m"] = spec.ftg.speed_coefficient_m;
-  } else {
-    r.family = "PP";
-    j["family"] = "pure_pursuit";
-    j["raceline"] = spec.pp.raceline;
-    j["speed_scale"] = spec.pp.speed_scale;
-    j["lookahead_m"] = spec.pp.lookahead_m;
-    j["wheelbase_m"] = spec.pp.wheelbase_m;
-  }
-  j["sigma_steer_rad"] = spec.noise.sigma_steer;
-  j["sigma_speed_mps"] = spec.noise.sigma_speed;
-  j["max_delta"] = spec.limits.max_delta;
-  j["v_min_mps"] = spec.limits.v_min;
-  j["v_max_mps"] = spec.limits.v_max;
-  j["max_steer_rad"] = spec.limits.max_steer;
-  r.parameters_json = j.dump();
+  const agents::PolicyRecord pr = agents::policy_record(r.name);
+  r.family = pr.label;
+  r.parameters_json = pr.parameters_json;
   return r;
 }
 
@@ -157,11 +142,11 @@ CollectionPlan make_collection_plan(const ProtocolOptions& options) {
   plan.options = options;
   plan.eval.role = AgentRole::kEval;
   plan.train.role = AgentRole::kTrain;
-  const std::vector<std::string>& eval_names = agents::thesis_eval_agent_names();
+  const std::vector<std::string>& eval_names =
+      options.eval_agents.empty() ? agents::thesis_eval_agent_names() : options.eval_agents;
   for (const std::string& name : eval_names) {
     PlannedAgent a;
-    a.spec = agents::parse_agent_name(name);
-    a.name = agents::agent_name(a.spec);
+    a.name = agents::canonical_policy_name(name);  // any registered family, name or YAML spec
     a.role = AgentRole::kEval;
     a.trajectories = scaled(options.eval_trajectories, options.scale);
     plan.eval.agents.push_back(std::move(a));
@@ -174,8 +159,7 @@ CollectionPlan make_collection_plan(const ProtocolOptions& options) {
   const std::vector<int> order = permutation(rng, static_cast<int>(specs.size()));
   for (size_t i = 0; i < specs.size(); ++i) {
     PlannedAgent a;
-    a.spec = specs[i];
-    a.name = agents::agent_name(a.spec);
+    a.name = agents::agent_name(specs[i]);
     a.role = AgentRole::kTrain;
     const bool is_long = order[i] % 5 == 0;
     a.trajectories = scaled(is_long ? options.train_trajectories_long : options.train_trajectories, options.scale);

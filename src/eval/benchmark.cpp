@@ -19,6 +19,7 @@
 
 #include "f1ope/core/data_dir.hpp"
 #include "f1ope/agents/agent_spec.hpp"
+#include "f1ope/agents/policy_family.hpp"
 #include "f1ope/agents/stochastic_agent.hpp"
 #include "f1ope/core/error.hpp"
 #include "f1ope/core/progress.hpp"
@@ -232,7 +233,7 @@ std::vector<TargetInputs> prepare_targets(const BenchmarkInputs& in, const Bench
     if (eval_traj.empty())
       F1OPE_THROW(EstimationError, "eval.E123", "target '", name, "': no evaluation trajectories in ",
                   in.eval_path.string());
-    t.agent = agents::make_agent(agents::resolve_agent_spec(name), resolver);
+    t.agent = agents::make_policy(name, resolver);
     t.eval_starts = trajectory_starts(in.eval, eval_traj);
     struct Derived {
       std::vector<ope::RowSet> groups;

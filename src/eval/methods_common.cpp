@@ -4,6 +4,7 @@
 #include <sstream>
 
 #include "f1ope/agents/agent_spec.hpp"
+#include "f1ope/agents/policy_family.hpp"
 #include "f1ope/core/error.hpp"
 #include "f1ope/data/dataset_map.hpp"
 #include "methods_internal.hpp"
@@ -101,8 +102,8 @@ std::shared_ptr<const map::TrackMap> benchmark_track(const BenchmarkInputs& in) 
 
 std::unique_ptr<agents::StochasticAgent> make_target_agent(const std::string& name,
                                                            const std::shared_ptr<const map::TrackMap>& track) {
-  return agents::make_agent(agents::resolve_agent_spec(name),
-                            [&](const std::string& rl) -> const map::Raceline& { return track->raceline(rl); });
+  return agents::make_policy(name,
+                             [&](const std::string& rl) -> const map::Raceline& { return track->raceline(rl); });
 }
 
 namespace {

@@ -142,6 +142,7 @@ void write_estimates(const std::filesystem::path& path, const EstimatesFile& f) 
     j["bootstrap"] = {{"n_resamples", *f.bootstrap_resamples},
                       {"seed", f.bootstrap_seed.value_or(0ULL)},
                       {"level", f.bootstrap_level.value_or(0.95)}};
+  if (!f.start_set.empty()) j["start_set"] = f.start_set;
   Json agents = Json::object();
   for (const AgentEstimateEntry& a : f.agents) {
     Json e;

@@ -194,18 +194,32 @@ ActionSampler make_agent_sampler(const agents::StochasticAgent& agent, sim::Obse
     map::cast_preprocessed(*lidar, poses, rays);  // §8: noise-free ray cast at the logged pose
     obs.scans = rays;
   }
-  // The controller runs once here; every call (one per FQE epoch) only draws from the stored
+  agents::ActionDistribution dist;
+  if (!agent.truncated_normal_law(obs, &dist)) {
+    // Any other policy: its own sample() at each call (one generator per row, as below).
+    auto shared = std::make_shared<const std::pair<sim::ObservationBatch, F1tenthFeatures>>(std::move(obs), features);
+    const agents::StochasticAgent* policy = &agent;
+    return [shared, policy](std::uint64_t seed, Eigen::Ref<MatrixXf> out) {
+      const sim::ObservationBatch& o = shared->first;
+      const Eigen::Index n = o.size();
+      if (out.rows() != 2 || out.cols() != n)
+        F1OPE_THROW(ShapeError, "ope.E120", "agent sampler: out is ", out.rows(), "x", out.cols(), ", expected 2 x ", n);
+      std::vector<Rng> rngs(static_cast<std::size_t>(n));
+      for (Eigen::Index i = 0; i < n; ++i)
+        rngs[static_cast<std::size_t>(i)].reseed(derive_seed(seed, static_cast<std::uint64_t>(i)));
+      sim::ActionsX delta(n, 2);
+      policy->sample(o, rngs.data(), &delta, nullptr);
+      out = shared->second.actions(o.prev_steer, o.prev_speed, delta);
+    };
+  }
+  // The controller ran once here; every call (one per FQE epoch) only draws from the stored
   // truncated normals: bit-identical to agent.sample(obs, rngs, ...), without the controller and
   // the per-distribution constants of each draw.
-  std::shared_ptr<const SamplerState> st;
-  {
-    agents::ActionDistribution dist;
-    agent.action_distribution(obs, &dist);
-    st = std::make_shared<const SamplerState>(
-        SamplerState{agents::PreparedActionDistribution(dist), std::move(obs.prev_steer), std::move(obs.prev_speed),
-                     features});
-    obs = sim::ObservationBatch();  // not needed any more: free the scans before training
-  }
+  std::shared_ptr<const SamplerState> st = std::make_shared<const SamplerState>(
+      SamplerState{agents::PreparedActionDistribution(dist), std::move(obs.prev_steer), std::move(obs.prev_speed),
+                   features});
+  dist = agents::ActionDistribution();
+  obs = sim::ObservationBatch();  // not needed any more: free the scans before training
   return [st](std::uint64_t seed, Eigen::Ref<MatrixXf> out) {
     const Eigen::Index n = st->dist.size();
     if (out.rows() != 2 || out.cols() != n)

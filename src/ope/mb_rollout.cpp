@@ -6,6 +6,7 @@
 #include <memory>
 #include <sstream>
 
+#include "f1ope/agents/policy_family.hpp"
 #include "f1ope/core/error.hpp"
 #include "f1ope/core/math.hpp"
 #include "f1ope/core/rng.hpp"
@@ -275,7 +276,7 @@ std::vector<AgentRolloutEstimate> estimate_model_based(const DynamicsModel& mode
     return track.raceline(name);
   };
   for (size_t k = 0; k < targets.size(); ++k) {
-    const auto agent = agents::make_agent(agents::resolve_agent_spec(targets[k]), resolver);
+    const auto agent = agents::make_policy(targets[k], resolver);
     RolloutOptions o = options;
     o.seed = derive_seed(options.seed, k);
     out.push_back(estimate_model_based(model, *agent, eval, track, o));

@@ -72,10 +72,10 @@ ObservationBatch random_obs(int n, std::uint64_t seed) {
   return obs;
 }
 
-std::unique_ptr<StochasticAgent> ftg_agent(const std::string& name = "StochasticContinousFTGAgent_0.5_2_0.7_0.03_0.1_5.0_0.3_0.5") {
+std::unique_ptr<TruncatedNormalDeltaAgent> ftg_agent(const std::string& name = "StochasticContinousFTGAgent_0.5_2_0.7_0.03_0.1_5.0_0.3_0.5") {
   return make_agent(parse_agent_name(name));
 }
-std::unique_ptr<StochasticAgent> pp_agent(const f1ope::map::Raceline& line,
+std::unique_ptr<TruncatedNormalDeltaAgent> pp_agent(const f1ope::map::Raceline& line,
                                           const std::string& name = "pure_pursuit2_0.6_1.0_raceline2_0.3_0.5") {
   return make_agent(parse_agent_name(name), [&](const std::string& n) -> const f1ope::map::Raceline& {
     EXPECT_EQ(n, "raceline2");
@@ -167,7 +167,7 @@ TEST(StochasticAgent, FtgClipsPreviousSpeedPurePursuitDoesNot) {
   EXPECT_DOUBLE_EQ(p.mean(0, 1), -1.0);
 }
 
-void expect_log_probs_match_erf(const StochasticAgent& agent, const ObservationBatch& obs) {
+void expect_log_probs_match_erf(const TruncatedNormalDeltaAgent& agent, const ObservationBatch& obs) {
   const int n = static_cast<int>(obs.size());
   ActionDistribution dist;
   agent.action_distribution(obs, &dist);

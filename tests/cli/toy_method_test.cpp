@@ -9,7 +9,7 @@
 #include <nlohmann/json.hpp>
 #include <sstream>
 
-#include "command_registry.hpp"
+#include "cli_in_process.hpp"
 #include "f1ope/core/error.hpp"
 #include "f1ope/eval/registry.hpp"
 #include "support/test_util.hpp"
@@ -17,6 +17,8 @@
 namespace {
 
 using namespace f1ope;
+using test::CliRun;
+using test::run_cli_in_process;
 namespace fs = std::filesystem;
 
 // value of eval agent j = toy_offset + 10 j + seed (so each setting and the seed show in the output).
@@ -54,37 +56,6 @@ eval::MethodInfo toy_info() {
   return m;
 }
 F1OPE_REGISTER_METHOD(toy_info());
-
-struct CliRun {
-  int code = 0;
-  std::string out, err;
-};
-
-// The CLI's subcommands on one argument vector, as main() runs them.
-CliRun run_cli_in_process(const std::vector<std::string>& args) {
-  CLI::App app{"f1ope_cli"};
-  app.require_subcommand(1);
-  auto reg = cli::command_registry();
-  std::stable_sort(reg.begin(), reg.end(), [](const auto& a, const auto& b) { return a.first < b.first; });
-  for (auto& [order, setup] : reg) setup(app);
-  std::vector<std::string> all = {"f1ope_cli"};
-  all.insert(all.end(), args.begin(), args.end());
-  std::vector<char*> argv;
-  for (auto& a : all) argv.push_back(a.data());
-  CliRun r;
-  testing::internal::CaptureStdout();
-  try {
-    app.parse(static_cast<int>(argv.size()), argv.data());
-  } catch (const CLI::ParseError& e) {
-    r.code = e.get_exit_code() == 0 ? 0 : 1;
-    r.err = e.what();
-  } catch (const Error& e) {
-    r.code = 2;
-    r.err = e.what();
-  }
-  r.out = testing::internal::GetCapturedStdout();
-  return r;
-}
 
 std::string read(const fs::path& p) {
   std::ifstream in(p);

@@ -18,7 +18,7 @@ TEST(Protocol, Table34Counts) {
   ASSERT_EQ(plan.eval.agents.size(), 15u);
   int ftg = 0, pp = 0, n20 = 0;
   for (const auto& a : plan.train.agents) {
-    (a.spec.family == agents::AgentFamily::kFollowTheGap ? ftg : pp) += 1;
+    (agents::parse_agent_name(a.name).family == agents::AgentFamily::kFollowTheGap ? ftg : pp) += 1;
     EXPECT_TRUE(a.trajectories == 10 || a.trajectories == 20) << a.name;
     n20 += a.trajectories == 20;
     EXPECT_EQ(a.role, AgentRole::kTrain);
@@ -30,7 +30,7 @@ TEST(Protocol, Table34Counts) {
   EXPECT_EQ(plan.eval.episodes.size(), 750u);   // 15 x 50
   int eval_ftg = 0;
   for (const auto& a : plan.eval.agents) {
-    eval_ftg += a.spec.family == agents::AgentFamily::kFollowTheGap;
+    eval_ftg += agents::parse_agent_name(a.name).family == agents::AgentFamily::kFollowTheGap;
     EXPECT_EQ(a.trajectories, 50);
     EXPECT_EQ(a.role, AgentRole::kEval);
   }
@@ -132,13 +132,13 @@ TEST(Protocol, ScaleShrinksCounts) {
 
 TEST(Protocol, AgentRecordAndCompositionTable) {
   const auto plan = data::make_collection_plan();
-  const data::AgentRecord r = data::agent_record(plan.eval.agents[0].spec, AgentRole::kEval);
+  const data::AgentRecord r = data::agent_record(plan.eval.agents[0].name, AgentRole::kEval);
   EXPECT_EQ(r.name, "pure_pursuit2_0.6_1.0_raceline2_0.3_0.5");
   EXPECT_EQ(r.family, "PP");
   const auto j = nlohmann::json::parse(r.parameters_json);
   EXPECT_EQ(j["raceline"], "raceline2");
   EXPECT_DOUBLE_EQ(j["lookahead_m"].get<double>(), 1.0);
-  const data::AgentRecord f = data::agent_record(plan.eval.agents[9].spec, AgentRole::kEval);
+  const data::AgentRecord f = data::agent_record(plan.eval.agents[9].name, AgentRole::kEval);
   EXPECT_EQ(f.family, "FTG");
   EXPECT_DOUBLE_EQ(nlohmann::json::parse(f.parameters_json)["speed_coefficient_m"].get<double>(), 5.0);
 

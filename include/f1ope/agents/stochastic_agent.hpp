@@ -77,49 +77,79 @@ class PreparedActionDistribution {
 /// Maps a raceline name ("raceline2", "centerline") to the raceline (e.g. TrackMap::raceline).
 using RacelineResolver = std::function<const map::Raceline&(const std::string&)>;
 
+/// The policy interface (issue 19: any policy can be a target or a behaviour policy): a stochastic
+/// policy over delta actions given the observation (the 54 rays, the pose and the previous
+/// command prev_steer/prev_speed of sim::ObservationBatch). Everything downstream (collection,
+/// ground truth, IS, MB rollouts, FQE next-action sampling, DR, the benchmark) uses only this.
+/// Implementations must be immutable after construction and thread-safe (shared read-only by
+/// all threads), and row i of a batch must depend only on row i (and rngs[i]) so that results
+/// are bit-identical for any thread count. New families register in policy_family.hpp.
 class StochasticAgent {
  public:
   virtual ~StochasticAgent() = default;
   StochasticAgent(const StochasticAgent&) = delete;
   StochasticAgent& operator=(const StochasticAgent&) = delete;
 
-  const AgentSpec& spec() const { return spec_; }
-  /// Canonical thesis-style name (agent_name(spec())).
-  std::string name() const { return agent_name(spec_); }
+  /// Canonical name (what a dataset records and what make_policy() rebuilds the policy from).
+  virtual std::string name() const = 0;
+  /// Deterministic delta actions (N x 2), the mode of the stochastic policy.
+  virtual void mean_action(const sim::ObservationBatch& obs, sim::ActionsX* delta) const = 0;
+  /// Exact per-dim log density of given delta actions (N x 2, columns [steer, speed]); -inf
+  /// outside the support, 0 for point-mass dims, NaN if the observation or action is NaN.
+  virtual void log_prob(const sim::ObservationBatch& obs, const Eigen::Ref<const sim::ActionsX>& delta,
+                        LogProbsX* per_dim) const = 0;
+  /// Samples delta actions (N x 2) and their per-dim log-probs (may be null) with one generator
+  /// consumed row by row.
+  virtual void sample(const sim::ObservationBatch& obs, Rng& rng, sim::ActionsX* delta, LogProbsX* log_prob) const = 0;
+  /// Same with one generator per row: row i uses rngs[i] (rngs has N entries).
+  virtual void sample(const sim::ObservationBatch& obs, Rng* rngs, sim::ActionsX* delta, LogProbsX* log_prob) const = 0;
+  /// Policies whose action law is a per-dim truncated normal over the delta give its parameters
+  /// here and return true (FQE then prepares the draws once, PreparedActionDistribution); the
+  /// default returns false and FQE calls sample() at each draw.
+  virtual bool truncated_normal_law(const sim::ObservationBatch& obs, ActionDistribution* out) const;
 
-  /// Deterministic absolute targets, N x 2 [steer rad, speed m/s].
-  void targets(const sim::ObservationBatch& obs, sim::ActionsX* out) const;
-  /// Targets and truncated-normal parameters per row.
-  void action_distribution(const sim::ObservationBatch& obs, ActionDistribution* out) const;
-  /// Deterministic delta actions mu (N x 2), the mode of the stochastic policy.
-  void mean_action(const sim::ObservationBatch& obs, sim::ActionsX* delta) const;
-
-  /// Samples delta actions (N x 2) and their per-dim log-probs (N x 2; may be null) with one
-  /// generator consumed row by row (row 0 steer, row 0 speed, row 1 steer, ...; degenerate dims
-  /// consume nothing).
-  void sample(const sim::ObservationBatch& obs, Rng& rng, sim::ActionsX* delta, LogProbsX* log_prob) const;
-  /// Same with one generator per row: row i uses rngs[i] (rngs has N entries). OpenMP over rows.
-  void sample(const sim::ObservationBatch& obs, Rng* rngs, sim::ActionsX* delta, LogProbsX* log_prob) const;
-  /// The same two draws from a precomputed distribution (action_distribution() of the same
-  /// observations; sigma = dist.sigma), without running the controller again: bit-identical to
-  /// the obs overloads for the same generators (they call these). Only mean, lo, hi and sigma
-  /// are read; throws ShapeError unless mean, lo and hi have the same number of rows.
-  static void sample(const ActionDistribution& dist, Rng& rng, sim::ActionsX* delta, LogProbsX* log_prob);
-  static void sample(const ActionDistribution& dist, Rng* rngs, sim::ActionsX* delta, LogProbsX* log_prob);
-
-  /// Exact per-dim log density of given delta actions (N x 2): -inf outside the feasible
-  /// interval, 0 for degenerate dims, NaN if the observation or action is NaN.
-  void log_prob(const sim::ObservationBatch& obs, const Eigen::Ref<const sim::ActionsX>& delta,
-                LogProbsX* per_dim) const;
   /// log pi(delta | obs) summed over the two dims (N), each dim first clipped to [clip->lo,
   /// clip->hi] when clip is given.
   Eigen::VectorXd log_prob_sum(const sim::ObservationBatch& obs, const Eigen::Ref<const sim::ActionsX>& delta,
                                const LogProbClip* clip = nullptr) const;
   /// Row sums of per-dim log-probs with the optional per-dim clip.
   static Eigen::VectorXd sum_log_probs(const LogProbsX& per_dim, const LogProbClip* clip = nullptr);
+  /// Draws from a precomputed truncated-normal distribution (only mean, lo, hi and sigma are
+  /// read): one generator consumed row by row (row 0 steer, row 0 speed, row 1 steer, ...;
+  /// degenerate dims consume nothing), or one generator per row (OpenMP over rows). Throws
+  /// ShapeError unless mean, lo and hi have the same number of rows.
+  static void sample(const ActionDistribution& dist, Rng& rng, sim::ActionsX* delta, LogProbsX* log_prob);
+  static void sample(const ActionDistribution& dist, Rng* rngs, sim::ActionsX* delta, LogProbsX* log_prob);
 
  protected:
-  explicit StochasticAgent(AgentSpec spec) : spec_(std::move(spec)) {}
+  StochasticAgent() = default;
+};
+
+/// The thesis's agents (§3.2, §4.3.1): a deterministic controller gives absolute targets g, the
+/// delta scheme (delta_action.hpp) gives the mean and feasible interval of the delta, and the
+/// delta is TruncatedNormal(mu, sigma, lo, hi) per dim. Follow-the-Gap and Pure Pursuit derive
+/// from it; so can any family with a deterministic target controller.
+class TruncatedNormalDeltaAgent : public StochasticAgent {
+ public:
+  using StochasticAgent::sample;
+  const AgentSpec& spec() const { return spec_; }
+  /// Canonical thesis-style name (agent_name(spec())).
+  std::string name() const override { return agent_name(spec_); }
+
+  /// Deterministic absolute targets, N x 2 [steer rad, speed m/s].
+  void targets(const sim::ObservationBatch& obs, sim::ActionsX* out) const;
+  /// Targets and truncated-normal parameters per row.
+  void action_distribution(const sim::ObservationBatch& obs, ActionDistribution* out) const;
+  bool truncated_normal_law(const sim::ObservationBatch& obs, ActionDistribution* out) const override;
+  void mean_action(const sim::ObservationBatch& obs, sim::ActionsX* delta) const override;
+  /// Bit-identical to sample(action_distribution(obs), ...) for the same generators.
+  void sample(const sim::ObservationBatch& obs, Rng& rng, sim::ActionsX* delta, LogProbsX* log_prob) const override;
+  void sample(const sim::ObservationBatch& obs, Rng* rngs, sim::ActionsX* delta, LogProbsX* log_prob) const override;
+  void log_prob(const sim::ObservationBatch& obs, const Eigen::Ref<const sim::ActionsX>& delta,
+                LogProbsX* per_dim) const override;
+
+ protected:
+  explicit TruncatedNormalDeltaAgent(AgentSpec spec) : spec_(std::move(spec)) {}
   /// Absolute targets for row i.
   virtual void target_row(const sim::ObservationBatch& obs, Eigen::Index i, double* steer, double* speed) const = 0;
   /// The previous speed the delta scheme uses (FTG: clipped to [0, v_max]; PP: raw).
@@ -139,7 +169,7 @@ class StochasticAgent {
 };
 
 /// Follow-the-Gap agent (reads obs.scans, prev_steer, prev_speed).
-class FollowTheGapAgent final : public StochasticAgent {
+class FollowTheGapAgent final : public TruncatedNormalDeltaAgent {
  public:
   explicit FollowTheGapAgent(const AgentSpec& spec);
 
@@ -150,7 +180,7 @@ class FollowTheGapAgent final : public StochasticAgent {
 };
 
 /// Pure Pursuit agent (reads obs.x, y, theta, prev_steer, prev_speed).
-class PurePursuitAgent final : public StochasticAgent {
+class PurePursuitAgent final : public TruncatedNormalDeltaAgent {
  public:
   PurePursuitAgent(const AgentSpec& spec, const map::Raceline& raceline);
   const PurePursuit& controller() const { return controller_; }
@@ -166,6 +196,7 @@ class PurePursuitAgent final : public StochasticAgent {
 
 /// Builds the agent of a spec. Pure Pursuit resolves spec.pp.raceline through `racelines`
 /// (ConfigError agents.E030 if no resolver is given); the raceline is copied into the agent.
-std::unique_ptr<StochasticAgent> make_agent(const AgentSpec& spec, const RacelineResolver& racelines = {});
+/// (Any registered family by name or YAML file: make_policy in policy_family.hpp.)
+std::unique_ptr<TruncatedNormalDeltaAgent> make_agent(const AgentSpec& spec, const RacelineResolver& racelines = {});
 
 }  // namespace f1ope::agents

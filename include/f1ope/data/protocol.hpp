@@ -15,6 +15,7 @@
 #include <vector>
 
 #include "f1ope/agents/agent_spec.hpp"
+#include "f1ope/agents/policy_family.hpp"
 #include "f1ope/data/dataset.hpp"
 
 namespace f1ope::data {
@@ -28,6 +29,9 @@ struct ProtocolOptions {
   int train_trajectories = 10;    ///< per training agent (before scale) ...
   int train_trajectories_long = 20;  ///< ... or this many for every fifth agent (chosen from the seed)
   int eval_trajectories = 50;     ///< per evaluation agent (before scale)
+  /// Evaluation agents: policy names or YAML spec files of any registered family
+  /// (agents/policy_family.hpp); empty = the 15 of the thesis.
+  std::vector<std::string> eval_agents;
 
   /// Range checks; on failure writes "ProtocolOptions::<field> = <v>: <constraint>".
   [[nodiscard]] bool validate(std::string* error) const;
@@ -35,8 +39,7 @@ struct ProtocolOptions {
 
 /// An agent of the plan.
 struct PlannedAgent {
-  std::string name;          ///< thesis-style name string (agents::agent_name)
-  agents::AgentSpec spec;
+  std::string name;          ///< canonical policy name (agents::canonical_policy_name; make_policy builds it)
   AgentRole role = AgentRole::kTrain;
   int trajectories = 0;      ///< how many episodes it drives
 };
@@ -72,7 +75,10 @@ CollectionPlan make_collection_plan(const ProtocolOptions& options = {});
 std::vector<agents::AgentSpec> sample_training_agents(std::uint64_t seed, int n_ftg, int n_pp,
                                                       const std::vector<std::string>& exclude = {});
 
-/// Agents-table row of a spec: family "FTG"/"PP", parameters as JSON text.
+/// Agents-table row of a policy (name or YAML spec of any registered family): its family's
+/// label ("FTG", "PP", ...) and parameters JSON text (agents::policy_record).
+AgentRecord agent_record(const std::string& policy_name, AgentRole role);
+/// Same for a built-in spec.
 AgentRecord agent_record(const agents::AgentSpec& spec, AgentRole role);
 
 /// JSON text of the Table 3.4 composition of both splits:

@@ -82,6 +82,9 @@ struct EstimatesFile {
   std::optional<int> bootstrap_resamples;
   std::optional<unsigned long long> bootstrap_seed;
   std::optional<double> bootstrap_level;
+  /// Start set of the estimates (data::start_set_name: eval | behaviour | track); empty = not
+  /// recorded (the target's own evaluation starts).
+  std::string start_set;
   std::vector<AgentEstimateEntry> agents;  ///< file order
 };
 

@@ -94,11 +94,13 @@ TransitionSet make_transitions(const data::Dataset& ds, data::Reward reward, con
 /// space: features.actions of the sampled deltas at the observations' previous commands. Item i
 /// uses Rng(derive_seed(seed, i)); out is 2 x N (float). If `lidar` is given, the observations'
 /// scans are replaced once by the noise-free 54-ray cast at (x, y, theta) (map::cast_preprocessed).
-/// The agent's action distribution is computed and prepared once here
-/// (agents::PreparedActionDistribution: the controller does not run per call); each call only
-/// draws from it, bit-identical to agent.sample(obs, rngs, ...). The sampler keeps no reference
-/// to `agent` and holds 2 N prepared truncated normals (~190 bytes per row) and the previous
-/// commands, not the observations. Throws ShapeError (ope.E120) on inconsistent features.
+/// For a policy with a truncated-normal law (the thesis agents: agent.truncated_normal_law) the
+/// distribution is computed and prepared once here (agents::PreparedActionDistribution: the
+/// controller does not run per call); each call only draws from it, bit-identical to
+/// agent.sample(obs, rngs, ...). That sampler keeps no reference to `agent` and holds 2 N
+/// prepared truncated normals (~190 bytes per row) and the previous commands. Any other policy is
+/// sampled by its own agent.sample(obs, rngs, ...) at each call: that sampler keeps the
+/// observations and a reference to `agent`, which must outlive it. Throws ShapeError (ope.E120) on inconsistent features.
 ActionSampler make_agent_sampler(const agents::StochasticAgent& agent, sim::ObservationBatch obs,
                                  const F1tenthFeatures& features, const map::Lidar* lidar = nullptr);
 
