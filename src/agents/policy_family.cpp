@@ -3,9 +3,11 @@
 #include <yaml-cpp/yaml.h>
 
 #include <mutex>
+#include <optional>
 #include <nlohmann/json.hpp>
 
 #include "f1ope/agents/agent_spec.hpp"
+#include "f1ope/agents/mlp_policy.hpp"
 #include "f1ope/core/atomic_file.hpp"
 #include "f1ope/core/data_dir.hpp"
 #include "f1ope/core/error.hpp"
@@ -14,9 +16,14 @@ namespace f1ope::agents {
 
 namespace {
 
+// The family that claims a name string, or null.
+std::optional<PolicyFamily> claiming_family(const std::string& name);
+
+// A YAML spec path: ends with .yaml/.yml and is not a name some family claims (an MLP policy's
+// name "mlp:<spec path>" ends with .yaml too).
 bool is_yaml_path(const std::string& s) {
   const std::string ext = std::filesystem::path(s).extension().string();
-  return ext == ".yaml" || ext == ".yml";
+  return (ext == ".yaml" || ext == ".yml") && !claiming_family(s);
 }
 
 // Table 3.2/3.3 parameters of a built-in spec, the dataset's agents-table JSON.
@@ -78,12 +85,20 @@ PolicyFamily builtin_family(AgentFamily f) {
 struct Registry {
   std::mutex mutex;
   std::vector<PolicyFamily> families{builtin_family(AgentFamily::kFollowTheGap),
-                                     builtin_family(AgentFamily::kPurePursuit)};
+                                     builtin_family(AgentFamily::kPurePursuit), mlp_policy_family()};
 };
 
 Registry& registry() {
   static Registry r;
   return r;
+}
+
+std::optional<PolicyFamily> claiming_family(const std::string& name) {
+  Registry& r = registry();
+  std::lock_guard<std::mutex> lock(r.mutex);
+  for (const auto& f : r.families)
+    if (f.claims_name(name)) return f;
+  return std::nullopt;
 }
 
 std::string family_ids(const std::vector<PolicyFamily>& fams) {

@@ -10,6 +10,7 @@
 #include <sstream>
 
 #include "cli_in_process.hpp"
+#include "f1ope/core/atomic_file.hpp"
 #include "f1ope/data/hdf5_io.hpp"
 #include "support/linear_rays_policy.hpp"
 #include "support/test_util.hpp"
@@ -21,12 +22,7 @@ namespace {
 using namespace f1ope;
 namespace fs = std::filesystem;
 
-std::string read(const fs::path& p) {
-  std::ifstream in(p);
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
-}
+std::string read(const fs::path& p) { return read_file(p); }
 
 }  // namespace
 
