@@ -19,6 +19,7 @@
 
 #include "f1ope/core/data_dir.hpp"
 #include "f1ope/agents/agent_spec.hpp"
+#include "f1ope/agents/policy_family.hpp"
 #include "f1ope/agents/stochastic_agent.hpp"
 #include "f1ope/core/error.hpp"
 #include "f1ope/core/progress.hpp"
@@ -97,7 +98,8 @@ const std::vector<std::string>& config_keys() {
   static const std::vector<std::string> k = {
       "profile",   "methods",      "rewards", "seeds", "target", "gamma",        "variant",       "radius",
       "min_group", "group_fallback", "t_start", "bootstrap", "level", "logprob_clip", "model",  "world",
-      "worlds",    "map",       "dataset_seed", "dataset_scale", "split_targets"};
+      "worlds",    "map",       "dataset_seed", "dataset_scale", "split_targets", "slurm_partition",
+      "slurm_account", "slurm_qos", "slurm_flags"};
   return k;
 }
 
@@ -175,6 +177,14 @@ void set_key(BenchmarkConfig& c, const std::string& key, const std::string& v) {
     if (v != "true" && v != "false")
       F1OPE_THROW(ConfigError, "eval.E111", "benchmark config 'split_targets': '", v, "' must be true|false");
     c.split_targets = v == "true";
+  } else if (key == "slurm_partition") {
+    c.slurm_partition = v;
+  } else if (key == "slurm_account") {
+    c.slurm_account = v;
+  } else if (key == "slurm_qos") {
+    c.slurm_qos = v;
+  } else if (key == "slurm_flags") {
+    c.slurm_flags = split_list(v);
   } else if (key.rfind("params.", 0) == 0 && key.size() > 7) {
     c.params[key.substr(7)] = v;
   } else {
@@ -234,7 +244,7 @@ std::vector<TargetInputs> prepare_targets(const BenchmarkInputs& in, const Bench
     if (eval_traj.empty())
       F1OPE_THROW(EstimationError, "eval.E123", "target '", name, "': no evaluation trajectories in ",
                   in.eval_path.string());
-    t.agent = agents::make_agent(agents::resolve_agent_spec(name), resolver);
+    t.agent = agents::make_policy(name, resolver);
     t.eval_starts = trajectory_starts(in.eval, eval_traj);
     struct Derived {
       std::vector<ope::RowSet> groups;
@@ -486,6 +496,10 @@ double estimate_job_cost(const Job& job, const BenchmarkConfig& cfg) {
   return 1.0;
 }
 
+void check_worker_count(int n_threads) {
+  if (n_threads < 1) F1OPE_THROW(ConfigError, "eval.E117", "--jobs ", n_threads, ": must be >= 1");
+}
+
 RunStats run_jobs(const std::vector<Job>& jobs, const std::vector<std::string>& keys, const JobCache& cache,
                   const std::function<EstimatesFile(const Job&)>& run, int n_threads, bool progress,
                   const std::vector<double>& job_costs) {
@@ -493,7 +507,7 @@ RunStats run_jobs(const std::vector<Job>& jobs, const std::vector<std::string>& 
     F1OPE_THROW(ShapeError, "eval.E116", "run_jobs: ", jobs.size(), " jobs but ", keys.size(), " keys");
   if (!job_costs.empty() && job_costs.size() != jobs.size())
     F1OPE_THROW(ShapeError, "eval.E116", "run_jobs: ", jobs.size(), " jobs but ", job_costs.size(), " job costs");
-  if (n_threads < 1) F1OPE_THROW(ConfigError, "eval.E117", "--jobs ", n_threads, ": must be >= 1");
+  check_worker_count(n_threads);
   RunStats st;
   st.total = static_cast<int>(jobs.size());
   std::vector<std::size_t> todo;

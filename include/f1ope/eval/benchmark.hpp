@@ -64,6 +64,10 @@ struct BenchmarkConfig {
   std::string map = "maps/lab_circuit/lab_circuit.yaml";  ///< map YAML (also the PP racelines)
   std::uint64_t dataset_seed = 0;
   double dataset_scale = 1.0;  ///< trajectories per agent multiplier (dataset build --scale)
+  // Slurm executor (`--executor slurm`, docs/cluster.md); the command line's options win. Never in
+  // a cache key.
+  std::string slurm_partition, slurm_account, slurm_qos;
+  std::vector<std::string> slurm_flags;  ///< extra sbatch flags (comma-separated in --set)
 };
 
 /// Loads a profile YAML. Throws IoError (eval.E110) on a missing/unparsable file, ConfigError
@@ -163,6 +167,8 @@ struct RunStats {
 /// (ArtifactBusy) is re-queued behind the others instead of waiting; retried jobs wait.
 /// `job_costs` (one per job, any unit; empty: equal costs) weigh the progress ETA: elapsed time x
 /// cost left / cost done (core/progress.hpp).
+/// ConfigError (eval.E117) unless n_threads >= 1 (`--jobs`; every executor).
+void check_worker_count(int n_threads);
 RunStats run_jobs(const std::vector<Job>& jobs, const std::vector<std::string>& keys, const JobCache& cache,
                   const std::function<EstimatesFile(const Job&)>& run, int n_threads, bool progress,
                   const std::vector<double>& job_costs = {});
