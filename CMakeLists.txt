@@ -13,6 +13,7 @@ option(F1OPE_INSTALL "Generate the install target and package config" ${F1OPE_MA
 option(F1OPE_NATIVE "Compile with -march=native" ON)
 option(F1OPE_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
 option(F1OPE_WERROR "Treat warnings as errors" OFF)
+option(F1OPE_FUZZ "Build the libFuzzer harnesses of tests/fuzz (clang; instruments the library)" OFF)
 
 set(CMAKE_CXX_STANDARD 17)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)
@@ -46,6 +47,11 @@ if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
 endif()
 target_link_options(f1ope_build_flags INTERFACE
   $<$<BOOL:${F1OPE_SANITIZE}>:-fsanitize=address,undefined>)
+if(F1OPE_FUZZ)
+  # Coverage instrumentation + ASan/UBSan for every module; UB aborts (a finding, not a warning).
+  target_compile_options(f1ope_build_flags INTERFACE -fsanitize=fuzzer-no-link,address,undefined
+    -fno-sanitize-recover=undefined -fno-omit-frame-pointer -g)
+endif()
 
 include(F1opeModules)
 
@@ -77,6 +83,9 @@ add_subdirectory(apps)
 if(F1OPE_BUILD_TESTS)
   enable_testing()
   add_subdirectory(tests)
+endif()
+if(F1OPE_FUZZ)
+  add_subdirectory(tests/fuzz)
 endif()
 if(F1OPE_BUILD_BENCHMARKS)
   find_package(benchmark REQUIRED)

@@ -3,6 +3,7 @@
 
 #include <CLI/CLI.hpp>
 #include <cerrno>
+#include <cmath>
 #include <cstdlib>
 #include <string>
 #include <vector>
@@ -24,7 +25,8 @@ inline CLI::App* map_group(CLI::App& root) {
 }
 
 /// Parses a comma-separated list of doubles ("1.5,-2,0.3"); `what` names the flag in errors.
-/// Throws ConfigError cli.E001 on an empty item, a non-number or a wrong count (expected > 0).
+/// Throws ConfigError cli.E001 on an empty item, a non-number or a wrong count (expected > 0),
+/// cli.E1412 on NaN or an infinity.
 inline std::vector<double> parse_doubles(const std::string& text, const std::string& what,
                                          int expected = 0) {
   std::vector<double> v;
@@ -39,6 +41,8 @@ inline std::vector<double> parse_doubles(const std::string& text, const std::str
     while (e && (*e == ' ' || *e == '\t')) ++e;
     if (item.empty() || e == b || *e != '\0' || errno == ERANGE)
       F1OPE_THROW(ConfigError, "cli.E001", what, ": '", text, "' is not a comma-separated list of numbers");
+    if (!std::isfinite(d))
+      F1OPE_THROW(ConfigError, "cli.E1412", what, ": '", item, "' in '", text, "' is not a finite number");
     v.push_back(d);
     if (end == std::string::npos) break;
     start = end + 1;

@@ -13,6 +13,7 @@
 #include "command_registry.hpp"
 #include "f1ope/agents/agent_spec.hpp"
 #include "f1ope/agents/stochastic_agent.hpp"
+#include "f1ope/core/atomic_file.hpp"
 #include "f1ope/core/progress.hpp"
 #include "f1ope/data/dataset.hpp"
 #include "f1ope/data/dataset_map.hpp"
@@ -81,8 +82,8 @@ void run_train_fqe(const TrainFqeArgs& a) {
   ope::fqe::save_f1tenth_fqe(a.out, model, {agent->name(), reward, opt.gamma, opt.variant}, features,
                              {{"seed", std::to_string(a.seed)},
                               {"steps", std::to_string(a.steps)},
-                              {"data", a.data},
-                              {"map", tm->yaml.string()}});
+                              {"data", std::filesystem::path(a.data).filename().string()},
+                              {"map", portable_path(tm->yaml).string()}});
   std::printf("wrote:   %s (checkpoint %s)\n", a.out.c_str(), ckpt.c_str());
 }
 

@@ -1,10 +1,25 @@
 // f1ope_cli: off-policy evaluation of F1TENTH driving policies. Thin layer over the library.
-#include <algorithm>
-#include <iostream>
+#include <yaml-cpp/exceptions.h>
 
+#include <algorithm>
+#include <filesystem>
+#include <iostream>
+#include <new>
+#include <nlohmann/json.hpp>
+
+#include "cli_checks.hpp"
 #include "command_registry.hpp"
 #include "f1ope/core/error.hpp"
 #include "f1ope/core/version.hpp"
+
+namespace {
+
+int fail(int code, const std::string& msg) {
+  std::cerr << "f1ope_cli: error: " << msg << "\n";
+  return code;
+}
+
+}  // namespace
 
 int main(int argc, char** argv) {
   CLI::App app{"f1ope_cli " + std::string(f1ope::version()) +
@@ -14,19 +29,28 @@ int main(int argc, char** argv) {
   auto& reg = f1ope::cli::command_registry();
   std::stable_sort(reg.begin(), reg.end(), [](const auto& a, const auto& b) { return a.first < b.first; });
   for (auto& [order, setup] : reg) setup(app);
+  f1ope::cli::install_common_checks(app);
+  // The library translates third-party exceptions into f1ope errors naming the file and field;
+  // the typed handlers below are the last line, so that no bad input ends as "internal error".
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
     return app.exit(e);
   } catch (const f1ope::ConfigError& e) {
-    std::cerr << "f1ope_cli: error: " << e.what() << "\n";
-    return 2;
+    return fail(2, e.what());
   } catch (const f1ope::IoError& e) {
-    std::cerr << "f1ope_cli: error: " << e.what() << "\n";
-    return 3;
+    return fail(3, e.what());
   } catch (const f1ope::Error& e) {
-    std::cerr << "f1ope_cli: error: " << e.what() << "\n";
-    return 4;
+    return fail(4, e.what());
+  } catch (const std::filesystem::filesystem_error& e) {
+    return fail(3, f1ope::error_message("io.E1408", "file system: ", e.what()));
+  } catch (const YAML::Exception& e) {
+    return fail(2, f1ope::error_message("config.E1409", "YAML input: ", e.what()));
+  } catch (const nlohmann::json::exception& e) {
+    return fail(3, f1ope::error_message("io.E1410", "JSON input: ", e.what()));
+  } catch (const std::bad_alloc&) {
+    return fail(3, f1ope::error_message("core.E1411", "out of memory: an input asks for more memory than this "
+                                                      "machine has (check the sizes in the input files and flags)"));
   } catch (const std::exception& e) {
     std::cerr << "f1ope_cli: internal error: " << e.what() << "\n";
     return 5;

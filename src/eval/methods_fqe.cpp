@@ -4,7 +4,9 @@
 // seed) and share its Q / V values, so only the IS step differs between them.
 #include <cmath>
 #include <filesystem>
+#include <iostream>
 
+#include "f1ope/core/atomic_file.hpp"
 #include "f1ope/core/error.hpp"
 #include "f1ope/core/version.hpp"
 #include "f1ope/eval/methods.hpp"
@@ -120,13 +122,15 @@ std::shared_ptr<const FqeArtifact> fqe_model_artifact(const BenchmarkInputs& in,
     if (!path.empty() && fs::is_regular_file(path, ec)) {
       try {
         ope::fqe::F1tenthFqeFile file = ope::fqe::load_f1tenth_fqe(path);
+        if (!file.bundle.has_attribute("cache.key") || file.bundle.attribute("cache.key") != key)
+          F1OPE_THROW(IoError, "eval.E1435", "model cache entry ", path.string(), ": not the model of key ", key);
         auto a = std::make_shared<FqeArtifact>();
         a->model = std::move(file.model);
         a->features = std::move(file.features);
         store.count("loaded:fqe");
         return std::shared_ptr<const FqeArtifact>(a);
-      } catch (const IoError&) {
-        // unreadable: train again
+      } catch (const std::exception& e) {  // never trusted, never fatal: train again
+        std::cerr << "f1ope: warning: ignoring model cache entry (it is retrained): " << e.what() << "\n";
       }
     }
     const FqeSettings s = fqe_settings(cfg);
@@ -157,10 +161,12 @@ std::shared_ptr<const FqeArtifact> fqe_model_artifact(const BenchmarkInputs& in,
       // The train-fqe file format, so a grid model also serves `estimate --method fqe --model`.
       const ope::fqe::F1tenthFqeInfo info{agent->name(), data::parse_reward(reward), cfg.gamma, variant};
       ope::fqe::save_f1tenth_fqe(path, a->model, info, *features,
-                                 {{"seed", std::to_string(seed)},
+                                 {{"cache.key", key},
+                                  {"seed", std::to_string(seed)},
                                   {"steps", std::to_string(s.steps)},
-                                  {"data", in.train_path.string()},
-                                  {"map", track->yaml.string()}});
+                                  {"data", in.train_path.filename().string()},
+                                  {"data.hash", in.train_hash},
+                                  {"map", portable_path(track->yaml).string()}});
       fs::remove(ckpt, ec);
     }
     return std::shared_ptr<const FqeArtifact>(a);

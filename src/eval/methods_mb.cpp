@@ -4,6 +4,7 @@
 #include <algorithm>
 #include <cmath>
 #include <filesystem>
+#include <iostream>
 
 #include "f1ope/core/error.hpp"
 #include "f1ope/core/rng.hpp"
@@ -84,10 +85,14 @@ std::shared_ptr<const ope::mb::DynamicsModel> dynamics_model_artifact(const Benc
     if (!path.empty() && fs::is_regular_file(path, ec)) {
       try {
         auto m = std::make_shared<const ope::mb::DynamicsModel>(ope::mb::DynamicsModel::load(path));
+        if (m->type() != type || m->ensemble_size() != ens)
+          F1OPE_THROW(IoError, "eval.E1435", "model cache entry ", path.string(), ": holds a ",
+                      ope::mb::to_string(m->type()), " model with ", m->ensemble_size(), " member(s), expected ",
+                      method);
         store.count("loaded:mb");
         return m;
-      } catch (const IoError&) {
-        // unreadable (foreign / truncated by a crash before the rename): train again
+      } catch (const std::exception& e) {  // unreadable, corrupt or foreign: never trusted, never fatal
+        std::cerr << "f1ope: warning: ignoring model cache entry (it is retrained): " << e.what() << "\n";
       }
     }
     const auto tr = store.get<ope::mb::Transitions>("mb-transitions:" + in.train_hash, [&] {

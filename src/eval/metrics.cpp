@@ -6,6 +6,8 @@
 #include <fstream>
 #include <limits>
 #include <numeric>
+#include <unordered_map>
+#include <unordered_set>
 #include <nlohmann/json.hpp>
 
 #include "f1ope/core/atomic_file.hpp"
@@ -28,15 +30,6 @@ void check_pair(const Eigen::Ref<const Eigen::VectorXd>& truth, const Eigen::Ref
                 " contain a non-finite value");
 }
 
-Json parse_json_file(const std::filesystem::path& path, const char* id, const char* what) {
-  std::ifstream in(path);
-  if (!in) F1OPE_THROW(IoError, id, what, " ", path.string(), ": cannot open");
-  try {
-    return Json::parse(in);
-  } catch (const std::exception& e) {
-    F1OPE_THROW(IoError, id, what, " ", path.string(), ": not valid JSON (", e.what(), ")");
-  }
-}
 
 }  // namespace
 
@@ -128,7 +121,7 @@ EstimatesFile make_estimates_file(const std::string& method, const std::string& 
   return f;
 }
 
-void write_estimates(const std::filesystem::path& path, const EstimatesFile& f) {
+std::string estimates_json_text(const EstimatesFile& f) {
   Json j;
   j["format"] = "f1ope.estimates.v1";
   j["method"] = f.method;
@@ -153,49 +146,107 @@ void write_estimates(const std::filesystem::path& path, const EstimatesFile& f) 
     agents[a.agent] = e;
   }
   j["agents"] = agents;
-  write_file_atomically(path, j.dump(2) + "\n");
+  return j.dump(2) + "\n";
+}
+
+void write_estimates(const std::filesystem::path& path, const EstimatesFile& f) {
+  write_file_atomically(path, estimates_json_text(f));
 }
 
 EstimatesFile read_estimates(const std::filesystem::path& path) {
-  const Json j = parse_json_file(path, "eval.E010", "estimates file");
-  if (!j.is_object()) F1OPE_THROW(IoError, "eval.E010", "estimates file ", path.string(), ": top level must be an object");
-  EstimatesFile f;
-  const bool ours = j.contains("agents") && j["agents"].is_object();
-  const Json& agents = ours ? j["agents"] : j;
-  if (ours) {
-    f.method = j.value("method", "");
-    f.variant = j.value("variant", "");
-    f.reward = j.value("reward", "");
-    f.gamma = j.value("gamma", 0.99);
-    if (j.contains("bootstrap") && j["bootstrap"].is_object()) {
-      f.bootstrap_resamples = j["bootstrap"].value("n_resamples", 0);
-      f.bootstrap_seed = j["bootstrap"].value("seed", 0ULL);
-      f.bootstrap_level = j["bootstrap"].value("level", 0.95);
+  return parse_estimates(read_file(path), path.string());
+}
+
+namespace {
+/// A parsed JSON document (std::map objects: O(log n) lookups) and the file order of the keys at
+/// depth 1 and of those at depth 2 under the depth-1 key `parent`.
+struct OrderedDoc {
+  nlohmann::json j;
+  std::vector<std::string> top, under_parent;
+};
+OrderedDoc parse_with_order(const std::string& text, const std::string& parent) {
+  OrderedDoc d;
+  std::string current;
+  const nlohmann::json::parser_callback_t cb = [&](int depth, nlohmann::json::parse_event_t ev, nlohmann::json& v) {
+    if (ev == nlohmann::json::parse_event_t::key) {
+      if (depth == 1) d.top.push_back(current = v.get<std::string>());
+      if (depth == 2 && current == parent) d.under_parent.push_back(v.get<std::string>());
     }
+    return true;
+  };
+  d.j = nlohmann::json::parse(text, cb);
+  return d;
+}
+std::vector<std::string> unique_in_order(const std::vector<std::string>& keys) {
+  std::unordered_set<std::string> seen;
+  std::vector<std::string> out;
+  for (const auto& k : keys)
+    if (seen.insert(k).second) out.push_back(k);
+  return out;
+}
+}  // namespace
+
+EstimatesFile parse_estimates(const std::string& text, const std::string& source) {
+  OrderedDoc d;
+  try {
+    d = parse_with_order(text, "agents");
+  } catch (const std::exception& e) {
+    F1OPE_THROW(IoError, "eval.E010", "estimates file ", source, ": not valid JSON (", e.what(), ")");
   }
-  for (auto it = agents.begin(); it != agents.end(); ++it) {
-    const Json& e = it.value();
-    if (!e.is_object() || !e.contains("mean") || !(e["mean"].is_number() || e["mean"].is_null()))
-      F1OPE_THROW(IoError, "eval.E011", "estimates file ", path.string(), ": agent '", it.key(),
-                  "' has no numeric \"mean\"");
-    AgentEstimateEntry a;
-    a.agent = it.key();
-    a.mean = e["mean"].is_null() ? std::numeric_limits<double>::quiet_NaN() : e["mean"].get<double>();
-    a.std = e.contains("std") && e["std"].is_number() ? e["std"].get<double>() : 0.0;
-    if (e.contains("ci_low") && e["ci_low"].is_number()) a.ci_low = e["ci_low"].get<double>();
-    if (e.contains("ci_high") && e["ci_high"].is_number()) a.ci_high = e["ci_high"].get<double>();
-    a.n_starts = e.value("n_starts", 0);
-    a.n_excluded = e.value("n_excluded", 0);
-    a.status = e.value("status", "ok");
-    if (e.contains("log_abs_value") && e["log_abs_value"].is_number()) a.log_abs_value = e["log_abs_value"].get<double>();
-    f.agents.push_back(a);
+  const nlohmann::json& j = d.j;
+  if (!j.is_object()) F1OPE_THROW(IoError, "eval.E010", "estimates file ", source, ": top level must be an object");
+  try {
+    EstimatesFile f;
+    const bool ours = j.contains("agents") && j["agents"].is_object();
+    const nlohmann::json& agents = ours ? j["agents"] : j;
+    if (ours) {
+      f.method = j.value("method", "");
+      f.variant = j.value("variant", "");
+      f.reward = j.value("reward", "");
+      f.gamma = j.value("gamma", 0.99);
+      if (j.contains("bootstrap") && j["bootstrap"].is_object()) {
+        f.bootstrap_resamples = j["bootstrap"].value("n_resamples", 0);
+        f.bootstrap_seed = j["bootstrap"].value("seed", 0ULL);
+        f.bootstrap_level = j["bootstrap"].value("level", 0.95);
+      }
+    }
+    for (const std::string& name : unique_in_order(ours ? d.under_parent : d.top)) {
+      const nlohmann::json& e = agents.at(name);
+      if (!e.is_object() || !e.contains("mean") || !(e["mean"].is_number() || e["mean"].is_null()))
+        F1OPE_THROW(IoError, "eval.E011", "estimates file ", source, ": agent '", name, "' has no numeric \"mean\"");
+      AgentEstimateEntry a;
+      a.agent = name;
+      a.mean = e["mean"].is_null() ? std::numeric_limits<double>::quiet_NaN() : e["mean"].get<double>();
+      a.std = e.contains("std") && e["std"].is_number() ? e["std"].get<double>() : 0.0;
+      if (e.contains("ci_low") && e["ci_low"].is_number()) a.ci_low = e["ci_low"].get<double>();
+      if (e.contains("ci_high") && e["ci_high"].is_number()) a.ci_high = e["ci_high"].get<double>();
+      a.n_starts = e.value("n_starts", 0);
+      a.n_excluded = e.value("n_excluded", 0);
+      a.status = e.value("status", "ok");
+      if (e.contains("log_abs_value") && e["log_abs_value"].is_number())
+        a.log_abs_value = e["log_abs_value"].get<double>();
+      f.agents.push_back(a);
+    }
+    return f;
+  } catch (const nlohmann::json::exception& e) {  // a field of the wrong type
+    F1OPE_THROW(IoError, "eval.E1430", "estimates file ", source, ": a field has the wrong type (", e.what(), ")");
   }
-  return f;
 }
 
 std::vector<std::pair<std::string, double>> read_ground_truth(const std::filesystem::path& path,
                                                               const std::string& reward) {
-  const Json j = parse_json_file(path, "eval.E012", "ground-truth file");
+  // nlohmann::json (a std::map per object) instead of ordered_json, whose linear key lookup made
+  // a 60 000-agent file take 32 s; the file order of the agents is recorded by the parser
+  // callback (keys at depth 2 under `reward`).
+  nlohmann::json j;
+  std::vector<std::string> order;
+  try {
+    OrderedDoc d = parse_with_order(read_file(path), reward);
+    j = std::move(d.j);
+    order = std::move(d.under_parent);
+  } catch (const nlohmann::json::exception& e) {
+    F1OPE_THROW(IoError, "eval.E012", "ground-truth file ", path.string(), ": not valid JSON (", e.what(), ")");
+  }
   if (!j.is_object()) F1OPE_THROW(IoError, "eval.E012", "ground-truth file ", path.string(), ": top level must be an object");
   if (!j.contains(reward) || !j[reward].is_object()) {
     std::string have;
@@ -204,13 +255,17 @@ std::vector<std::pair<std::string, double>> read_ground_truth(const std::filesys
                 "' (present: ", have, ")");
   }
   std::vector<std::pair<std::string, double>> out;
-  const Json& r = j[reward];
-  for (auto it = r.begin(); it != r.end(); ++it) {
-    const Json& e = it.value();
-    if (!e.is_object() || !e.contains("mean") || !e["mean"].is_number())
-      F1OPE_THROW(IoError, "eval.E014", "ground-truth file ", path.string(), ": ", reward, ".", it.key(),
-                  " has no numeric \"mean\"");
-    out.emplace_back(it.key(), e["mean"].get<double>());
+  const nlohmann::json& r = j[reward];
+  std::unordered_set<std::string> seen;
+  for (const std::string& agent : order) {
+    if (!seen.insert(agent).second)
+      F1OPE_THROW(IoError, "eval.E1431", "ground-truth file ", path.string(), ": agent '", agent,
+                  "' appears twice under ", reward);
+    const nlohmann::json& e = r[agent];
+    if (!e.is_object() || !e.contains("mean") || !e["mean"].is_number() || !std::isfinite(e["mean"].get<double>()))
+      F1OPE_THROW(IoError, "eval.E014", "ground-truth file ", path.string(), ": ", reward, ".", agent,
+                  " has no finite numeric \"mean\"");
+    out.emplace_back(agent, e["mean"].get<double>());
   }
   return out;
 }
@@ -218,10 +273,12 @@ std::vector<std::pair<std::string, double>> read_ground_truth(const std::filesys
 Paired pair_with_ground_truth(const std::vector<std::pair<std::string, double>>& truth, const EstimatesFile& est) {
   Paired p;
   std::vector<double> t, e;
+  std::unordered_map<std::string, const AgentEstimateEntry*> by_name;  // O(n), not O(n^2)
+  for (const AgentEstimateEntry& a : est.agents) by_name.emplace(a.agent, &a);
   for (const auto& [agent, v] : truth) {
-    const auto it = std::find_if(est.agents.begin(), est.agents.end(),
-                                 [&](const AgentEstimateEntry& a) { return a.agent == agent; });
-    if (it == est.agents.end()) {
+    const auto found = by_name.find(agent);
+    const AgentEstimateEntry* it = found == by_name.end() ? nullptr : found->second;
+    if (!it) {
       p.missing.push_back(agent);
       continue;
     }

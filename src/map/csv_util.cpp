@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cctype>
 #include <cerrno>
+#include <cmath>
 #include <cstdlib>
 #include <fstream>
 
@@ -37,7 +38,7 @@ bool parse_double(const std::string& s, double* v) {
   char* end = nullptr;
   errno = 0;
   *v = std::strtod(s.c_str(), &end);
-  return end == s.c_str() + s.size() && errno != ERANGE;
+  return end == s.c_str() + s.size() && errno != ERANGE && std::isfinite(*v);
 }
 std::string lower(std::string s) {
   std::transform(s.begin(), s.end(), s.begin(), [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
@@ -80,11 +81,17 @@ CsvTable read_numeric_csv(const std::filesystem::path& path, const char* id_open
         t.header_in_comment = true;
       }
     }
+    // Every row as wide as the header (or the first row): a file cut mid-line is an error, not
+    // a shorter track.
+    const std::size_t width = !t.header.empty() ? t.header.size() : t.rows.empty() ? fields.size() : t.rows[0].size();
+    if (fields.size() != width)
+      F1OPE_THROW(IoError, id_number, "CSV file ", path.string(), " line ", ln, ": ", fields.size(),
+                  " column(s), expected ", width, " (truncated or malformed row)");
     std::vector<double> row(fields.size());
     for (size_t c = 0; c < fields.size(); ++c) {
       if (!parse_double(fields[c], &row[c]))
         F1OPE_THROW(IoError, id_number, "CSV file ", path.string(), " line ", ln, " column ", c + 1,
-                    ": not a number: '", fields[c], "'");
+                    ": not a finite number: '", fields[c], "'");
     }
     t.rows.push_back(std::move(row));
     t.line_numbers.push_back(ln);

@@ -16,7 +16,8 @@ bool LidarConfig::validate(std::string* err) const {
     if (err) *err = "LidarConfig::" + m;
     return false;
   };
-  if (num_beams <= 0) return fail("num_beams = " + std::to_string(num_beams) + " must be > 0");
+  if (num_beams <= 0 || num_beams > kMaxLidarBeams)
+    return fail("num_beams = " + std::to_string(num_beams) + " must be in [1, " + std::to_string(kMaxLidarBeams) + "]");
   if (!std::isfinite(angle_min_rad)) return fail("angle_min_rad must be finite");
   if (!std::isfinite(angle_increment_rad) || !(angle_increment_rad >= 0.0))
     return fail("angle_increment_rad must be finite and >= 0");

@@ -1,4 +1,5 @@
 // map_server YAML + image loading/saving (see map_io.hpp for the semantics).
+#include "../core/yaml_checks.hpp"
 #include "f1ope/map/map_io.hpp"
 
 #include <yaml-cpp/yaml.h>
@@ -90,6 +91,7 @@ MapMetadata load_map_metadata(const fs::path& yaml) {
   }
   if (!root.IsMap())
     F1OPE_THROW(IoError, "map.E102", "map YAML ", yaml.string(), ": top level is not a key/value mapping");
+  detail::check_unique_keys(root, "map YAML " + yaml.string(), "map.E1442");
 
   MapMetadata m;
   m.yaml_path = yaml;
@@ -163,7 +165,13 @@ OccupancyGrid load_occupancy_grid(const fs::path& yaml, MapMetadata* meta) {
   if (pnm_size(ip, &pw, &ph) && (pw <= 0 || ph <= 0))
     F1OPE_THROW(IoError, "map.E105", "map image ", ip.string(), " (from ", yaml.string(), "): empty image (",
                 pw, " x ", ph, " pixels)");
-  cv::Mat raw = cv::imread(ip.string(), cv::IMREAD_UNCHANGED);
+  cv::Mat raw;
+  try {
+    raw = cv::imread(ip.string(), cv::IMREAD_UNCHANGED);
+  } catch (const cv::Exception& e) {  // e.g. OpenCV's pixel cap (CV_IO_MAX_IMAGE_PIXELS)
+    F1OPE_THROW(IoError, "map.E1446", "map image ", ip.string(), " (from ", yaml.string(), "): cannot decode (",
+                e.what(), ")");
+  }
   if (raw.empty())
     F1OPE_THROW(IoError, "map.E104", "map image ", ip.string(), " (from ", yaml.string(),
                 "): cannot decode (not a readable PGM/PNG image)");

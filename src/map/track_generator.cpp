@@ -17,6 +17,12 @@ bool TrackGeneratorOptions::validate(std::string* error) const {
   };
   if (!(resolution > 0)) return fail("resolution must be > 0");
   if (!(width_m >= 4.0 && height_m >= 4.0)) return fail("width_m and height_m must be >= 4 m");
+  if (!(std::isfinite(width_m) && std::isfinite(height_m) && std::isfinite(resolution)))
+    return fail("width_m, height_m and resolution must be finite");
+  // Documented size limit: at most kMaxGeneratedCells cells (1e8 = 400 MB of cells, minutes).
+  if (width_m / resolution * (height_m / resolution) > kMaxGeneratedCells)
+    return fail("width_m x height_m / resolution^2 exceeds " + std::to_string(static_cast<long long>(kMaxGeneratedCells)) +
+                " cells");
   if (!(border_m >= 0)) return fail("border_m must be >= 0");
   if (!(wall_thickness_m >= resolution)) return fail("wall_thickness_m must be >= resolution");
   if (!(width_min_m > 0 && width_max_m >= width_min_m)) return fail("need 0 < width_min_m <= width_max_m");

@@ -26,6 +26,22 @@ std::vector<std::string> TrackMap::raceline_names() const {
   return n;
 }
 
+void check_centerline_on_map(const Track& track, const OccupancyGrid& grid, const fs::path& yaml,
+                             const fs::path& csv) {
+  // A centerline point off the map or in a blocked cell means the map and its centerline
+  // contradict each other (another map's line, a shifted origin, a wrong resolution).
+  int bad = 0, first = -1;
+  for (int i = 0; i < track.size(); ++i)
+    if (grid.blocked_world(track.x()(i), track.y()(i))) {
+      if (first < 0) first = i;
+      ++bad;
+    }
+  if (bad > 0)
+    F1OPE_THROW(ConfigError, "map.E1448", "map ", yaml.string(), " contradicts its centerline ", csv.string(), ": ",
+                bad, " of ", track.size(), " centerline points lie off the map or in occupied/unknown cells (first: ",
+                "point ", first, " at ", track.x()(first), ", ", track.y()(first), ")");
+}
+
 fs::path find_centerline_csv(const fs::path& yaml) {
   const fs::path dir = yaml.parent_path();
   const std::string stem = yaml.stem().string();
@@ -52,6 +68,7 @@ TrackMap load_track_map(const fs::path& yaml, const RacelineOptions& options) {
                 (yaml.parent_path() / (yaml.stem().string() + "_centerline.csv")).string(),
                 " and the same name with \"_map\" stripped)");
   m.track = Track::from_csv(m.centerline_csv, dist.get());
+  check_centerline_on_map(m.track, *grid, yaml, m.centerline_csv);
   // Raceline CSVs next to the YAML win; any missing one is generated in memory.
   const fs::path dir = yaml.parent_path();
   std::vector<std::string> names{"centerline"};

@@ -1,6 +1,7 @@
 #include "f1ope/nn/serialize.hpp"
 
 #include <array>
+#include <cmath>
 #include <cstring>
 #include <fstream>
 
@@ -15,6 +16,8 @@ namespace {
 
 constexpr char kMagic[8] = {'F', '1', 'O', 'P', 'E', 'N', 'N', '\0'};
 constexpr std::size_t kHeaderBytes = 8 + 4 + 4 + 8 + 4;
+constexpr std::uint32_t kMaxLayerWidth = 1u << 20;  // per layer (the thesis nets: 256-1024)
+constexpr std::uint32_t kMaxHiddenLayers = 64;
 
 bool host_is_little_endian() {
   const std::uint32_t one = 1;
@@ -35,7 +38,9 @@ class Writer {
     pod(static_cast<std::uint32_t>(s.size()));
     out_.append(s);
   }
-  void floats(const float* p, std::size_t n) { out_.append(reinterpret_cast<const char*>(p), n * sizeof(float)); }
+  void floats(const float* p, std::size_t n) {
+    if (n > 0) out_.append(reinterpret_cast<const char*>(p), n * sizeof(float));
+  }
   std::string& bytes() { return out_; }
 
  private:
@@ -61,10 +66,17 @@ class Reader {
     pos_ += n;
     return s;
   }
+  /// Bytes left to read: every size field is checked against it before anything is allocated.
+  std::size_t remaining() const { return b_.size() - pos_; }
   void floats(float* p, std::uint64_t n, const char* what) {
-    if (n > (b_.size() - pos_) / sizeof(float)) fail(what);
+    if (n > remaining() / sizeof(float)) fail(what);
+    if (n == 0) return;  // p may be nullptr (an empty vector): memcpy(nullptr, _, 0) is UB
     std::memcpy(p, b_.data() + pos_, n * sizeof(float));
     pos_ += n * sizeof(float);
+    for (std::uint64_t i = 0; i < n; ++i)
+      if (!std::isfinite(p[i]))
+        F1OPE_THROW(IoError, "nn.E1421", "model file ", source_, ": ", what, " holds a non-finite value (entry ", i,
+                    " of ", n, ")");
   }
   std::size_t pos() const { return pos_; }
   [[noreturn]] void fail(const char* what) const {
@@ -257,7 +269,7 @@ ModelBundle decode_bundle(const std::string& bytes, const std::string& source) {
   for (std::uint32_t i = 0; i < nv; ++i) {
     std::string name = r.str("vector name");
     const auto n = r.pod<std::uint64_t>("vector length");
-    if (n > bytes.size()) r.fail("vector data");
+    if (n > r.remaining() / sizeof(float)) r.fail("vector data");
     VectorXf v(static_cast<Eigen::Index>(n));
     r.floats(v.data(), n, "vector data");
     b.vectors.emplace_back(std::move(name), std::move(v));
@@ -266,18 +278,35 @@ ModelBundle decode_bundle(const std::string& bytes, const std::string& source) {
   for (std::uint32_t i = 0; i < nn; ++i) {
     std::string name = r.str("network name");
     MlpShape s;
-    s.input = static_cast<int>(r.pod<std::uint32_t>("network input size"));
+    // Every layer size is bounded and the parameter count is computed in 64 bits and checked
+    // against the bytes left before the network is allocated (a 3 KB file may claim 1e10).
+    auto layer = [&](const char* what) {
+      const auto v = r.pod<std::uint32_t>(what);
+      if (v < 1 || v > kMaxLayerWidth)
+        F1OPE_THROW(IoError, "nn.E1422", "model file ", source, ": network '", name, "' ", what, " ", v,
+                    " is outside [1, ", kMaxLayerWidth, "]");
+      return static_cast<int>(v);
+    };
+    s.input = layer("input size");
     const auto nh = r.pod<std::uint32_t>("hidden layer count");
-    if (nh > 1024) r.fail("hidden layer count");
-    for (std::uint32_t k = 0; k < nh; ++k) s.hidden.push_back(static_cast<int>(r.pod<std::uint32_t>("hidden size")));
-    s.output = static_cast<int>(r.pod<std::uint32_t>("network output size"));
+    if (nh > kMaxHiddenLayers)
+      F1OPE_THROW(IoError, "nn.E1422", "model file ", source, ": network '", name, "' has ", nh,
+                  " hidden layers, at most ", kMaxHiddenLayers, " are allowed");
+    for (std::uint32_t k = 0; k < nh; ++k) s.hidden.push_back(layer("hidden size"));
+    s.output = layer("output size");
     const auto np = r.pod<std::uint64_t>("parameter count");
-    for (int h : s.hidden)
-      if (h < 1) r.fail("hidden size");
-    if (s.input < 1 || s.output < 1) r.fail("network sizes");
-    if (np != static_cast<std::uint64_t>(s.num_params()))
+    std::uint64_t need = 0, prev = static_cast<std::uint64_t>(s.input);
+    for (std::size_t k = 0; k <= s.hidden.size(); ++k) {
+      const auto next = static_cast<std::uint64_t>(k < s.hidden.size() ? s.hidden[k] : s.output);
+      need += prev * next + next;  // < 2^64: widths <= 2^20, layers <= 64
+      prev = next;
+    }
+    if (np != need)
       F1OPE_THROW(IoError, "nn.E056", "model file ", source, ": network '", name, "' of shape ", s.to_string(),
-                  " stores ", np, " parameters, the shape needs ", s.num_params());
+                  " stores ", np, " parameters, the shape needs ", need);
+    if (np > r.remaining() / sizeof(float))
+      F1OPE_THROW(IoError, "nn.E1422", "model file ", source, ": network '", name, "' claims ", np,
+                  " parameters but only ", r.remaining(), " bytes follow");
     Mlp net(s);
     r.floats(net.mutable_params().data(), np, "network parameters");
     b.nets.emplace_back(std::move(name), std::move(net));
@@ -293,10 +322,12 @@ void save_bundle(const std::filesystem::path& path, const ModelBundle& bundle) {
 }
 
 ModelBundle load_bundle(const std::filesystem::path& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) F1OPE_THROW(IoError, "nn.E051", "model file ", path, ": cannot open for reading");
-  std::string bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
-  if (in.bad()) F1OPE_THROW(IoError, "nn.E051", "model file ", path, ": read error");
+  std::string bytes;
+  try {
+    bytes = read_file(path);  // refuses directories and devices
+  } catch (const IoError& e) {
+    F1OPE_THROW(IoError, "nn.E051", "model file ", path, ": cannot read (", e.what(), ")");
+  }
   return decode_bundle(bytes, path.string());
 }
 

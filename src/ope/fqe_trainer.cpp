@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <iomanip>
+#include <iostream>
 #include <limits>
 #include <sstream>
 #include <utility>
@@ -67,7 +68,7 @@ float parse_f(const std::string& s, const std::string& what, const std::string& 
   try {
     std::size_t pos = 0;
     const float v = std::stof(s, &pos);
-    if (pos == s.size()) return v;
+    if (pos == s.size() && std::isfinite(v)) return v;
   } catch (const std::exception&) {
   }
   F1OPE_THROW(IoError, "ope.E119", file, ": attribute ", what, " = '", s, "' is not a number");
@@ -91,8 +92,9 @@ bool FqeOptions::validate(std::string* error) const {
     return false;
   };
   if (hidden.empty()) return fail("hidden", "[]", "at least one hidden layer");
+  if (hidden.size() > 16) return fail("hidden", hidden.size(), "at most 16 hidden layers");
   for (int h : hidden)
-    if (h < 1) return fail("hidden", h, "every width >= 1");
+    if (h < 1 || h > 8192) return fail("hidden", h, "every width in [1, 8192]");
   if (!(gamma > 0.0 && gamma <= 1.0)) return fail("gamma", gamma, "in (0, 1]");
   if (!(lr > 0.0) || !std::isfinite(lr)) return fail("lr", lr, "> 0");
   if (!(weight_decay >= 0.0) || !std::isfinite(weight_decay)) return fail("weight_decay", weight_decay, ">= 0");
@@ -240,6 +242,7 @@ FqeModel FqeModel::load(const std::filesystem::path& path, nn::ModelBundle* bund
   const int ds = static_cast<int>(parse_ll(b.attribute("fqe.state_dim", src), "fqe.state_dim", src));
   const int da = static_cast<int>(parse_ll(b.attribute("fqe.action_dim", src), "fqe.action_dim", src));
   const float scale = parse_f(b.attribute("fqe.value_scale", src), "fqe.value_scale", src);
+  if (!(scale > 0.0f)) F1OPE_THROW(IoError, "ope.E119", src, ": fqe.value_scale ", scale, " must be > 0");
   const nn::Mlp& net = b.net("q", src);
   FqeModel m;
   try {
@@ -450,7 +453,7 @@ void FqeTrainer::load_checkpoint(const std::filesystem::path& path) {
   nn::AdamState st(q);
   try {
     st.restore(b.vector("adam.m", src), b.vector("adam.v", src), t);
-  } catch (const Error& e) {
+  } catch (const Error& e) {  // wrong sizes, non-finite or negative second moments (nn.E1420)
     F1OPE_THROW(IoError, "ope.E119", src, ": ", e.what());
   }
   net_ = q;
@@ -465,7 +468,17 @@ FqeModel train_fqe(const TransitionSet& data, const ActionSampler& next_action_s
                    const std::function<void(long long, double)>& on_step) {
   FqeTrainer tr(data, next_action_sampler, options, seed);
   const bool ckpt = !checkpoint.empty();
-  if (ckpt && std::filesystem::exists(checkpoint)) tr.load_checkpoint(checkpoint);
+  if (ckpt && std::filesystem::exists(checkpoint)) {
+    // A checkpoint is a cache of this run: one that is unreadable, corrupt or holds invalid
+    // optimiser state (IoError) is discarded with a warning and training starts from step 0.
+    // One of another run (ConfigError ope.E115: other options, seed, data) stays an error.
+    try {
+      tr.load_checkpoint(checkpoint);
+    } catch (const IoError& e) {
+      std::cerr << "f1ope: warning: ignoring checkpoint " << checkpoint.string() << " and training from step 0: "
+                << e.what() << "\n";  // load_checkpoint changes nothing before all checks passed
+    }
+  }
   const long long k = options.checkpoint_every;
   while (tr.step() < options.num_steps) {
     const long long remain = options.num_steps - tr.step();

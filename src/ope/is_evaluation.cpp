@@ -1,6 +1,8 @@
 #include "f1ope/ope/is/evaluation.hpp"
 
 
+#include <cmath>
+#include <limits>
 #include <map>
 
 namespace f1ope::ope::is {
@@ -27,8 +29,20 @@ AgentEstimate estimate_agent(Method method, const TrajectoryBatch& train, const 
   });
   a.value = avg.value;
   a.n_excluded = avg.n_excluded;
+  if (overflow) {
+    // A start beyond the double range makes the mean over all starts beyond it too: the agent
+    // overflows and is not scorable (docs/ope_is.md), whatever the finite starts average to.
+    a.status = Status::kOverflow;
+    double best = -std::numeric_limits<double>::infinity();
+    for (const EstimateResult& r : a.per_start)
+      if (r.status == Status::kOverflow && r.log_abs_value > best) {
+        best = r.log_abs_value;
+        a.value = std::copysign(std::numeric_limits<double>::infinity(), r.value);
+      }
+    return a;
+  }
   if (avg.n_used == 0)
-    a.status = overflow ? Status::kOverflow : Status::kZeroWeight;
+    a.status = Status::kZeroWeight;
   else if (partial || avg.n_excluded > 0)
     a.status = Status::kPartialZeroWeight;
   if (boot && boot->n_resamples > 0 && avg.n_used > 0) {

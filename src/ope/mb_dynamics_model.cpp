@@ -146,10 +146,17 @@ bool DynamicsTrainOptions::validate(std::string* error) const {
   };
   if (steps < 0) return fail("steps = " + std::to_string(steps) + ". Violated constraint: steps >= 0");
   if (batch_size < 1) return fail("batch_size = " + std::to_string(batch_size) + ". Violated constraint: batch_size >= 1");
-  if (ensemble < 1) return fail("ensemble = " + std::to_string(ensemble) + ". Violated constraint: ensemble >= 1");
+  if (ensemble < 1 || ensemble > kMaxEnsemble)
+    return fail("ensemble = " + std::to_string(ensemble) + ". Violated constraint: 1 <= ensemble <= " +
+                std::to_string(kMaxEnsemble));
+  if (static_cast<int>(hidden.size()) > kMaxHiddenLayers)
+    return fail("hidden has " + std::to_string(hidden.size()) + " layers. Violated constraint: at most " +
+                std::to_string(kMaxHiddenLayers));
   for (int h : hidden)
-    if (h < 1) return fail("hidden contains " + std::to_string(h) + ". Violated constraint: every size >= 1");
-  if (!(dt > 0.0f)) return fail("dt = " + std::to_string(dt) + ". Violated constraint: dt > 0");
+    if (h < 1 || h > kMaxHiddenWidth)
+      return fail("hidden contains " + std::to_string(h) + ". Violated constraint: every size in [1, " +
+                  std::to_string(kMaxHiddenWidth) + "]");
+  if (!(dt > 0.0f && std::isfinite(dt))) return fail("dt = " + std::to_string(dt) + ". Violated constraint: finite dt > 0");
   if (!(xy_clamp_margin >= 0.0f)) return fail("xy_clamp_margin. Violated constraint: >= 0");
   std::string adam_err;
   if (!adam.validate(&adam_err)) return fail("adam: " + adam_err);
@@ -467,7 +474,11 @@ DynamicsModel DynamicsModel::load(const std::filesystem::path& path) {
   } catch (const std::logic_error&) {
     F1OPE_THROW(IoError, "ope.E108", "model file ", src, ": attributes 'ensemble'/'dt' are not numbers");
   }
-  if (members < 1) F1OPE_THROW(IoError, "ope.E108", "model file ", src, ": ensemble size ", members);
+  if (members < 1 || members > kMaxEnsemble)
+    F1OPE_THROW(IoError, "ope.E108", "model file ", src, ": ensemble size ", members, " is outside [1, ", kMaxEnsemble,
+                "]");
+  if (!(std::isfinite(m.dt_) && m.dt_ > 0.0f && m.dt_ <= 10.0f))
+    F1OPE_THROW(IoError, "ope.E1423", "model file ", src, ": dt ", m.dt_, " [s] must be in (0, 10]");
   m.state_norm_ = b.normalizer("state", src);
   m.action_norm_ = b.normalizer("action", src);
   m.clamp_lo_ = b.vector("clamp.lo", src);

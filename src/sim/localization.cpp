@@ -34,8 +34,10 @@ bool finite(double v) { return std::isfinite(v); }
 bool MclConfig::validate(std::string* err) const {
   std::ostringstream os;
   bool ok = true;
-  check_field(os, ok, "num_particles", num_particles, num_particles >= 1, ">= 1");
-  check_field(os, ok, "num_beams_used", num_beams_used, num_beams_used >= 1, ">= 1");
+  check_field(os, ok, "num_particles", num_particles, num_particles >= 1 && num_particles <= kMaxParticles,
+              "in [1, 100000]");
+  check_field(os, ok, "num_beams_used", num_beams_used, num_beams_used >= 1 && num_beams_used <= map::kMaxLidarBeams,
+              "in [1, 10000]");
   check_field(os, ok, "range_max_m", range_max_m, finite(range_max_m) && range_max_m > 0, "> 0");
   check_field(os, ok, "lidar_offset_x_m", lidar_offset_x_m, finite(lidar_offset_x_m), "finite");
   check_field(os, ok, "z_hit", z_hit, finite(z_hit) && z_hit >= 0, ">= 0");

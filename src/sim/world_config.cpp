@@ -11,6 +11,7 @@
 #include "f1ope/core/error.hpp"
 #include "f1ope/core/math.hpp"
 #include "f1ope/core/rng.hpp"
+#include "../core/yaml_checks.hpp"
 
 namespace f1ope::sim {
 
@@ -55,6 +56,10 @@ class Section {
     } catch (const YAML::Exception&) {
       F1OPE_THROW(ConfigError, "sim.E103", source_, ": ", key_path(key), " has the wrong type (expected ",
                   type_name<T>(), ")");
+    }
+    if constexpr (std::is_floating_point_v<T>) {
+      if (!std::isfinite(*value))  // .nan / .inf would run as NaN trajectories
+        F1OPE_THROW(ConfigError, "sim.E1444", source_, ": ", key_path(key), " must be a finite number, got ", *value);
     }
   }
   std::string read_string(const std::string& key, const std::string& def) {
@@ -117,6 +122,7 @@ void read_vehicle(Section s, VehicleParams* p) {
 }  // namespace
 
 void WorldConfig::validate() const {
+  check_world_limits(*this);
   const Checker c{source};
   c.require(physics_dt_s > 0 && physics_dt_s <= 0.05, "physics.dt_s", "in (0, 0.05]", physics_dt_s);
   c.require(substeps >= 1, "physics.substeps", ">= 1", substeps);
@@ -180,6 +186,7 @@ WorldConfig parse_world_config(const std::string& yaml_text, const std::string& 
     F1OPE_THROW(ConfigError, "sim.E102", source, ": YAML syntax error: ", e.what());
   }
   if (!root.IsMap()) F1OPE_THROW(ConfigError, "sim.E102", source, ": document must be a mapping");
+  detail::check_unique_keys(root, source, "sim.E1440");
   Section top(root, true, source, "");
   if (!top.has("type")) F1OPE_THROW(ConfigError, "sim.E106", source, ": missing required key 'type' (sim or real)");
   const std::string type = top.read_string("type", "");

@@ -199,4 +199,13 @@ TEST(AgentSpec, MissingFileIsAnIoError) {
   EXPECT_THROW_MSG(f1ope::agents::load_agent_spec(bad), ConfigError, "agent.yaml: horizon_m = 9.5 out of range [2.0, 8.0]");
 }
 
+TEST(AgentSpecBadInput, DuplicateYamlKeysAreErrors) {
+  EXPECT_THROW_MSG(parse_agent_spec_yaml("family: ftg\nfamily: pure_pursuit\nparameters: {}\n", "agent.yaml"),
+                   ConfigError, "[f1ope.agents.E1441] agent.yaml: duplicate key 'family' (line 2)");
+  EXPECT_THROW_MSG(parse_agent_spec_yaml("family: ftg\nparameters: {gap_blocker: 2, gap_blocker: 3, horizon_m: 5, "
+                                         "speed_coefficient_m: 5}\n",
+                                         "agent.yaml"),
+                   ConfigError, "duplicate key 'parameters.gap_blocker'");
+}
+
 }  // namespace

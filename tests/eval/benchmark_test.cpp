@@ -105,6 +105,8 @@ dataset_scale: 0.5
 TEST(Benchmark, ProfileErrors) {
   EXPECT_THROW_MSG(load_profile("/nonexistent/p.yaml"), IoError, "eval.E110");
   EXPECT_THROW_MSG(load_profile(write_yaml("bm_e1", "- a\n- b\n")), IoError, "eval.E110");
+  EXPECT_THROW_MSG(load_profile(write_yaml("bm_dup", "gamma: 0.9\ngamma: 0.5\n")), ConfigError,
+                   "eval.E1443");  // duplicate keys: yaml-cpp would keep the first silently
   EXPECT_THROW_MSG(load_profile(write_yaml("bm_e2", "methods: [wis]\nbogus: 1\n")), ConfigError, "'bogus'");
   EXPECT_THROW_MSG(load_profile(write_yaml("bm_e3", "gamma: abc\n")), ConfigError, "eval.E111");
   EXPECT_THROW_MSG(load_profile(write_yaml("bm_e4", "gamma: 1.5\n")), ConfigError, "'gamma'");

@@ -5,6 +5,7 @@
 #include <gtest/gtest.h>
 
 #include <fstream>
+#include <nlohmann/json.hpp>
 
 #include "f1ope/core/atomic_file.hpp"
 #include "f1ope/core/error.hpp"
@@ -63,4 +64,76 @@ TEST(JobCache, StoreLoadRoundTripAndCorruptFiles) {
   EXPECT_FALSE(cache.has("k2"));
   cache.store("k2", f);
   EXPECT_TRUE(cache.has("k2"));
+}
+
+// --- A cache that cannot lie (issue 21) ---
+
+namespace {
+EstimatesFile two_agents() {
+  EstimatesFile f;
+  f.method = "tpdwis";
+  f.reward = "progress";
+  f.variant = "equations";
+  for (const char* n : {"ftg_a", "pp_b"}) {
+    AgentEstimateEntry a;
+    a.agent = n;
+    a.mean = 7.25;
+    a.n_starts = 50;
+    f.agents.push_back(a);
+  }
+  return f;
+}
+std::string replace_once(std::string s, const std::string& from, const std::string& to) {
+  const std::size_t k = s.find(from);
+  EXPECT_NE(k, std::string::npos) << from;
+  if (k != std::string::npos) s.replace(k, from.size(), to);
+  return s;
+}
+}  // namespace
+
+TEST(JobCacheBadInput, EntryStoresItsKeyAndChecksum) {
+  const std::string text = encode_job_entry("k1", two_agents());
+  const auto j = nlohmann::json::parse(text);
+  EXPECT_EQ(j["format"], "f1ope.job.v1");
+  EXPECT_EQ(j["key"], "k1");
+  // Independent recomputation: FNV-1a 64 over the compact JSON of the result, keys in file order.
+  const auto r = nlohmann::ordered_json::parse(text)["result"];
+  EXPECT_EQ(j["checksum"], "fnv1a64:" + hex64(fnv1a64(r.dump())));
+  EXPECT_EQ(decode_job_entry("k1", text, "e").agents.size(), 2u);
+}
+
+TEST(JobCacheBadInput, TamperedForeignAndMistypedEntriesAreRecomputedNotTrusted) {
+  const fs::path d = test::temp_dir("jc_tamper");
+  const JobCache cache(d);
+  cache.store("k1", two_agents());
+  const std::string good = read_file(cache.path_for("k1"));
+  ASSERT_TRUE(cache.load("k1").has_value());
+  const std::vector<std::pair<std::string, std::string>> cases = {
+      {"single-token edit of a value", replace_once(good, "7.25", "7.26")},
+      {"agent renamed", replace_once(good, "\"pp_b\"", "\"pp_c\"")},
+      {"agents emptied", replace_once(replace_once(good, "\"ftg_a\"", "\"x\""), "\"pp_b\"", "\"y\"")},
+      {"wrong JSON type", replace_once(good, "\"n_starts\": 50", "\"n_starts\": \"fifty\"")},
+      {"key is not a string", replace_once(good, "\"key\": \"k1\"", "\"key\": 1")},
+      {"checksum removed", replace_once(good, "\"checksum\"", "\"checksun\"")},
+      {"truncated", good.substr(0, good.size() / 2)},
+      {"garbage", std::string("\x00\xff{[", 4)},
+  };
+  for (const auto& [what, text] : cases) {
+    write_file_atomically(cache.path_for("k1"), text);
+    testing::internal::CaptureStderr();
+    EXPECT_FALSE(cache.load("k1").has_value()) << what;  // never trusted, never fatal
+    const std::string warn = testing::internal::GetCapturedStderr();
+    EXPECT_NE(warn.find("warning: ignoring job cache entry"), std::string::npos) << what << ": " << warn;
+  }
+  // Another job's (valid) entry copied under this key: refused by the stored key.
+  cache.store("k2", two_agents());
+  fs::copy_file(cache.path_for("k2"), cache.path_for("k1"), fs::copy_options::overwrite_existing);
+  EXPECT_THROW_MSG(decode_job_entry("k1", read_file(cache.path_for("k1")), "k1.json"), IoError, "eval.E1433");
+  testing::internal::CaptureStderr();
+  EXPECT_FALSE(cache.load("k1").has_value());
+  (void)testing::internal::GetCapturedStderr();
+  // A tampered entry is replaced by the next store.
+  cache.store("k1", two_agents());
+  EXPECT_TRUE(cache.load("k1").has_value());
+  EXPECT_THROW_MSG(decode_job_entry("k1", replace_once(good, "7.25", "7.26"), "k1.json"), IoError, "eval.E1434");
 }

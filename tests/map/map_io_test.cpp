@@ -290,3 +290,10 @@ TEST(MapIo, LabMapLoadsAndCenterlineIsFree) {
   EXPECT_GT(n, 100);
   EXPECT_EQ(blocked, 0) << "centerline points in blocked cells";
 }
+
+TEST(MapIoBadInput, DuplicateYamlKeysAreErrors) {
+  const fs::path y = make_map("dupkey", yaml_text("m.pgm", "0.1", "[1.0, 2.0, 0.0]", "0", "0.65", "0.196",
+                                                  "resolution: 0.05\n"));
+  EXPECT_THROW_MSG(load_occupancy_grid(y), ConfigError, "[f1ope.map.E1442] map YAML " + y.string() +
+                                                            ": duplicate key 'resolution' (line 7)");
+}

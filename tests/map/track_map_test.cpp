@@ -133,3 +133,16 @@ TEST(TrackMap, BundledMap) {
       EXPECT_GE(m.dist->at_world(r.x[i], r.y[i]), margin - m.grid->geometry.resolution) << r.name << " " << i;
   }
 }
+
+TEST(TrackMapBadInput, MapThatContradictsItsCenterlineIsRefused) {
+  const fs::path yaml = make_map_dir("trackmap_contra", "hall", "hall_centerline.csv");
+  // Shift the centerline by 50 m: every point lies off the map.
+  const Track t = Track::from_csv(yaml.parent_path() / "hall_centerline.csv");
+  std::ofstream os(yaml.parent_path() / "hall_centerline.csv");
+  os.precision(12);
+  for (int i = 0; i < t.size(); ++i) os << t.x()[i] + 50.0 << ',' << t.y()[i] << ",0,0\n";
+  os.close();
+  EXPECT_THROW_MSG(load_track_map(yaml), f1ope::ConfigError, "[f1ope.map.E1448] map " + yaml.string());
+  EXPECT_THROW_MSG(load_track_map(yaml), f1ope::ConfigError,
+                   std::to_string(t.size()) + " of " + std::to_string(t.size()) + " centerline points lie off the map");
+}

@@ -6,6 +6,7 @@
 
 #include <cstring>
 #include <fstream>
+#include <limits>
 
 #include "f1ope/core/atomic_file.hpp"
 #include "f1ope/core/error.hpp"
@@ -188,6 +189,73 @@ TEST_F(SerializeErrors, ShapeAndKindMismatch) {
   EXPECT_THROW_MSG(load_mlp(bad_), IoError, "[f1ope.nn.E059] model file " + bad_.string() + ": holds a 'adm' model");
   EXPECT_THROW_MSG(save_mlp(bad_, Mlp(shape_, 1), Normalizer::identity(4), Normalizer::identity(2)), ShapeError,
                    "[f1ope.nn.E043]");
+}
+
+
+// --- Hostile model files (issue 21) ---
+
+/// A model file whose single network claims the given layer sizes but stores no parameters.
+std::string file_claiming(std::uint32_t input, std::uint32_t hidden, std::uint32_t output) {
+  std::string p;
+  auto u32 = [&](std::uint32_t v) { p.append(reinterpret_cast<const char*>(&v), 4); };
+  auto u64 = [&](std::uint64_t v) { p.append(reinterpret_cast<const char*>(&v), 8); };
+  auto str = [&](const std::string& s) { u32(static_cast<std::uint32_t>(s.size())); p += s; };
+  str("mlp");
+  u32(0);  // attributes
+  u32(0);  // vectors
+  u32(1);  // networks
+  str("net");
+  u32(input);
+  u32(1);
+  u32(hidden);
+  u32(output);
+  const std::uint64_t np = std::uint64_t{input} * hidden + hidden + std::uint64_t{hidden} * output + output;
+  u64(np);
+  std::string h = "F1OPENN";
+  h.push_back('\0');
+  const std::uint32_t version = kModelFileVersion, flags = 0;
+  h.append(reinterpret_cast<const char*>(&version), 4);
+  h.append(reinterpret_cast<const char*>(&flags), 4);
+  const std::uint64_t size = p.size();
+  h.append(reinterpret_cast<const char*>(&size), 8);
+  const std::uint32_t c = crc32(p.data(), p.size());
+  h.append(reinterpret_cast<const char*>(&c), 4);
+  return h + p;
+}
+
+TEST_F(SerializeErrors, BadInputFileClaiming1e10ParametersIsRefusedBeforeAllocating) {
+  const std::string b = file_claiming(100000, 100000, 1);  // 1.00002e10 parameters in ~70 bytes
+  ASSERT_LT(b.size(), 100u);
+  write_bytes(bad_, b);
+  EXPECT_THROW_MSG(load_bundle(bad_), IoError, "[f1ope.nn.E1422] model file " + bad_.string() +
+                                                   ": network 'net' claims 10000200001 parameters but only 0 bytes follow");
+  // Layer widths beyond the limit, and a 32-bit overflow of the old int count, are refused too.
+  EXPECT_THROW_MSG(decode_bundle(file_claiming(3, 4000000000u, 2), "x"), IoError, "hidden size 4000000000 is outside");
+  EXPECT_THROW_MSG(decode_bundle(file_claiming(0, 4, 2), "x"), IoError, "input size 0 is outside");
+}
+
+TEST_F(SerializeErrors, BadInputNonFiniteWeightsAreRefused) {
+  for (const float bad : {std::numeric_limits<float>::quiet_NaN(), std::numeric_limits<float>::infinity()}) {
+    Mlp net(shape_, 5);
+    net.mutable_params()(3) = bad;
+    save_mlp(bad_, net, Normalizer::identity(3), Normalizer::identity(2));
+    EXPECT_THROW_MSG(load_bundle(bad_), IoError, "[f1ope.nn.E1421] model file " + bad_.string() +
+                                                     ": network parameters holds a non-finite value (entry 3 of 26)");
+    ModelBundle b;
+    b.kind = "x";
+    b.set_vector("adam.v", VectorXf::Constant(4, bad));
+    EXPECT_THROW_MSG(decode_bundle(encode_bundle(b), "v.bin"), IoError, "vector data holds a non-finite value");
+  }
+}
+
+TEST_F(SerializeErrors, BadInputEmptyVectorsRoundTripAndDirectoriesAreRefused) {
+  ModelBundle b;
+  b.kind = "x";
+  b.set_vector("empty", VectorXf());  // data() == nullptr: no memcpy(nullptr, _, 0)
+  const ModelBundle r = decode_bundle(encode_bundle(b), "e.bin");
+  EXPECT_EQ(r.vector("empty").size(), 0);
+  EXPECT_THROW_MSG(load_bundle(dir_), IoError, "[f1ope.nn.E051]");
+  EXPECT_THROW_MSG(load_bundle(dir_), IoError, "is a directory");
 }
 
 }  // namespace

@@ -51,6 +51,21 @@ TEST(IsEvaluation, ZeroWeightStartsAreExcludedAndReported) {
   EXPECT_FALSE(std::isnan(z.value));
 }
 
+TEST(IsEvaluationBadInput, OneOverflowingStartMakesTheAgentOverflowNotScorable) {
+  // Row 1 has a weight e^800 (beyond the double range) for reward 1: IS of group {1} overflows.
+  TrajectoryBatch b = four();
+  b.log_ratio(1, 0) = 800.0;
+  const std::vector<RowSet> groups = {{0}, {2}, {1}, {0, 2}};
+  for (const Method m : {Method::kIs, Method::kPdis}) {  // the rule is the same for HPHWIS (estimate_agent)
+    const AgentEstimate a = estimate_agent(m, b, groups, {}, BootstrapOptions{20, 1, 0.95});
+    EXPECT_EQ(a.per_start[2].status, Status::kOverflow);
+    EXPECT_EQ(a.status, Status::kOverflow);  // was partial-zero-weight with the finite mean of the others
+    EXPECT_TRUE(std::isinf(a.value) && a.value > 0);
+    EXPECT_FALSE(a.bootstrap.has_value());
+    EXPECT_EQ(to_string(a.status), std::string("overflow"));
+  }
+}
+
 TEST(IsEvaluation, BootstrapBracketsTheEstimate) {
   f1ope::Rng rng(4);
   TrajectoryBatch b;

@@ -4,6 +4,10 @@
 
 #include <gtest/gtest.h>
 
+#include <fstream>
+#include <regex>
+#include <sstream>
+
 #include "f1ope/core/error.hpp"
 #include "support/test_util.hpp"
 
@@ -130,4 +134,76 @@ TEST(WorldConfig, CarInstancesDifferDeterministically) {
 }
 
 }  // namespace
+}  // namespace f1ope::sim
+
+// --- Every input validated (issue 21) ---
+
+namespace f1ope::sim {
+namespace {
+std::string read_text(const std::string& rel) {
+  std::ifstream in(f1ope::test::source_path(rel));
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+}  // namespace
+
+TEST(WorldConfigBadInput, NaNAndInfinityInEveryNumericParameterAreRefused) {
+  // Every numeric line of the bundled real world, then every vehicle and particle-filter key.
+  const std::string text = read_text("worlds/real.yaml");
+  const std::regex numeric(R"(^(\s*)([A-Za-z_][A-Za-z_0-9]*):\s*(-?[0-9][0-9.eE+-]*)\s*(#.*)?$)");
+  std::istringstream lines(text);
+  std::string line;
+  int n = 0;
+  std::vector<std::string> before;
+  while (std::getline(lines, line)) before.push_back(line);
+  for (std::size_t i = 0; i < before.size(); ++i) {
+    std::smatch m;
+    if (!std::regex_match(before[i], m, numeric)) continue;
+    for (const char* bad : {".nan", ".inf", "-.inf"}) {
+      std::string edited;
+      for (std::size_t k = 0; k < before.size(); ++k)
+        edited += (k == i ? m[1].str() + m[2].str() + ": " + bad : before[k]) + "\n";
+      EXPECT_THROW_MSG(parse_world_config(edited, "worlds/real.yaml"), ConfigError, m[2].str()) << before[i];
+    }
+    ++n;
+  }
+  EXPECT_GE(n, 40);  // the file's numeric parameters were all visited
+  for (const char* key : {"mu", "C_Sf", "C_Sr", "lf", "lr", "h", "m", "I", "s_min", "s_max", "sv_min", "sv_max",
+                          "v_switch", "a_max", "v_min", "v_max", "width", "length"})
+    EXPECT_THROW_MSG(parse_world_config(std::string("type: sim\nvehicle: {") + key + ": .inf}\n", "w.yaml"),
+                     ConfigError, std::string("vehicle.") + key + " must be a finite number");
+  for (const char* key : {"sigma_hit_m", "squash_factor", "alpha1", "alpha2", "alpha3", "alpha4", "alpha_lateral",
+                          "init_std_xy_m", "init_std_theta_rad", "dispersion_x_m", "dispersion_y_m",
+                          "dispersion_theta_rad"})
+    EXPECT_THROW_MSG(
+        parse_world_config(std::string("type: real\nlocalization: {mcl: {") + key + ": .nan}}\n", "w.yaml"),
+        ConfigError, std::string("localization.mcl.") + key + " must be a finite number");
+  EXPECT_THROW_MSG(parse_world_config("type: real\nsensors: {odom_slip_gain: .nan}\n", "w.yaml"), ConfigError,
+                   "[f1ope.sim.E1444] w.yaml: sensors.odom_slip_gain must be a finite number, got nan");
+  EXPECT_THROW_MSG(parse_world_config("type: sim\nvehicle: {v_max: .inf}\n", "w.yaml"), ConfigError,
+                   "[f1ope.sim.E1444] w.yaml: vehicle.v_max must be a finite number, got inf");
+}
+
+TEST(WorldConfigBadInput, SizesBeyondTheDocumentedLimitsAreRefused) {
+  EXPECT_THROW_MSG(parse_world_config("type: sim\nlidar: {num_beams: 100000000}\n", "w.yaml"), ConfigError,
+                   "lidar.num_beams = 100000000 exceeds the limit 10000");
+  EXPECT_THROW_MSG(parse_world_config("type: sim\nlidar: {num_beams: 1e8}\n", "w.yaml"), ConfigError,
+                   "[f1ope.sim.E103] w.yaml: lidar.num_beams has the wrong type (expected integer)");
+  EXPECT_THROW_MSG(parse_world_config("type: real\nlocalization: {mcl: {num_particles: 10000000}}\n", "w.yaml"),
+                   ConfigError, "localization.mcl.num_particles = 10000000 exceeds the limit 100000");
+  EXPECT_THROW_MSG(parse_world_config("type: sim\nphysics: {substeps: 5000}\n", "w.yaml"), ConfigError,
+                   "physics.substeps = 5000 exceeds the limit 1000");
+  EXPECT_THROW_MSG(parse_world_config("type: sim\nepisode: {max_steps: 2000000}\n", "w.yaml"), ConfigError,
+                   "episode.max_steps = 2000000 exceeds the limit 1000000");
+  EXPECT_NO_THROW(parse_world_config("type: real\nlocalization: {mcl: {num_particles: 100000}}\n", "w.yaml"));
+}
+
+TEST(WorldConfigBadInput, DuplicateKeysAreErrors) {
+  EXPECT_THROW_MSG(parse_world_config("type: sim\nphysics: {dt_s: 0.01}\nphysics: {dt_s: 0.02}\n", "w.yaml"),
+                   ConfigError, "[f1ope.sim.E1440] w.yaml: duplicate key 'physics' (line 3)");
+  EXPECT_THROW_MSG(parse_world_config("type: sim\nvehicle:\n  mu: 1\n  mu: 2\n", "w.yaml"), ConfigError,
+                   "duplicate key 'vehicle.mu' (line 4)");
+}
+
 }  // namespace f1ope::sim

@@ -2,6 +2,12 @@
 // `<out>/jobs/<key>.json`, written atomically (core/atomic_file.hpp), so a killed run leaves
 // either a complete result or none. The key is a 64-bit FNV-1a hash (hex) over the job's inputs:
 // dataset file content hashes, method configuration, seed and the f1ope version.
+//
+// An entry cannot lie: it is {"format": "f1ope.job.v1", "key": K, "checksum": "fnv1a64:<hex>",
+// "result": <estimates file>}, the checksum taken over the result's compact JSON. An entry that
+// does not parse, has a field of the wrong type, another key (a file copied from another job) or
+// a checksum that does not match is reported with a warning and recomputed; it is never trusted
+// and never fatal.
 #pragma once
 
 #include <cstdint>
@@ -18,6 +24,12 @@ namespace f1ope::eval {
 /// Key of a job: hash over the length-prefixed parts (so ("ab","c") != ("a","bc")).
 std::string cache_key(const std::vector<std::string>& parts);
 
+/// Text of the cache entry of `result` under `key`, and its checked inverse: throws IoError
+/// eval.E1432 (malformed), eval.E1433 (another key), eval.E1434 (checksum mismatch), eval.E1430
+/// (wrong JSON types).
+std::string encode_job_entry(const std::string& key, const EstimatesFile& result);
+EstimatesFile decode_job_entry(const std::string& key, const std::string& text, const std::string& source);
+
 /// Directory `<out>/jobs` of per-job results (EstimatesFile JSON, eval/metrics.hpp).
 class JobCache {
  public:
@@ -25,8 +37,8 @@ class JobCache {
   std::filesystem::path path_for(const std::string& key) const;
   /// True when a complete, readable result exists for the key.
   bool has(const std::string& key) const;
-  /// The stored result, or nullopt when absent or unreadable (a foreign/corrupt file is treated
-  /// as absent and overwritten by the next store).
+  /// The stored result, or nullopt when absent or unverifiable (then a warning names the defect;
+  /// the entry is treated as absent and overwritten by the next store).
   std::optional<EstimatesFile> load(const std::string& key) const;
   /// Atomically stores a result.
   void store(const std::string& key, const EstimatesFile& result) const;

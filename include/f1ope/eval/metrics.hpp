@@ -96,6 +96,10 @@ void write_estimates(const std::filesystem::path& path, const EstimatesFile& fil
 /// Throws IoError (eval.E010) on a missing/unparsable file, (eval.E011) on a missing or
 /// non-numeric "mean" of an agent.
 EstimatesFile read_estimates(const std::filesystem::path& path);
+/// The JSON text write_estimates writes, and its inverse (`source` names the origin in errors;
+/// a field of the wrong JSON type: IoError eval.E1430). Agents keep their file order.
+std::string estimates_json_text(const EstimatesFile& file);
+EstimatesFile parse_estimates(const std::string& text, const std::string& source);
 
 /// Ground-truth means of one reward, file order. Throws IoError (eval.E012) on a missing or
 /// unparsable file, ConfigError (eval.E013) when the reward is absent (listing those present),

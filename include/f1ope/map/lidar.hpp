@@ -16,6 +16,9 @@
 
 namespace f1ope::map {
 
+/// Documented size limit of a scan (a larger request is refused, not run for hours).
+inline constexpr int kMaxLidarBeams = 10000;
+
 struct LidarConfig {
   int num_beams = 1080;
   double angle_min_rad = -135.0 * 3.14159265358979323846 / 180.0;

@@ -13,6 +13,9 @@
 
 namespace f1ope::map {
 
+/// Documented size limit of a generated map (cells).
+inline constexpr double kMaxGeneratedCells = 1e8;
+
 struct TrackGeneratorOptions {
   double width_m = 11.0;          ///< [m] map extent along x
   double height_m = 9.0;          ///< [m] map extent along y

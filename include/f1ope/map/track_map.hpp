@@ -33,10 +33,15 @@ struct TrackMap {
 /// raceline). Returns empty if none exists.
 std::filesystem::path find_centerline_csv(const std::filesystem::path& yaml);
 
+/// Throws ConfigError map.E1448 when a centerline point lies off the grid or in a blocked cell.
+void check_centerline_on_map(const Track& track, const OccupancyGrid& grid, const std::filesystem::path& yaml,
+                             const std::filesystem::path& csv);
+
 /// Loads grid + distance field (map_io), the centerline (widths from the distance field where the
 /// CSV has none) and the racelines: each of <dir>/centerline.csv, <dir>/raceline1..8.csv that
 /// exists is loaded, any missing one is generated in memory with `options`. Throws
-/// IoError/ConfigError naming the file.
+/// IoError/ConfigError naming the file; ConfigError map.E1448 when the map contradicts its
+/// centerline (check_centerline_on_map).
 TrackMap load_track_map(const std::filesystem::path& yaml, const RacelineOptions& options = {});
 
 /// Content hash (FNV-1a 64, hex) of everything a dataset depends on: the map YAML, its image, the

@@ -54,6 +54,9 @@ class AdamState {
       F1OPE_THROW(ShapeError, "nn.E013", "AdamState::restore: m ", m.size(), ", v ", v.size(), " entries, state has ",
                   m_.size());
     if (t < 0) F1OPE_THROW(ConfigError, "nn.E013", "AdamState::restore: step count ", t, " < 0");
+    if (!m.allFinite()) F1OPE_THROW(ConfigError, "nn.E1420", "AdamState::restore: first moments are not all finite");
+    if (!v.allFinite() || (v.array() < 0.0f).any())
+      F1OPE_THROW(ConfigError, "nn.E1420", "AdamState::restore: second moments must be finite and >= 0");
     m_ = m;
     v_ = v;
     t_ = t;

@@ -10,7 +10,9 @@
 //   str     : u32 length + bytes
 // Files are written atomically. Loading rejects, with an IoError naming the file: a missing file,
 // a foreign magic, another version, a truncated or over-long file, a checksum mismatch, and
-// structurally inconsistent payloads; require_net() checks the expected layer shapes.
+// structurally inconsistent payloads; require_net() checks the expected layer shapes. Sizes are
+// checked against the bytes left before anything is allocated (layer widths <= 2^20, <= 64
+// hidden layers: nn.E1422), and every stored float must be finite (nn.E1421).
 #pragma once
 
 #include <Eigen/Core>

@@ -47,6 +47,9 @@ namespace f1ope::sim {
 /// 10 m) with a particle/beam budget reduced for speed (car: 4000 particles, every 18th beam ~ 60
 /// beams). With 64 particles x 16 beams the car's sigma_hit (8 px = 0.4 m on its 0.05 m map) is
 /// too flat to pin the pose (static error ~6 cm); sigma_hit 0.1 m gives ~2-3 cm, see the tests.
+/// Documented size limit of the particle filter (a larger request is refused, not run for hours).
+inline constexpr int kMaxParticles = 100000;
+
 struct MclConfig {
   int num_particles = 64;         ///< N, >= 1.
   /// Beams of the full scan used per update, evenly spread by index, >= 1. Multiples of 16 use

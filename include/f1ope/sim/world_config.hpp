@@ -150,6 +150,11 @@ struct WorldConfig {
   void validate() const;
 };
 
+/// Finite values and documented size limits of every field (world_config_limits.cpp): throws
+/// ConfigError sim.E1444 (non-finite) / sim.E1447 (beyond a limit) naming `cfg.source` and the
+/// key. Called by WorldConfig::validate(); also for configs built in code.
+void check_world_limits(const WorldConfig& cfg);
+
 /// Reads a world YAML (layout above). Throws IoError sim.E100 if unreadable, ConfigError sim.E1xx
 /// for syntax errors, a missing `type`, unknown types/keys, wrong types and invalid values.
 WorldConfig load_world_config(const std::filesystem::path& yaml);

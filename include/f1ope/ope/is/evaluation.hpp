@@ -14,8 +14,9 @@ namespace f1ope::ope::is {
 struct AgentEstimate {
   double value = 0.0;       ///< mean over the eval starts whose estimate is defined
   Status status = Status::kOk;  ///< kOk; kPartialZeroWeight if some per-start estimate had degenerate
-                                ///< steps or some starts were excluded; kZeroWeight / kOverflow if
-                                ///< every start was excluded (value = 0)
+                                ///< steps or some starts were empty/zero-weight; kOverflow if any
+                                ///< start overflowed (value = +-inf, no bootstrap: not scorable);
+                                ///< kZeroWeight if every start was excluded (value = 0)
   int n_starts = 0;         ///< evaluation starts
   int n_excluded = 0;       ///< starts excluded from the mean (status kEmpty/kZeroWeight/kOverflow)
   std::vector<EstimateResult> per_start;  ///< one per eval start, same order as the groups

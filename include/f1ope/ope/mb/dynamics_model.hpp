@@ -49,6 +49,12 @@ struct Transitions {
   Eigen::MatrixXf next_states;  ///< 7 x N
 };
 
+/// Documented size limits (docs/errors.md, "Input limits"): a request beyond them is refused
+/// instead of allocating for hours.
+inline constexpr int kMaxEnsemble = 64;
+inline constexpr int kMaxHiddenWidth = 8192;
+inline constexpr int kMaxHiddenLayers = 16;
+
 struct DynamicsTrainOptions {
   int steps = 10000;                         ///< gradient steps (§4.1.2)
   int batch_size = 256;                      ///< transitions per step

@@ -1,0 +1,106 @@
+// Checks every f1ope_cli command gets from main() (apps/f1ope_cli/cli_checks.hpp): strict numbers
+// and the output path guard; and the typed last-line handlers (no "internal error" for bad input).
+#include <gtest/gtest.h>
+#include <sys/stat.h>
+
+#include <fstream>
+
+#include "data/synthetic_dataset.hpp"
+#include "f1ope/core/atomic_file.hpp"
+#include "f1ope/core/hash.hpp"
+#include "f1ope/data/hdf5_io.hpp"
+#include "support/test_util.hpp"
+
+namespace {
+
+namespace fs = std::filesystem;
+using f1ope::test::run_cli;
+
+const std::string kMap = "--map " + f1ope::test::source_path("maps/lab_circuit/lab_circuit.yaml").string();
+
+void expect_refused(const std::string& args, const std::string& needle) {
+  const auto r = run_cli(args);
+  EXPECT_NE(r.exit_code, 0) << args << "\n" << r.out;
+  EXPECT_NE(r.err.find(needle), std::string::npos) << args << "\nstderr: " << r.err;
+  EXPECT_EQ(r.err.find("internal error"), std::string::npos) << r.err;
+}
+
+TEST(CliChecksBadInput, IntegersNeverWrapAround) {
+  const std::string scan = "map scan " + kMap + " --pose 1,1,0 --summary";
+  expect_refused(scan + " --seed -1", "--seed: '-1' must not be negative");
+  expect_refused(scan + " --seed 18446744073709551616", "--seed: '18446744073709551616' is out of range");
+  expect_refused(scan + " --seed 12abc", "--seed: '12abc' is not a decimal integer");
+  expect_refused(scan + " --seed 0x10", "is not a decimal integer");
+  const auto ok = run_cli(scan + " --seed 18446744073709551615");
+  EXPECT_EQ(ok.exit_code, 0) << ok.err;
+  expect_refused(scan + " --beams 0", "--beams: 0 must be in [1, 100000]");
+}
+
+TEST(CliChecksBadInput, CountsMustBeInTheirRange) {
+  const std::string roll = "rollout --world worlds/sim.yaml " + kMap + " --agent ftg_1.0_2.0 --summary";
+  expect_refused(roll + " --episodes 0", "--episodes: 0 must be in [1, 1000000]");
+  expect_refused(roll + " --episodes -1", "--episodes: -1 must be in [1, 1000000]");
+  expect_refused(roll + " --jobs -1", "--jobs: -1 must be in [0, 1024]");
+  expect_refused(roll + " --car-instance -1", "--car-instance: -1 must be in [0, 1000000]");
+  expect_refused("estimate --method wis --reward progress --data x.h5 --eval y.h5 --bootstrap -1",
+                 "--bootstrap: -1 must be in [0, 100000]");
+  expect_refused("train-dynamics --model adm --data x.h5 --out m.bin --ensemble 1000000",
+                 "--ensemble: 1000000 must be in [1, 64]");
+  expect_refused("map generate --out m.yaml --width 1e6", "--width: 1e6 must be in [0.1, 500]");
+}
+
+TEST(CliChecksBadInput, NonFiniteNumbersAreRefused) {
+  expect_refused("map scan " + kMap + " --pose nan,0,0", "[f1ope.cli.E1412] --pose: 'nan'");
+  expect_refused("map scan " + kMap + " --pose 1,1,0 --max-range inf", "--max-range: 'inf' must be a finite number");
+  expect_refused("estimate --method wis --reward progress --data x.h5 --eval y.h5 --gamma nan",
+                 "--gamma: 'nan' must be a finite number");
+}
+
+TEST(CliChecksBadInput, NothingIsCreatedBeforeTheArgumentsAreValid) {
+  const fs::path out = f1ope::test::temp_dir("cli_jobs0") / "bench";
+  expect_refused("benchmark --profile quick --jobs 0 --out " + out.string(), "--jobs: 0 must be in [1, 1024]");
+  EXPECT_FALSE(fs::exists(out));
+}
+
+class CliOutputGuardBadInput : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    dir_ = f1ope::test::temp_dir("cli_guard");
+    h5_ = dir_ / "eval.h5";
+    f1ope::data::write_dataset(h5_, f1ope::test::small_dataset());
+    hash_ = f1ope::hash_file_content(h5_);
+  }
+  void expect_input_intact() const { EXPECT_EQ(f1ope::hash_file_content(h5_), hash_); }
+  fs::path dir_, h5_;
+  std::string hash_;
+};
+
+TEST_F(CliOutputGuardBadInput, OutputEqualToAnInputIsRefused) {
+  expect_refused("dataset export " + h5_.string() + " --csv " + h5_.string(), "[f1ope.io.E1402] --csv");
+  expect_refused("ground-truth --data " + h5_.string() + " --out " + h5_.string(), "same file as the input");
+  fs::create_symlink(h5_, dir_ / "alias.h5");
+  expect_refused("dataset export " + h5_.string() + " --csv " + (dir_ / "alias.h5").string(), "io.E1402");
+  expect_input_intact();
+  // score --out equal to one of its estimate files.
+  const fs::path est = dir_ / "est.json", gt = dir_ / "gt.json";
+  std::ofstream(est) << R"({"format": "f1ope.estimates.v1", "reward": "progress", "agents": {"a": {"mean": 1}}})";
+  std::ofstream(gt) << R"({"progress": {"a": {"mean": 1, "std": 0, "n": 1}}})";
+  expect_refused("score --estimates " + est.string() + " --ground-truth " + gt.string() + " --out " + est.string(),
+                 "io.E1402");
+}
+
+TEST_F(CliOutputGuardBadInput, SymlinkedOutputWritesThroughAndFifoIsRefused) {
+  fs::create_directories(dir_ / "real");
+  fs::create_symlink(dir_ / "real" / "gt.json", dir_ / "gt_link.json");
+  const auto r = run_cli("ground-truth --data " + h5_.string() + " --all-agents --out " + (dir_ / "gt_link.json").string());
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_TRUE(fs::is_symlink(dir_ / "gt_link.json"));
+  EXPECT_TRUE(fs::is_regular_file(dir_ / "real" / "gt.json"));
+  ASSERT_EQ(::mkfifo((dir_ / "fifo").c_str(), 0600), 0);
+  expect_refused("dataset export " + h5_.string() + " --csv " + (dir_ / "fifo").string(), "[f1ope.io.E1401] --csv");
+  EXPECT_TRUE(fs::is_fifo(dir_ / "fifo"));
+  expect_refused("dataset export " + h5_.string() + " --csv " + (h5_ / "x.csv").string(), "[f1ope.io.E1403]");
+  expect_input_intact();
+}
+
+}  // namespace
