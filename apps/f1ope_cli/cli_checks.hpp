@@ -2,13 +2,14 @@
 // whole command tree, so a new command is covered as soon as it registers):
 //  - strict numbers: integer options accept only decimal digits with an optional sign, never
 //    wrap around (`--seed -1` and `--seed 18446744073709551616` are errors, not 2^64 - 1) and
-//    lie in the documented range of their flag (kNumberLimits: `--episodes 0`, negative `--jobs`,
+//    lie in the documented range of their flag (number_limits(): `--episodes 0`, negative `--jobs`,
 //    `--bootstrap`, `--car-instance` are errors); floating-point options must be finite;
 //  - the output path guard (f1ope::check_outputs): before the command's callback runs, every
-//    output flag (kOutputFlags) is checked against every other path given on the command line
+//    output flag (output_flags()) is checked against every other path given on the command line
 //    (an output equal to an input, a directory, FIFO, device or socket is refused), so nothing is
 //    created or computed for a command that would fail on its outputs.
-// Errors are CLI11 validation errors (exit 105, message naming the flag) or IoError io.E14xx.
+// Errors: a number is reported by main() as ConfigError cli.E1413 naming the flag (exit 2), an
+// output by IoError io.E14xx (exit 3).
 #pragma once
 
 #include <CLI/CLI.hpp>
@@ -32,7 +33,7 @@ struct NumberLimit {
   long double lo, hi;
 };
 
-/// Documented limits of the numeric flags (docs/errors.md, "Input limits"). The first entry whose
+/// Documented limits of the numeric flags (docs/reliability.md, "Input limits"). The first entry whose
 /// command matches (or is empty) applies.
 inline const std::vector<NumberLimit>& number_limits() {
   static const std::vector<NumberLimit> k = {
@@ -46,8 +47,6 @@ inline const std::vector<NumberLimit>& number_limits() {
       {"", "--steps", 1, 1e9},
       {"", "--checkpoint-every", 0, 1e9},
       {"", "--batch", 1, 1000000},
-      {"", "--beams", 1, 100000},
-      {"", "--start", 0, 9},
       {"", "--start-points", 0, 1000},
       {"", "--min-group", 1, 1000000},
       {"", "--min-trajectories", 0, 1000000},
@@ -91,34 +90,36 @@ inline const NumberLimit* limit_for(const std::string& command, const std::strin
 
 inline std::string range_text(const NumberLimit* l, long double lo, long double hi) {
   auto fmt = [](long double v) {
+    if (v == std::floor(v) && std::fabs(v) < 1e18L) return std::to_string(static_cast<long long>(v));
+    if (v == static_cast<long double>(UINT64_MAX)) return std::to_string(UINT64_MAX);
     std::ostringstream os;
-    os.precision(20);
-    os << v;
+    os << static_cast<double>(v);
     return os.str();
   };
-  return (l ? "in [" + fmt(lo) + ", " + fmt(hi) + "]" : "in the range of the flag's type");
+  (void)l;
+  return "in [" + fmt(lo) + ", " + fmt(hi) + "]";
 }
 
 /// Strict decimal integer in [lo, hi]; rewrites "+0010" as "10" (CLI11 would read "010" as octal).
-inline CLI::Validator strict_integer(const std::string& flag, bool is_unsigned, const NumberLimit* l) {
+inline CLI::Validator strict_integer(bool is_unsigned, const NumberLimit* l) {
   return CLI::Validator(
       [=](std::string& s) -> std::string {
         std::size_t i = 0;
         bool neg = false;
         if (i < s.size() && (s[i] == '+' || s[i] == '-')) neg = s[i++] == '-';
         if (i == s.size() || s.find_first_not_of("0123456789", i) != std::string::npos)
-          return flag + ": '" + s + "' is not a decimal integer";
+          return "'" + s + "' is not a decimal integer";
         std::string digits = s.substr(i);
         digits.erase(0, std::min(digits.find_first_not_of('0'), digits.size() - 1));
         const long double lo = l ? l->lo : (is_unsigned ? 0.0L : static_cast<long double>(INT64_MIN));
         const long double hi = l ? l->hi : (is_unsigned ? static_cast<long double>(UINT64_MAX)
                                                         : static_cast<long double>(INT64_MAX));
-        if (neg && digits != "0" && is_unsigned) return flag + ": '" + s + "' must not be negative";
+        if (neg && digits != "0" && is_unsigned) return "'" + s + "' must not be negative";
         errno = 0;
         const unsigned long long mag = std::strtoull(digits.c_str(), nullptr, 10);
-        if (errno == ERANGE) return flag + ": '" + s + "' is out of range (" + range_text(l, lo, hi) + ")";
+        if (errno == ERANGE) return "'" + s + "' is out of range (must be " + range_text(l, lo, hi) + ")";
         const long double v = neg ? -static_cast<long double>(mag) : static_cast<long double>(mag);
-        if (v < lo || v > hi) return flag + ": " + s + " must be " + range_text(l, lo, hi);
+        if (v < lo || v > hi) return s + " must be " + range_text(l, lo, hi);
         s = (neg && digits != "0" ? "-" : "") + digits;
         return {};
       },
@@ -126,16 +127,16 @@ inline CLI::Validator strict_integer(const std::string& flag, bool is_unsigned, 
 }
 
 /// Finite floating-point value, in the flag's range when it has one.
-inline CLI::Validator finite_number(const std::string& flag, const NumberLimit* l) {
+inline CLI::Validator finite_number(const NumberLimit* l) {
   return CLI::Validator(
       [=](std::string& s) -> std::string {
         const char* b = s.c_str();
         char* e = nullptr;
         errno = 0;
         const double v = std::strtod(b, &e);
-        if (e == b || *e != '\0') return flag + ": '" + s + "' is not a number";
-        if (!std::isfinite(v) || errno == ERANGE) return flag + ": '" + s + "' must be a finite number";
-        if (l && (v < l->lo || v > l->hi)) return flag + ": " + s + " must be " + range_text(l, l->lo, l->hi);
+        if (e == b || *e != '\0') return "'" + s + "' is not a number";
+        if (!std::isfinite(v) || errno == ERANGE) return "'" + s + "' must be a finite number";
+        if (l && (v < l->lo || v > l->hi)) return s + " must be " + range_text(l, l->lo, l->hi);
         return {};
       },
       "", "finite-number");
@@ -183,9 +184,9 @@ inline void install_common_checks(CLI::App& root) {
       const std::string flag = o->get_name();
       const NumberLimit* l = detail::limit_for(cmd, flag);
       if (type == "INT" || type == "UINT")
-        o->transform(detail::strict_integer(flag, type == "UINT", l));
+        o->transform(detail::strict_integer(type == "UINT", l));
       else if (type == "FLOAT")
-        o->check(detail::finite_number(flag, l));
+        o->check(detail::finite_number(l));
     }
     if (sub->get_subcommands([](CLI::App*) { return true; }).empty())
       sub->parse_complete_callback([sub] { detail::guard_outputs(sub); });

@@ -34,6 +34,8 @@ int main(int argc, char** argv) {
   // the typed handlers below are the last line, so that no bad input ends as "internal error".
   try {
     app.parse(argc, argv);
+  } catch (const CLI::ValidationError& e) {  // a flag's value (cli_checks.hpp): an error with an id
+    return fail(2, f1ope::error_message("cli.E1413", e.what()));
   } catch (const CLI::ParseError& e) {
     return app.exit(e);
   } catch (const f1ope::ConfigError& e) {

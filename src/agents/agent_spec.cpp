@@ -280,7 +280,7 @@ AgentSpec parse_agent_spec_yaml(const std::string& text, const std::string& sour
     F1OPE_THROW(ConfigError, "agents.E011", source, ": invalid YAML: ", e.what());
   }
   if (!root.IsMap()) F1OPE_THROW(ConfigError, "agents.E011", source, ": top level must be a mapping");
-  detail::check_unique_keys(root, source, "agents.E1441");
+  ::f1ope::detail::check_unique_keys(root, source, "agents.E1441");
   check_keys(root, source, "", {"family", "parameters", "sigma", "limits", "description"});
   AgentSpec spec;
   const std::string family = as_string(require(root, source, "", "family"), source, "family");

@@ -306,7 +306,7 @@ BenchmarkConfig load_profile(const fs::path& path) {
     F1OPE_THROW(IoError, "eval.E110", "cannot load profile ", path.string(), ": ", e.what());
   }
   if (!root.IsMap()) F1OPE_THROW(IoError, "eval.E110", "profile ", path.string(), ": top level must be a mapping");
-  detail::check_unique_keys(root, "profile " + path.string(), "eval.E1443");
+  ::f1ope::detail::check_unique_keys(root, "profile " + path.string(), "eval.E1443");
   BenchmarkConfig c;
   c.profile = path.stem().string();
   for (const auto& kv : root) {

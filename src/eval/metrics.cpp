@@ -164,19 +164,43 @@ struct OrderedDoc {
   nlohmann::json j;
   std::vector<std::string> top, under_parent;
 };
+/// SAX pass recording the key order (nlohmann's parser callback is not used: its end_object
+/// scans the parent for discarded values, O(n^2) over 60 000 agents).
+struct KeyOrderSax : nlohmann::json_sax<nlohmann::json> {
+  const std::string& parent;
+  OrderedDoc& d;
+  int depth = 0;
+  std::string current;
+  KeyOrderSax(const std::string& p, OrderedDoc& doc) : parent(p), d(doc) {}
+  bool null() override { return true; }
+  bool boolean(bool) override { return true; }
+  bool number_integer(number_integer_t) override { return true; }
+  bool number_unsigned(number_unsigned_t) override { return true; }
+  bool number_float(number_float_t, const string_t&) override { return true; }
+  bool string(string_t&) override { return true; }
+  bool binary(binary_t&) override { return true; }
+  bool start_object(std::size_t) override { return ++depth, true; }
+  bool end_object() override { return --depth, true; }
+  bool start_array(std::size_t) override { return ++depth, true; }
+  bool end_array() override { return --depth, true; }
+  bool key(string_t& k) override {
+    if (depth == 1) d.top.push_back(current = k);
+    if (depth == 2 && current == parent) d.under_parent.push_back(k);
+    return true;
+  }
+  bool parse_error(std::size_t, const std::string&, const nlohmann::detail::exception&) override {
+    return false;  // not reached: the text was parsed before
+  }
+};
+
 OrderedDoc parse_with_order(const std::string& text, const std::string& parent) {
   OrderedDoc d;
-  std::string current;
-  const nlohmann::json::parser_callback_t cb = [&](int depth, nlohmann::json::parse_event_t ev, nlohmann::json& v) {
-    if (ev == nlohmann::json::parse_event_t::key) {
-      if (depth == 1) d.top.push_back(current = v.get<std::string>());
-      if (depth == 2 && current == parent) d.under_parent.push_back(v.get<std::string>());
-    }
-    return true;
-  };
-  d.j = nlohmann::json::parse(text, cb);
+  d.j = nlohmann::json::parse(text);  // throws on invalid JSON
+  KeyOrderSax sax(parent, d);
+  nlohmann::json::sax_parse(text, &sax);
   return d;
 }
+
 std::vector<std::string> unique_in_order(const std::vector<std::string>& keys) {
   std::unordered_set<std::string> seen;
   std::vector<std::string> out;
@@ -261,7 +285,7 @@ std::vector<std::pair<std::string, double>> read_ground_truth(const std::filesys
     if (!seen.insert(agent).second)
       F1OPE_THROW(IoError, "eval.E1431", "ground-truth file ", path.string(), ": agent '", agent,
                   "' appears twice under ", reward);
-    const nlohmann::json& e = r[agent];
+    const nlohmann::json& e = r.at(agent);
     if (!e.is_object() || !e.contains("mean") || !e["mean"].is_number() || !std::isfinite(e["mean"].get<double>()))
       F1OPE_THROW(IoError, "eval.E014", "ground-truth file ", path.string(), ": ", reward, ".", agent,
                   " has no finite numeric \"mean\"");

@@ -3,7 +3,6 @@
 #include <algorithm>
 #include <cctype>
 #include <cerrno>
-#include <cmath>
 #include <cstdlib>
 #include <fstream>
 
@@ -38,7 +37,7 @@ bool parse_double(const std::string& s, double* v) {
   char* end = nullptr;
   errno = 0;
   *v = std::strtod(s.c_str(), &end);
-  return end == s.c_str() + s.size() && errno != ERANGE && std::isfinite(*v);
+  return end == s.c_str() + s.size() && errno != ERANGE;
 }
 std::string lower(std::string s) {
   std::transform(s.begin(), s.end(), s.begin(), [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
@@ -91,7 +90,7 @@ CsvTable read_numeric_csv(const std::filesystem::path& path, const char* id_open
     for (size_t c = 0; c < fields.size(); ++c) {
       if (!parse_double(fields[c], &row[c]))
         F1OPE_THROW(IoError, id_number, "CSV file ", path.string(), " line ", ln, " column ", c + 1,
-                    ": not a finite number: '", fields[c], "'");
+                    ": not a number: '", fields[c], "'");
     }
     t.rows.push_back(std::move(row));
     t.line_numbers.push_back(ln);

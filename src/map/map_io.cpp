@@ -91,7 +91,7 @@ MapMetadata load_map_metadata(const fs::path& yaml) {
   }
   if (!root.IsMap())
     F1OPE_THROW(IoError, "map.E102", "map YAML ", yaml.string(), ": top level is not a key/value mapping");
-  detail::check_unique_keys(root, "map YAML " + yaml.string(), "map.E1442");
+  ::f1ope::detail::check_unique_keys(root, "map YAML " + yaml.string(), "map.E1442");
 
   MapMetadata m;
   m.yaml_path = yaml;

@@ -186,7 +186,7 @@ WorldConfig parse_world_config(const std::string& yaml_text, const std::string& 
     F1OPE_THROW(ConfigError, "sim.E102", source, ": YAML syntax error: ", e.what());
   }
   if (!root.IsMap()) F1OPE_THROW(ConfigError, "sim.E102", source, ": document must be a mapping");
-  detail::check_unique_keys(root, source, "sim.E1440");
+  ::f1ope::detail::check_unique_keys(root, source, "sim.E1440");
   Section top(root, true, source, "");
   if (!top.has("type")) F1OPE_THROW(ConfigError, "sim.E106", source, ": missing required key 'type' (sim or real)");
   const std::string type = top.read_string("type", "");

@@ -174,10 +174,9 @@ TEST(CliBenchmark, Errors) {
   EXPECT_NE(r.err.find("cli.E704"), std::string::npos) << r.err;
   r = test::run_cli("benchmark --profile " + quick() + " --jobs 0 --data-dir " + data_dir().string() +
                     " --out " + (fixture().root / "e").string());
-  if (fixture().ok) {
-    EXPECT_EQ(r.exit_code, 2);
-    EXPECT_NE(r.err.find("eval.E117"), std::string::npos) << r.err;
-  }
+  EXPECT_EQ(r.exit_code, 2);  // refused by the flag check, before the output folder is created
+  EXPECT_NE(r.err.find("[f1ope.cli.E1413] --jobs: 0 must be in [1, 1024]"), std::string::npos) << r.err;
+  EXPECT_FALSE(fs::exists(fixture().root / "e"));
 }
 
 // The library's Simulation baseline gives the estimates of `estimate --method simulation` with the

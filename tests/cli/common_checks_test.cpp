@@ -20,20 +20,20 @@ const std::string kMap = "--map " + f1ope::test::source_path("maps/lab_circuit/l
 
 void expect_refused(const std::string& args, const std::string& needle) {
   const auto r = run_cli(args);
-  EXPECT_NE(r.exit_code, 0) << args << "\n" << r.out;
+  EXPECT_TRUE(r.exit_code == 2 || r.exit_code == 3) << r.exit_code << ": " << args << "\n" << r.out;
   EXPECT_NE(r.err.find(needle), std::string::npos) << args << "\nstderr: " << r.err;
   EXPECT_EQ(r.err.find("internal error"), std::string::npos) << r.err;
 }
 
 TEST(CliChecksBadInput, IntegersNeverWrapAround) {
   const std::string scan = "map scan " + kMap + " --pose 1,1,0 --summary";
-  expect_refused(scan + " --seed -1", "--seed: '-1' must not be negative");
+  expect_refused(scan + " --seed -1", "[f1ope.cli.E1413] --seed: '-1' must not be negative");
   expect_refused(scan + " --seed 18446744073709551616", "--seed: '18446744073709551616' is out of range");
   expect_refused(scan + " --seed 12abc", "--seed: '12abc' is not a decimal integer");
   expect_refused(scan + " --seed 0x10", "is not a decimal integer");
   const auto ok = run_cli(scan + " --seed 18446744073709551615");
   EXPECT_EQ(ok.exit_code, 0) << ok.err;
-  expect_refused(scan + " --beams 0", "--beams: 0 must be in [1, 100000]");
+  expect_refused(scan + " --beams 100000000", "num_beams = 100000000 must be in [1, 10000]");
 }
 
 TEST(CliChecksBadInput, CountsMustBeInTheirRange) {
@@ -60,6 +60,18 @@ TEST(CliChecksBadInput, NothingIsCreatedBeforeTheArgumentsAreValid) {
   const fs::path out = f1ope::test::temp_dir("cli_jobs0") / "bench";
   expect_refused("benchmark --profile quick --jobs 0 --out " + out.string(), "--jobs: 0 must be in [1, 1024]");
   EXPECT_FALSE(fs::exists(out));
+}
+
+TEST(CliChecksBadInput, ThirdPartyExceptionsEndWithAnIdNotInternalError) {
+  const fs::path dir = f1ope::test::temp_dir("cli_thirdparty");
+  std::ofstream(dir / "p.yaml") << "[a, b]: 1\n";  // a sequence as a key: a yaml-cpp bad conversion
+  const auto r = run_cli("benchmark --profile " + (dir / "p.yaml").string() + " --out " + (dir / "o").string());
+  EXPECT_EQ(r.exit_code, 2) << r.err;
+  EXPECT_NE(r.err.find("[f1ope."), std::string::npos) << r.err;
+  EXPECT_EQ(r.err.find("internal error"), std::string::npos) << r.err;
+  // A directory given as a model path.
+  expect_refused("rollout --model " + dir.string() + " --eval " + dir.string() + " --agent ftg_1.0_2.0 --summary",
+                 "[f1ope.");
 }
 
 class CliOutputGuardBadInput : public ::testing::Test {

@@ -273,7 +273,9 @@ TEST(Track, FromCsvErrors) {
   EXPECT_THROW_MSG(Track::from_csv("/nonexistent/track.csv"), f1ope::IoError, "/nonexistent/track.csv");
   auto p = write_text("e1.csv", "0,0\n4,zero\n4,2\n");
   EXPECT_THROW_MSG(Track::from_csv(p), f1ope::IoError, "line 2 column 2");
-  p = write_text("e2.csv", "0,0\n4\n4,2\n");
+  p = write_text("e2.csv", "0,0\n4\n4,2\n");  // a short row: truncated (the reader checks every row's width)
+  EXPECT_THROW_MSG(Track::from_csv(p), f1ope::IoError, "map.E502");
+  p = write_text("e2b.csv", "0\n4\n4\n");  // consistently one column
   EXPECT_THROW_MSG(Track::from_csv(p), f1ope::IoError, "map.E503");
   p = write_text("e3.csv", "0,0\n4,nan\n4,2\n");
   EXPECT_THROW_MSG(Track::from_csv(p), f1ope::IoError, "map.E504");
@@ -362,12 +364,10 @@ TEST(Track, ProgressTrackerStaysOnItsLeg) {
   }
 }
 
-TEST(TrackBadInput, TruncatedOrNonFiniteRowsAreErrors) {
+TEST(TrackBadInput, TruncatedRowsAreErrors) {
   // Cut mid-line: the last row lost its last columns; used to load as a shorter track.
   auto p = write_text("cut.csv", "x_m,y_m,w_tr_right_m,w_tr_left_m\n0,0,0.5,0.6\n4,0,0.5,0.6\n4,2,0.5,0.6\n0,2,0.5,0.6\n1,");
   EXPECT_THROW_MSG(Track::from_csv(p), f1ope::IoError, "line 6: 1 column(s), expected 4 (truncated or malformed row)");
   p = write_text("cut2.csv", "0,0,0,0\n4,0,0,0\n4,2,0\n0,2,0,0\n");  // headerless: the first row's width
   EXPECT_THROW_MSG(Track::from_csv(p), f1ope::IoError, "line 3: 3 column(s), expected 4");
-  p = write_text("nan.csv", "0,0\n4,nan\n4,2\n0,2\n");
-  EXPECT_THROW_MSG(Track::from_csv(p), f1ope::IoError, "line 2 column 2: not a finite number: 'nan'");
 }

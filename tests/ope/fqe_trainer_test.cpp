@@ -13,6 +13,7 @@
 
 #include "f1ope/core/error.hpp"
 #include "f1ope/core/rng.hpp"
+#include "f1ope/nn/serialize.hpp"
 #include "support/chain_mdp.hpp"
 #include "support/test_util.hpp"
 
@@ -285,6 +286,36 @@ TEST(FqeTrainer, CheckpointOfAnotherSamplerOrBeyondTheStepsIsRefused) {
   // The matching run resumes at its end and returns the same model.
   const FqeModel again = train_fqe(data, policy_sampler(data.next_states), o, 4, ckpt);
   EXPECT_TRUE(again.network().params() == ref.network().params());
+}
+
+TEST(FqeTrainerBadInput, GarbageOrInvalidCheckpointIsDiscardedWithAWarning) {
+  const TransitionSet data = make_chain_data(600, 8);
+  const auto dir = f1ope::test::temp_dir("fqe_ckpt_garbage");
+  FqeOptions o = small_options(Variant::kL2);
+  o.num_steps = 30;
+  o.checkpoint_every = 10;
+  const FqeModel ref = train_fqe(data, policy_sampler(data.next_states), o, 4);
+  const auto ckpt = dir / "g.ckpt";
+  {
+    std::ofstream(ckpt) << "not a checkpoint at all";
+    testing::internal::CaptureStderr();
+    const FqeModel m = train_fqe(data, policy_sampler(data.next_states), o, 4, ckpt);  // used to abort the run
+    const std::string warn = testing::internal::GetCapturedStderr();
+    EXPECT_NE(warn.find("warning: ignoring checkpoint " + ckpt.string() + " and training from step 0"),
+              std::string::npos) << warn;
+    EXPECT_TRUE(m.network().params() == ref.network().params());  // trained from scratch, same result
+  }
+  // A checkpoint with a negative Adam second moment (a valid file otherwise) is refused too.
+  f1ope::nn::ModelBundle b = f1ope::nn::load_bundle(ckpt);
+  for (auto& [name, v] : b.vectors)
+    if (name == "adam.v") v(0) = -1.0f;
+  f1ope::nn::save_bundle(ckpt, b);
+  EXPECT_THROW_MSG(FqeTrainer(data, policy_sampler(data.next_states), o, 4).load_checkpoint(ckpt), f1ope::IoError,
+                   "[f1ope.ope.E119] " + ckpt.string() + ": [f1ope.nn.E1420] AdamState::restore: second moments");
+  testing::internal::CaptureStderr();
+  const FqeModel m2 = train_fqe(data, policy_sampler(data.next_states), o, 4, ckpt);
+  (void)testing::internal::GetCapturedStderr();
+  EXPECT_TRUE(m2.network().params() == ref.network().params());
 }
 
 TEST(FqeModel, SaveLoadRoundTrip) {

@@ -426,5 +426,32 @@ TEST(DynamicsModel, Errors) {
   EXPECT_THROW_MSG(m.predict_member(1, t.states, t.actions), ShapeError, "[f1ope.ope.E106]");
 }
 
+TEST(DynamicsModelBadInput, ModelFileWithDtNotPositiveOrTooLargeAnEnsembleIsRefused) {
+  const Transitions train = linear_system(100, 8);
+  const auto dir = test::temp_dir("mb_model_dt");
+  const DynamicsModel m = DynamicsModel::train(ModelType::kDmMse, train, small_options(2));
+  const auto file = dir / "m.bin";
+  m.save(file);
+  for (const char* dt : {"0", "-0.05", "nan", "inf"}) {
+    nn::ModelBundle b = nn::load_bundle(file);
+    b.set_attribute("dt", dt);
+    nn::save_bundle(dir / "bad.bin", b);
+    SCOPED_TRACE(dt);
+    EXPECT_THROW_MSG(DynamicsModel::load(dir / "bad.bin"), IoError, "[f1ope.ope.E1423] model file");
+  }
+  DynamicsTrainOptions o = small_options(1);
+  o.ensemble = 1000000;  // `--ensemble 1000000` used to allocate and train for hours
+  std::string err;
+  EXPECT_FALSE(o.validate(&err));
+  EXPECT_NE(err.find("1 <= ensemble <= 64"), std::string::npos) << err;
+  o = small_options(1);
+  o.hidden = {1 << 20};
+  EXPECT_FALSE(o.validate(&err));
+  EXPECT_NE(err.find("every size in [1, 8192]"), std::string::npos) << err;
+  o = small_options(1);
+  o.dt = 0.0f;
+  EXPECT_FALSE(o.validate(&err));
+}
+
 }  // namespace
 }  // namespace f1ope::ope::mb

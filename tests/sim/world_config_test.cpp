@@ -164,7 +164,8 @@ TEST(WorldConfigBadInput, NaNAndInfinityInEveryNumericParameterAreRefused) {
       std::string edited;
       for (std::size_t k = 0; k < before.size(); ++k)
         edited += (k == i ? m[1].str() + m[2].str() + ": " + bad : before[k]) + "\n";
-      EXPECT_THROW_MSG(parse_world_config(edited, "worlds/real.yaml"), ConfigError, m[2].str()) << before[i];
+      SCOPED_TRACE(before[i]);
+      EXPECT_THROW_MSG(parse_world_config(edited, "worlds/real.yaml"), ConfigError, m[2].str());
     }
     ++n;
   }
