@@ -37,7 +37,12 @@ int main(int argc, char** argv) {
   } catch (const CLI::ValidationError& e) {  // a flag's value (cli_checks.hpp): an error with an id
     return fail(2, f1ope::error_message("cli.E1413", e.what()));
   } catch (const CLI::ParseError& e) {
-    return app.exit(e);
+    // --help / --version: CLI11 prints them and reports success. Any other parse error is a usage
+    // error: exit code 2 like every configuration error (CLI11's own codes 101-127 stay inside).
+    if (e.get_exit_code() == static_cast<int>(CLI::ExitCodes::Success)) return app.exit(e);
+    std::cerr << "f1ope_cli: error: " << f1ope::error_message("cli.E1612", "usage: ", e.what())
+              << "\nRun with --help for more information.\n";
+    return 2;
   } catch (const f1ope::ConfigError& e) {
     return fail(2, e.what());
   } catch (const f1ope::IoError& e) {
@@ -45,13 +50,13 @@ int main(int argc, char** argv) {
   } catch (const f1ope::Error& e) {
     return fail(4, e.what());
   } catch (const std::filesystem::filesystem_error& e) {
-    return fail(3, f1ope::error_message("io.E1408", "file system: ", e.what()));
+    return fail(3, f1ope::error_message("cli.E1408", "file system: ", e.what()));
   } catch (const YAML::Exception& e) {
-    return fail(2, f1ope::error_message("config.E1409", "YAML input: ", e.what()));
+    return fail(2, f1ope::error_message("cli.E1409", "YAML input: ", e.what()));
   } catch (const nlohmann::json::exception& e) {
-    return fail(3, f1ope::error_message("io.E1410", "JSON input: ", e.what()));
+    return fail(3, f1ope::error_message("cli.E1410", "JSON input: ", e.what()));
   } catch (const std::bad_alloc&) {
-    return fail(3, f1ope::error_message("core.E1411", "out of memory: an input asks for more memory than this "
+    return fail(3, f1ope::error_message("cli.E1411", "out of memory: an input asks for more memory than this "
                                                       "machine has (check the sizes in the input files and flags)"));
   } catch (const std::exception& e) {
     std::cerr << "f1ope_cli: internal error: " << e.what() << "\n";

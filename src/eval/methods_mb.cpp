@@ -86,7 +86,7 @@ std::shared_ptr<const ope::mb::DynamicsModel> dynamics_model_artifact(const Benc
       try {
         auto m = std::make_shared<const ope::mb::DynamicsModel>(ope::mb::DynamicsModel::load(path));
         if (m->type() != type || m->ensemble_size() != ens)
-          F1OPE_THROW(IoError, "eval.E1435", "model cache entry ", path.string(), ": holds a ",
+          F1OPE_THROW(IoError, "eval.E1436", "model cache entry ", path.string(), ": holds a ",
                       ope::mb::to_string(m->type()), " model with ", m->ensemble_size(), " member(s), expected ",
                       method);
         store.count("loaded:mb");

@@ -19,7 +19,7 @@ constexpr int kMaxEpisodeStepsLimit = 1000000;
 void require_finite(const std::string& source, const std::vector<std::pair<const char*, double>>& fields) {
   for (const auto& [key, v] : fields)
     if (!std::isfinite(v))
-      F1OPE_THROW(ConfigError, "sim.E1444", source, ": ", key, " must be a finite number, got ", v);
+      F1OPE_THROW(ConfigError, "sim.E1449", source, ": ", key, " must be a finite number, got ", v);
 }
 
 void require_at_most(const std::string& source, const char* key, long long v, long long hi) {

@@ -151,7 +151,7 @@ struct WorldConfig {
 };
 
 /// Finite values and documented size limits of every field (world_config_limits.cpp): throws
-/// ConfigError sim.E1444 (non-finite) / sim.E1447 (beyond a limit) naming `cfg.source` and the
+/// ConfigError sim.E1449 (non-finite) / sim.E1447 (beyond a limit) naming `cfg.source` and the
 /// key. Called by WorldConfig::validate(); also for configs built in code.
 void check_world_limits(const WorldConfig& cfg);
 
