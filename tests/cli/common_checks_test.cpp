@@ -70,8 +70,9 @@ TEST(CliChecksBadInput, ThirdPartyExceptionsEndWithAnIdNotInternalError) {
   EXPECT_NE(r.err.find("[f1ope."), std::string::npos) << r.err;
   EXPECT_EQ(r.err.find("internal error"), std::string::npos) << r.err;
   // A directory given as a model path.
-  expect_refused("rollout --model " + dir.string() + " --eval " + dir.string() + " --agent ftg_1.0_2.0 --summary",
-                 "[f1ope.");
+  expect_refused("rollout --model " + dir.string() + " --eval " + dir.string() +
+                     " --agent pure_pursuit2_0.4_0.3_raceline4_0.3_0.5",
+                 "[f1ope.nn.E051] model file");
 }
 
 class CliOutputGuardBadInput : public ::testing::Test {
