@@ -260,21 +260,22 @@ EstimatesFile parse_estimates(const std::string& text, const std::string& source
 std::vector<std::pair<std::string, double>> read_ground_truth(const std::filesystem::path& path,
                                                               const std::string& reward) {
   // nlohmann::json (a std::map per object) instead of ordered_json, whose linear key lookup made
-  // a 60 000-agent file take 32 s; the file order of the agents is recorded by the parser
-  // callback (keys at depth 2 under `reward`).
+  // a 60 000-agent file take 32 s; the file order of the agents is recorded by a SAX pass
+  // (keys at depth 2 under `reward`).
   nlohmann::json j;
-  std::vector<std::string> order;
+  std::vector<std::string> order, rewards;
   try {
     OrderedDoc d = parse_with_order(read_file(path), reward);
     j = std::move(d.j);
     order = std::move(d.under_parent);
+    rewards = unique_in_order(d.top);
   } catch (const nlohmann::json::exception& e) {
     F1OPE_THROW(IoError, "eval.E012", "ground-truth file ", path.string(), ": not valid JSON (", e.what(), ")");
   }
   if (!j.is_object()) F1OPE_THROW(IoError, "eval.E012", "ground-truth file ", path.string(), ": top level must be an object");
   if (!j.contains(reward) || !j[reward].is_object()) {
     std::string have;
-    for (auto it = j.begin(); it != j.end(); ++it) have += (have.empty() ? "" : ", ") + it.key();
+    for (const std::string& k : rewards) have += (have.empty() ? "" : ", ") + k;  // file order
     F1OPE_THROW(ConfigError, "eval.E013", "ground-truth file ", path.string(), ": no reward '", reward,
                 "' (present: ", have, ")");
   }

@@ -42,9 +42,9 @@ TEST(CliChecksBadInput, CountsMustBeInTheirRange) {
   expect_refused(roll + " --episodes -1", "--episodes: -1 must be in [1, 1000000]");
   expect_refused(roll + " --jobs -1", "--jobs: -1 must be in [0, 1024]");
   expect_refused(roll + " --car-instance -1", "--car-instance: -1 must be in [0, 1000000]");
-  expect_refused("estimate --method wis --reward progress --data x.h5 --eval y.h5 --bootstrap -1",
+  expect_refused("estimate --method wis --reward progress --data worlds/sim.yaml --eval worlds/sim.yaml --bootstrap -1",
                  "--bootstrap: -1 must be in [0, 100000]");
-  expect_refused("train-dynamics --model adm --data x.h5 --out m.bin --ensemble 1000000",
+  expect_refused("train-dynamics --model adm --data worlds/sim.yaml --out m.bin --ensemble 1000000",
                  "--ensemble: 1000000 must be in [1, 64]");
   expect_refused("map generate --out m.yaml --width 1e6", "--width: 1e6 must be in [0.1, 500]");
 }
@@ -52,7 +52,7 @@ TEST(CliChecksBadInput, CountsMustBeInTheirRange) {
 TEST(CliChecksBadInput, NonFiniteNumbersAreRefused) {
   expect_refused("map scan " + kMap + " --pose nan,0,0", "[f1ope.cli.E1412] --pose: 'nan'");
   expect_refused("map scan " + kMap + " --pose 1,1,0 --max-range inf", "--max-range: 'inf' must be a finite number");
-  expect_refused("estimate --method wis --reward progress --data x.h5 --eval y.h5 --gamma nan",
+  expect_refused("estimate --method wis --reward progress --data worlds/sim.yaml --eval worlds/sim.yaml --gamma nan",
                  "--gamma: 'nan' must be a finite number");
 }
 
