@@ -8,8 +8,9 @@
 //    output flag (output_flags()) is checked against every other path given on the command line
 //    (an output equal to an input, a directory, FIFO, device or socket is refused), so nothing is
 //    created or computed for a command that would fail on its outputs.
-// Errors: a number is reported by main() as ConfigError cli.E1413 naming the flag (exit 2), an
-// output by IoError io.E14xx (exit 3).
+// Errors: a number is a command-line usage error (cli.E1612, exit 2, naming the flag), an output
+// an IoError io.E14xx (exit 3). Flags whose range the library checks with its own id (--gamma,
+// --ensemble, --beams, --start) are only checked for strict, finite numbers here.
 #pragma once
 
 #include <CLI/CLI.hpp>
@@ -43,7 +44,6 @@ inline const std::vector<NumberLimit>& number_limits() {
       {"", "--episodes", 1, 1000000},
       {"", "--bootstrap", 0, 100000},
       {"", "--car-instance", 0, 1000000},
-      {"", "--ensemble", 1, 64},
       {"", "--steps", 1, 1e9},
       {"", "--checkpoint-every", 0, 1e9},
       {"", "--batch", 1, 1000000},
@@ -51,7 +51,6 @@ inline const std::vector<NumberLimit>& number_limits() {
       {"", "--min-group", 1, 1000000},
       {"", "--min-trajectories", 0, 1000000},
       {"", "--t-start", 0, 1000000},
-      {"", "--gamma", 0, 1},
       {"", "--level", 0, 1},
       {"", "--radius", 0, 1000},
       {"", "--width", 0.1L, 500},

@@ -34,8 +34,6 @@ int main(int argc, char** argv) {
   // the typed handlers below are the last line, so that no bad input ends as "internal error".
   try {
     app.parse(argc, argv);
-  } catch (const CLI::ValidationError& e) {  // a flag's value (cli_checks.hpp): an error with an id
-    return fail(2, f1ope::error_message("cli.E1413", e.what()));
   } catch (const CLI::ParseError& e) {
     // --help / --version: CLI11 prints them and reports success. Any other parse error is a usage
     // error: exit code 2 like every configuration error (CLI11's own codes 101-127 stay inside).

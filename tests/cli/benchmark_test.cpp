@@ -175,7 +175,7 @@ TEST(CliBenchmark, Errors) {
   r = test::run_cli("benchmark --profile " + quick() + " --jobs 0 --data-dir " + data_dir().string() +
                     " --out " + (fixture().root / "e").string());
   EXPECT_EQ(r.exit_code, 2);  // refused by the flag check, before the output folder is created
-  EXPECT_NE(r.err.find("[f1ope.cli.E1413] --jobs: 0 must be in [1, 1024]"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("[f1ope.cli.E1612] usage: --jobs: 0 must be in [1, 1024]"), std::string::npos) << r.err;
   EXPECT_FALSE(fs::exists(fixture().root / "e"));
 }
 

@@ -27,7 +27,7 @@ void expect_refused(const std::string& args, const std::string& needle) {
 
 TEST(CliChecksBadInput, IntegersNeverWrapAround) {
   const std::string scan = "map scan " + kMap + " --pose 1,1,0 --summary";
-  expect_refused(scan + " --seed -1", "[f1ope.cli.E1413] --seed: '-1' must not be negative");
+  expect_refused(scan + " --seed -1", "[f1ope.cli.E1612] usage: --seed: '-1' must not be negative");
   expect_refused(scan + " --seed 18446744073709551616", "--seed: '18446744073709551616' is out of range");
   expect_refused(scan + " --seed 12abc", "--seed: '12abc' is not a decimal integer");
   expect_refused(scan + " --seed 0x10", "is not a decimal integer");
@@ -45,7 +45,7 @@ TEST(CliChecksBadInput, CountsMustBeInTheirRange) {
   expect_refused("estimate --method wis --reward progress --data worlds/sim.yaml --eval worlds/sim.yaml --bootstrap -1",
                  "--bootstrap: -1 must be in [0, 100000]");
   expect_refused("train-dynamics --model adm --data worlds/sim.yaml --out m.bin --ensemble 1000000",
-                 "--ensemble: 1000000 must be in [1, 64]");
+                 "1 <= ensemble <= 64");
   expect_refused("map generate --out m.yaml --width 1e6", "--width: 1e6 must be in [0.1, 500]");
 }
 
@@ -54,6 +54,8 @@ TEST(CliChecksBadInput, NonFiniteNumbersAreRefused) {
   expect_refused("map scan " + kMap + " --pose 1,1,0 --max-range inf", "--max-range: 'inf' must be a finite number");
   expect_refused("estimate --method wis --reward progress --data worlds/sim.yaml --eval worlds/sim.yaml --gamma nan",
                  "--gamma: 'nan' must be a finite number");
+  expect_refused("estimate --method wis --reward progress --data worlds/sim.yaml --eval worlds/sim.yaml --gamma 1e999",
+                 "--gamma: '1e999' must be a finite number");
 }
 
 TEST(CliChecksBadInput, NothingIsCreatedBeforeTheArgumentsAreValid) {
