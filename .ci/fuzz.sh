@@ -21,7 +21,7 @@ command -v ccache >/dev/null 2>&1 && launcher=(-DCMAKE_CXX_COMPILER_LAUNCHER=cca
 cmake -S "$root" -B "$build" -G Ninja -DCMAKE_BUILD_TYPE=None -DCMAKE_CXX_FLAGS="-O1 -gline-tables-only" \
   -DCMAKE_C_FLAGS=-O1 -DCMAKE_C_COMPILER=clang \
   -DCMAKE_CXX_COMPILER=clang++ -DF1OPE_FUZZ=ON -DF1OPE_BUILD_TESTS=OFF -DF1OPE_BUILD_BENCHMARKS=OFF \
-  -DF1OPE_INSTALL=OFF "${launcher[@]}" >/dev/null
+  -DF1OPE_INSTALL=OFF -DF1OPE_BUILD_CLI=OFF "${launcher[@]}" >/dev/null
 cmake --build "$build" -j "$(nproc)" --target fuzzers
 corpus="$build/fuzz_corpus"
 rm -rf "$corpus"
