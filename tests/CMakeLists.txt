@@ -28,12 +28,12 @@ foreach(_t IN LISTS _tests)
   if(_module STREQUAL "cli")
     add_dependencies(${_name} f1ope_cli)
   endif()
-  # Suites named *BadInput* (corrupt, hostile or out-of-range inputs) also carry the label
-  # bad_input, so the sanitizer job can run exactly them: ctest -L bad_input.
+  # Suites named *BadInput* (corrupt, hostile or out-of-range inputs) carry the label bad_input
+  # instead of their module's, so the sanitizer job runs exactly them: ctest -L bad_input.
   gtest_discover_tests(${_name} DISCOVERY_TIMEOUT 60 TEST_FILTER "-*BadInput*"
     PROPERTIES LABELS ${_module} WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
   gtest_discover_tests(${_name} DISCOVERY_TIMEOUT 60 TEST_FILTER "*BadInput*"
-    PROPERTIES LABELS "${_module};bad_input" WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+    PROPERTIES LABELS bad_input WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
 endforeach()
 
 # Packaging test: install into a temp prefix, then build a tiny consumer with find_package.
