@@ -1,5 +1,7 @@
 #include "f1ope/eval/metrics.hpp"
 
+#include "f1ope/data/ground_truth.hpp"
+
 
 #include <algorithm>
 #include <cmath>
@@ -12,6 +14,7 @@
 
 #include "f1ope/core/atomic_file.hpp"
 #include "f1ope/core/error.hpp"
+#include "f1ope/data/ground_truth.hpp"
 
 namespace f1ope::eval {
 
@@ -257,8 +260,7 @@ EstimatesFile parse_estimates(const std::string& text, const std::string& source
   }
 }
 
-std::vector<std::pair<std::string, double>> read_ground_truth(const std::filesystem::path& path,
-                                                              const std::string& reward) {
+GroundTruthColumn read_ground_truth(const std::filesystem::path& path, const std::string& reward) {
   // nlohmann::json (a std::map per object) instead of ordered_json, whose linear key lookup made
   // a 60 000-agent file take 32 s; the file order of the agents is recorded by a SAX pass
   // (keys at depth 2 under `reward`).
@@ -275,11 +277,19 @@ std::vector<std::pair<std::string, double>> read_ground_truth(const std::filesys
   if (!j.is_object()) F1OPE_THROW(IoError, "eval.E012", "ground-truth file ", path.string(), ": top level must be an object");
   if (!j.contains(reward) || !j[reward].is_object()) {
     std::string have;
-    for (const std::string& k : rewards) have += (have.empty() ? "" : ", ") + k;  // file order
+    for (const std::string& k : rewards)  // file order
+      if (j[k].is_object()) have += (have.empty() ? "" : ", ") + k;
     F1OPE_THROW(ConfigError, "eval.E013", "ground-truth file ", path.string(), ": no reward '", reward,
                 "' (present: ", have, ")");
   }
-  std::vector<std::pair<std::string, double>> out;
+  GroundTruthColumn out;
+  out.path = path.string();
+  if (j.contains("gamma")) {
+    if (!j["gamma"].is_number())
+      F1OPE_THROW(IoError, "eval.E012", "ground-truth file ", path.string(), ": \"gamma\" must be a number");
+    out.gamma = j["gamma"].get<double>();
+  }
+  if (j.contains("collection_id") && j["collection_id"].is_string()) out.collection_id = j["collection_id"].get<std::string>();
   const nlohmann::json& r = j[reward];
   std::unordered_set<std::string> seen;
   for (const std::string& agent : order) {
@@ -293,6 +303,11 @@ std::vector<std::pair<std::string, double>> read_ground_truth(const std::filesys
     out.emplace_back(agent, e["mean"].get<double>());
   }
   return out;
+}
+
+Paired pair_with_ground_truth(const GroundTruthColumn& truth, const EstimatesFile& est) {
+  data::check_ground_truth_gamma(truth.gamma, truth.path, est.gamma, "scoring " + est.method);
+  return pair_with_ground_truth(static_cast<const std::vector<std::pair<std::string, double>>&>(truth), est);
 }
 
 Paired pair_with_ground_truth(const std::vector<std::pair<std::string, double>>& truth, const EstimatesFile& est) {
