@@ -126,6 +126,9 @@ std::shared_ptr<const ope::mb::DynamicsModel> dynamics_model_artifact(const Benc
     if (!path.empty() && fs::is_regular_file(path, ec)) {
       try {
         auto m = std::make_shared<const ope::mb::DynamicsModel>(ope::mb::DynamicsModel::load(path));
+        ope::mb::ModelType type{};
+        int ens = 1;
+        kind_of(method, &type, &ens);
         if (m->type() != type || m->ensemble_size() != ens)
           F1OPE_THROW(IoError, "eval.E1436", "model cache entry ", path.string(), ": holds a ",
                       ope::mb::to_string(m->type()), " model with ", m->ensemble_size(), " member(s), expected ",

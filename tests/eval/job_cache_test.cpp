@@ -141,6 +141,8 @@ TEST(JobCacheBadInput, TamperedForeignAndMistypedEntriesAreRecomputedNotTrusted)
   cache.store("k1", two_agents());
   EXPECT_TRUE(cache.load("k1").has_value());
   EXPECT_THROW_MSG(decode_job_entry("k1", replace_once(good, "7.25", "7.26"), "k1.json"), IoError, "eval.E1434");
+}
+
 namespace {
 // One job per family (two for IS) with the quick profile's settings.
 std::map<std::string, std::string> job_keys() {
