@@ -2,15 +2,17 @@
 // whole command tree, so a new command is covered as soon as it registers):
 //  - strict numbers: integer options accept only decimal digits with an optional sign, never
 //    wrap around (`--seed -1` and `--seed 18446744073709551616` are errors, not 2^64 - 1) and
-//    lie in the documented range of their flag (number_limits(): `--episodes 0`, negative `--jobs`,
-//    `--bootstrap`, `--car-instance` are errors); floating-point options must be finite;
+//    lie in the documented range of their flag (number_limits(): `--episodes 0`, negative `--jobs`
+//    or `--car-instance` are errors); floating-point options must be finite;
 //  - the output path guard (f1ope::check_outputs): before the command's callback runs, every
 //    output flag (output_flags()) is checked against every other path given on the command line
 //    (an output equal to an input, a directory, FIFO, device or socket is refused), so nothing is
 //    created or computed for a command that would fail on its outputs.
 // Errors: a number is a command-line usage error (cli.E1612, exit 2, naming the flag), an output
-// an IoError io.E14xx (exit 3). Flags whose range the library checks with its own id (--gamma,
-// --ensemble, --beams, --start) are only checked for strict, finite numbers here.
+// an IoError io.E14xx (exit 3). Flags whose range the library checks with its own id (--ensemble,
+// --beams, --start) are only checked for strict, finite numbers here; the method settings
+// (--gamma, --bootstrap, --steps, ..., --set KEY=VALUE) are text that the registry parses and
+// range-checks (eval.E111, eval.E1504).
 #pragma once
 
 #include <CLI/CLI.hpp>
@@ -42,24 +44,14 @@ inline const std::vector<NumberLimit>& number_limits() {
       {"", "--jobs", 0, 1024},
       {"", "--threads", 0, 1024},
       {"", "--episodes", 1, 1000000},
-      {"", "--bootstrap", 0, 100000},
       {"", "--car-instance", 0, 1000000},
-      {"", "--steps", 1, 1e9},
-      {"", "--checkpoint-every", 0, 1e9},
-      {"", "--batch", 1, 1000000},
       {"", "--start-points", 0, 1000},
-      {"", "--min-group", 1, 1000000},
       {"", "--min-trajectories", 0, 1000000},
-      {"", "--t-start", 0, 1000000},
-      {"", "--level", 0, 1},
-      {"", "--radius", 0, 1000},
       {"", "--width", 0.1L, 500},
       {"", "--height", 0.1L, 500},
       {"", "--resolution", 0.005L, 1},
       {"", "--max-range", 0.01L, 1000},
       {"", "--noise-std", 0, 10},
-      {"", "--lr", 0, 1},
-      {"", "--weight-decay", 0, 1},
   };
   return k;
 }

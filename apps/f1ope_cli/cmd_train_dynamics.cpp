@@ -45,6 +45,7 @@ void run_train_dynamics(const TrainDynamicsArgs& a) {
   eval::BenchmarkConfig cfg;
   a.settings.apply(cfg);
   eval::validate_settings(cfg);
+  (void)eval::dynamics_train_options(cfg, type, ensemble, a.seed);  // sizes checked before the data is read
   if (a.threads > 0) omp_set_num_threads(a.threads);  // never changes the result
   eval::BenchmarkInputs in = eval::load_dataset_inputs(a.data, {}, {});
   in.artifacts = std::make_shared<eval::ArtifactStore>();

@@ -34,7 +34,7 @@ def benchmark_jobs(cli: Path, data_dir: Path, tmp_path_factory: pytest.TempPathF
             f"map={MAP}", "--jobs", "1", "--quiet")
     jobs = {}
     for f in (tmp / "out" / "jobs").glob("*.json"):
-        d = json.loads(f.read_text())
+        d = json.loads(f.read_text())["result"]  # a job entry: {"format", "key", "checksum", "result"}
         jobs[d["method"]] = d["agents"]
     assert set(jobs) == set(FAMILY_METHODS)
     return jobs

@@ -17,6 +17,7 @@
 #include <optional>
 #include <sstream>
 #include <thread>
+#include <type_traits>
 
 #include "f1ope/core/data_dir.hpp"
 #include "f1ope/agents/agent_spec.hpp"
@@ -89,6 +90,9 @@ T parse_scalar(const std::string& key, const std::string& v) {
   std::istringstream is(v);
   T out{};
   is >> out;
+  // An unsigned value never wraps around: ">>" reads "-1" as 2^64 - 1.
+  if (std::is_unsigned_v<T> && (v.empty() || v.find('-') != std::string::npos))
+    F1OPE_THROW(ConfigError, "eval.E111", "benchmark config '", key, "': '", v, "' is not a non-negative integer");
   if (is.fail() || !is.eof())
     F1OPE_THROW(ConfigError, "eval.E111", "benchmark config '", key, "': '", v, "' is not a valid value");
   return out;
@@ -118,11 +122,7 @@ void set_key(BenchmarkConfig& c, const std::string& key, const std::string& v) {
     c.rewards = split_list(v);
   } else if (key == "seeds") {
     c.seeds.clear();
-    for (const auto& s : split_list(v)) {
-      if (s.empty() || s[0] == '-')
-        F1OPE_THROW(ConfigError, "eval.E111", "benchmark config 'seeds': '", s, "' is not a non-negative integer");
-      c.seeds.push_back(parse_scalar<std::uint64_t>("seeds", s));
-    }
+    for (const auto& s : split_list(v)) c.seeds.push_back(parse_scalar<std::uint64_t>("seeds", s));
   } else if (key == "target") {
     if (v.empty()) F1OPE_THROW(ConfigError, "eval.E111", "benchmark config 'target': empty");
     c.target = v;
@@ -148,7 +148,8 @@ void set_key(BenchmarkConfig& c, const std::string& key, const std::string& v) {
     if (c.t_start < 0) F1OPE_THROW(ConfigError, "eval.E111", "benchmark config 't_start': ", v, " must be >= 0");
   } else if (key == "bootstrap") {
     c.bootstrap = parse_scalar<int>(key, v);
-    if (c.bootstrap < 0) F1OPE_THROW(ConfigError, "eval.E111", "benchmark config 'bootstrap': ", v, " must be >= 0");
+    if (c.bootstrap < 0 || c.bootstrap > kMaxBootstrap)
+      F1OPE_THROW(ConfigError, "eval.E111", "benchmark config 'bootstrap': ", v, " must be in [0, ", kMaxBootstrap, "]");
   } else if (key == "level") {
     c.level = parse_scalar<double>(key, v);
     if (!(c.level > 0.0 && c.level < 1.0))
@@ -163,8 +164,6 @@ void set_key(BenchmarkConfig& c, const std::string& key, const std::string& v) {
   } else if (key == "map") {
     c.map = v;
   } else if (key == "dataset_seed") {
-    if (v.empty() || v[0] == '-')
-      F1OPE_THROW(ConfigError, "eval.E111", "benchmark config 'dataset_seed': '", v, "' is not a non-negative integer");
     c.dataset_seed = parse_scalar<std::uint64_t>(key, v);
   } else if (key == "dataset_scale") {
     c.dataset_scale = parse_scalar<double>(key, v);
@@ -311,12 +310,7 @@ std::vector<std::uint64_t> method_seeds(const BenchmarkConfig& c, const std::str
   const auto it = c.params.find(key);
   if (it == c.params.end()) return c.seeds;
   std::vector<std::uint64_t> out;
-  for (const auto& s : split_list(it->second)) {
-    if (s.empty() || s[0] == '-')
-      F1OPE_THROW(ConfigError, "eval.E111", "benchmark config 'params.", key, "': '", s,
-                  "' is not a non-negative integer");
-    out.push_back(parse_scalar<std::uint64_t>("params." + key, s));
-  }
+  for (const auto& s : split_list(it->second)) out.push_back(parse_scalar<std::uint64_t>("params." + key, s));
   if (out.empty()) F1OPE_THROW(ConfigError, "eval.E111", "benchmark config 'params.", key, "': empty list");
   return out;
 }

@@ -81,15 +81,9 @@ ope::mb::DynamicsModel train_dynamics_model(const BenchmarkInputs& in, const Ben
   return train_dynamics_model(in, cfg, type, ens, seed, on_step);
 }
 
-ope::mb::DynamicsModel train_dynamics_model(const BenchmarkInputs& in, const BenchmarkConfig& cfg,
-                                            ope::mb::ModelType type, int ens, std::uint64_t seed,
-                                            const std::function<void(int, double)>& on_step) {
-  const std::string method = ope::mb::to_string(type);
+ope::mb::DynamicsTrainOptions dynamics_train_options(const BenchmarkConfig& cfg, ope::mb::ModelType type, int ens,
+                                                     std::uint64_t seed) {
   const MbSettings s = mb_settings(cfg);
-  ArtifactStore& store = store_of(in);
-  const auto tr = store.get<ope::mb::Transitions>("mb-transitions:" + in.train_hash, [&] {
-    return std::make_shared<const ope::mb::Transitions>(ope::mb::transitions_from_dataset(in.train));
-  });
   ope::mb::DynamicsTrainOptions opt;
   opt.steps = s.steps;
   opt.batch_size = s.batch;
@@ -98,9 +92,20 @@ ope::mb::DynamicsModel train_dynamics_model(const BenchmarkInputs& in, const Ben
   opt.hidden = s.hidden;
   opt.adam.lr = s.lr;
   opt.adam.weight_decay = s.weight_decay;
-  opt.on_step = on_step;
   std::string err;
-  if (!opt.validate(&err)) F1OPE_THROW(ConfigError, "eval.E133", "benchmark ", method, ": ", err);
+  if (!opt.validate(&err)) F1OPE_THROW(ConfigError, "eval.E133", "benchmark ", ope::mb::to_string(type), ": ", err);
+  return opt;
+}
+
+ope::mb::DynamicsModel train_dynamics_model(const BenchmarkInputs& in, const BenchmarkConfig& cfg,
+                                            ope::mb::ModelType type, int ens, std::uint64_t seed,
+                                            const std::function<void(int, double)>& on_step) {
+  ope::mb::DynamicsTrainOptions opt = dynamics_train_options(cfg, type, ens, seed);  // before any data work
+  opt.on_step = on_step;
+  ArtifactStore& store = store_of(in);
+  const auto tr = store.get<ope::mb::Transitions>("mb-transitions:" + in.train_hash, [&] {
+    return std::make_shared<const ope::mb::Transitions>(ope::mb::transitions_from_dataset(in.train));
+  });
   return ope::mb::DynamicsModel::train(type, *tr, opt);
 }
 

@@ -42,20 +42,28 @@ TEST(CliChecksBadInput, CountsMustBeInTheirRange) {
   expect_refused(roll + " --episodes -1", "--episodes: -1 must be in [1, 1000000]");
   expect_refused(roll + " --jobs -1", "--jobs: -1 must be in [0, 1024]");
   expect_refused(roll + " --car-instance -1", "--car-instance: -1 must be in [0, 1000000]");
-  expect_refused("estimate --method wis --reward progress --data worlds/sim.yaml --eval worlds/sim.yaml --bootstrap -1",
-                 "--bootstrap: -1 must be in [0, 100000]");
+  // The method settings are checked by the registry before any data is read (worlds/sim.yaml is
+  // no dataset: reaching the data would fail with another message).
+  const std::string est = "estimate --method wis --reward progress --data worlds/sim.yaml --eval worlds/sim.yaml --target a";
+  expect_refused(est + " --bootstrap -1", "[f1ope.eval.E111] benchmark config 'bootstrap': -1 must be in [0, 100000]");
+  expect_refused(est + " --bootstrap 100001", "'bootstrap': 100001 must be in [0, 100000]");
+  expect_refused("benchmark --profile quick --list-jobs --set seeds=-1",
+                 "[f1ope.eval.E111] benchmark config 'seeds': '-1' is not a non-negative integer");
   expect_refused("train-dynamics --model adm --data worlds/sim.yaml --out m.bin --ensemble 1000000",
-                 "1 <= ensemble <= 64");
+                 "[f1ope.eval.E133] benchmark adm: Invalid configuration. DynamicsTrainOptions::ensemble = 1000000. "
+                 "Violated constraint: 1 <= ensemble <= 64");
   expect_refused("map generate --out m.yaml --width 1e6", "--width: 1e6 must be in [0.1, 500]");
 }
 
 TEST(CliChecksBadInput, NonFiniteNumbersAreRefused) {
   expect_refused("map scan " + kMap + " --pose nan,0,0", "[f1ope.cli.E1412] --pose: 'nan'");
   expect_refused("map scan " + kMap + " --pose 1,1,0 --max-range inf", "--max-range: 'inf' must be a finite number");
-  expect_refused("estimate --method wis --reward progress --data worlds/sim.yaml --eval worlds/sim.yaml --gamma nan",
-                 "--gamma: 'nan' must be a finite number");
-  expect_refused("estimate --method wis --reward progress --data worlds/sim.yaml --eval worlds/sim.yaml --gamma 1e999",
-                 "--gamma: '1e999' must be a finite number");
+  const std::string est = "estimate --method wis --reward progress --data worlds/sim.yaml --eval worlds/sim.yaml --target a";
+  expect_refused(est + " --gamma nan", "[f1ope.eval.E111] benchmark config 'gamma': 'nan' is not a valid value");
+  expect_refused(est + " --gamma 1e999", "'gamma': '1e999' is not a valid value");
+  expect_refused(est + " --gamma inf", "'gamma': 'inf' is not a valid value");
+  expect_refused("train-dynamics --model adm --data worlds/sim.yaml --out m.bin --set mb_lr=nan",
+                 "[f1ope.eval.E1504] setting 'params.mb_lr': 'nan' is not a finite number");
 }
 
 TEST(CliChecksBadInput, NothingIsCreatedBeforeTheArgumentsAreValid) {

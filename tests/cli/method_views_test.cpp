@@ -69,7 +69,7 @@ TEST(MethodViews, EveryMethodGivesTheSameEstimatesInEstimateAndBenchmark) {
   ASSERT_TRUE(f.error.empty()) << f.error;
   std::map<std::string, nlohmann::json> grid;  // method -> agents of its job
   for (const auto& e : fs::directory_iterator(f.out / "jobs")) {
-    const auto j = nlohmann::json::parse(read(e.path()));
+    const auto j = nlohmann::json::parse(read(e.path()))["result"];  // {"format", "key", "checksum", "result"}
     grid[j["method"].get<std::string>()] = j["agents"];
   }
   ASSERT_EQ(grid.size(), kThesisMethods.size());

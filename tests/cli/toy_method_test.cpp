@@ -143,7 +143,8 @@ TEST(ToyMethod, RunsInBenchmarkAndEstimate) {
   ASSERT_FALSE(e["agents"].empty());
   bool compared = false;
   for (const auto& f : fs::directory_iterator(out / "jobs")) {
-    const auto job = nlohmann::json::parse(read(f.path()));
+    // A job entry wraps the estimates file: {"format", "key", "checksum", "result"} (eval/job_cache.hpp).
+    const auto job = nlohmann::json::parse(read(f.path()))["result"];
     if (job["method"] != "toy-constant") continue;
     EXPECT_EQ(job["agents"], e["agents"]);
     compared = true;

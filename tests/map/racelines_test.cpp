@@ -386,7 +386,12 @@ TEST(Racelines, LoadErrors) {
   EXPECT_THROW_MSG(load_raceline_csv(write_text("e2.csv", "0,0,1\n1,0,1\n"), "r"), f1ope::IoError, "map.E606");
   EXPECT_THROW_MSG(load_raceline_csv(write_text("e3.csv", "x_m,y_m,speed\n0,0,1\n1,0,1\n1,1,1\n"), "r"),
                    f1ope::IoError, "map.E607");
-  EXPECT_THROW_MSG(load_raceline_csv(write_text("e4.csv", "0,0,1\n1,0\n1,1,1\n"), "r"), f1ope::IoError, "map.E608");
+  // A row narrower than the others (a file cut mid-line) is refused by the CSV reader itself ...
+  EXPECT_THROW_MSG(load_raceline_csv(write_text("e4.csv", "0,0,1\n1,0\n1,1,1\n"), "r"), f1ope::IoError,
+                   "map.E605] CSV file");
+  // ... rows of one width with too few columns for x, y, v by the raceline loader.
+  EXPECT_THROW_MSG(load_raceline_csv(write_text("e4b.csv", "0,0\n1,0\n1,1\n"), "r"), f1ope::IoError,
+                   "map.E608] raceline CSV");
   EXPECT_THROW_MSG(load_raceline_csv(write_text("e5.csv", "0,0,1\n1,0,-1\n1,1,1\n"), "r"), f1ope::IoError, "map.E609");
   EXPECT_THROW_MSG(load_raceline_csv(write_text("e6.csv", "0,0,1\n1,0,-1\n1,1,1\n"), "r"), f1ope::IoError, "e6.csv");
 }

@@ -32,6 +32,8 @@ namespace f1ope::eval {
 /// becomes +inf with the largest per-start log|value|; bootstrap std and CI when present.
 AgentEstimateEntry to_estimate_entry(const std::string& agent, const ope::is::AgentEstimate& a);
 
+/// Largest `bootstrap` setting (resamples per job): beyond it a run takes hours, not minutes.
+inline constexpr int kMaxBootstrap = 100000;
 
 /// Benchmark configuration (a profile YAML, profiles/*.yaml, plus --set overrides).
 struct BenchmarkConfig {
@@ -46,7 +48,7 @@ struct BenchmarkConfig {
   int min_group = ope::StartGroupOptions{}.min_size;
   std::string group_fallback = "error";                    ///< error|nearest
   int t_start = ope::is::Options{}.mean_t_start;           ///< PDWIS (Mean)
-  int bootstrap = 0;                     ///< bootstrap resamples per job (seeded by the job seed)
+  int bootstrap = 0;                     ///< bootstrap resamples per job (seeded by the job seed), <= kMaxBootstrap
   double level = 0.95;                   ///< CI level of the bootstrap
   std::string logprob_clip;              ///< "lo,hi": per-dim log-prob clip before summing ("" = none)
   std::string model;                     ///< trained model file instead of training one ("" = train)

@@ -64,6 +64,11 @@ std::string dynamics_model_file(const BenchmarkInputs& in, const BenchmarkConfig
 ope::mb::DynamicsModel train_dynamics_model(const BenchmarkInputs& in, const BenchmarkConfig& cfg,
                                             const std::string& method, std::uint64_t seed,
                                             const std::function<void(int, double)>& on_step = {});
+/// The training options of a model kind, ensemble size and seed from the config's mb_* settings,
+/// validated (ConfigError eval.E133 naming the setting); cheap, so front ends call it before they
+/// load any data (`train-dynamics --ensemble 1000000` fails at once).
+ope::mb::DynamicsTrainOptions dynamics_train_options(const BenchmarkConfig& cfg, ope::mb::ModelType type,
+                                                     int ensemble, std::uint64_t seed);
 /// Same for a model kind and any ensemble size (`train-dynamics --model KIND --ensemble N`).
 ope::mb::DynamicsModel train_dynamics_model(const BenchmarkInputs& in, const BenchmarkConfig& cfg,
                                             ope::mb::ModelType type, int ensemble, std::uint64_t seed,
