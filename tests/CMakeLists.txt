@@ -42,7 +42,7 @@ endforeach()
 # Errors, or a test name containing one of the words below) or when listed in
 # F1OPE_BAD_INPUT_TESTS ("Suite.Name"); the labels are applied when ctest reads the discovered tests.
 set(F1OPE_BAD_INPUT_REGEX
-  [=[(Errors\.|\.[A-Za-z0-9_]*(Error|Bad|Invalid|Reject|Corrupt|Malformed|Missing|Unknown|Throw|Wrong|Truncated|Refuse))]=])
+  [=[(Errors\.|BadInput\.|\.[A-Za-z0-9_]*(Error|Bad|Invalid|Reject|Corrupt|Malformed|Missing|Unknown|Throw|Wrong|Truncated|Refuse))]=])
 set(F1OPE_BAD_INPUT_NOT MclTest.ErrorGrowsWithSpeedAndOdometrySlip Vehicle.Rk4MatchesTinyStepEulerWithFourthOrderError
   DrEstimator.PdisWithAWrongQIsStillUnbiased)
 set(F1OPE_BAD_INPUT_TESTS "" CACHE STRING "extra tests (Suite.Name) labelled bad_input")

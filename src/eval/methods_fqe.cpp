@@ -6,7 +6,9 @@
 #include <limits>
 #include <optional>
 #include <filesystem>
+#include <iostream>
 
+#include "f1ope/core/atomic_file.hpp"
 #include "f1ope/core/error.hpp"
 #include "f1ope/core/version.hpp"
 #include "f1ope/eval/methods.hpp"
@@ -163,10 +165,13 @@ std::shared_ptr<const FqeArtifact> train_fqe_model(const BenchmarkInputs& in, co
     // The train-fqe file format, so a grid model also serves `estimate --model`.
     const ope::fqe::F1tenthFqeInfo info{agent->name(), data::parse_reward(reward), cfg.gamma, variant};
     ope::fqe::save_f1tenth_fqe(path, a->model, info, *features,
-                               {{"seed", std::to_string(seed)},
+                               {{"cache.key", fqe_model_key(in, cfg, variant, reward, target, seed)},
+                                {"seed", std::to_string(seed)},
                                 {"steps", std::to_string(s.steps)},
-                                {"data", in.train_path.string()},
-                                {"map", track->yaml.string()}});
+                                // No absolute paths: the file is byte-identical across machines.
+                                {"data", in.train_path.filename().string()},
+                                {"data.hash", in.train_hash},
+                                {"map", portable_path(track->yaml).string()}});
     std::error_code ec;
     if (!keep_checkpoint) fs::remove(ckpt, ec);
   }
@@ -194,14 +199,16 @@ std::shared_ptr<const FqeArtifact> fqe_model_artifact(const BenchmarkInputs& in,
     if (!path.empty() && fs::is_regular_file(path, ec)) {
       try {
         ope::fqe::F1tenthFqeFile file = ope::fqe::load_f1tenth_fqe(path);
+        if (!file.bundle.has_attribute("cache.key") || file.bundle.attribute("cache.key") != key)
+          F1OPE_THROW(IoError, "eval.E1435", "model cache entry ", path.string(), ": not the model of key ", key);
         auto a = std::make_shared<FqeArtifact>();
         a->model = std::move(file.model);
         a->features = std::move(file.features);
         a->info = file.info;
         store.count("loaded:fqe");
         return std::shared_ptr<const FqeArtifact>(a);
-      } catch (const IoError&) {
-        // unreadable: train again
+      } catch (const std::exception& e) {  // never trusted, never fatal: train again
+        std::cerr << "f1ope: warning: ignoring model cache entry (it is retrained): " << e.what() << "\n";
       }
     }
     auto a = train_fqe_model(in, cfg, variant, reward, target, seed, path);

@@ -4,6 +4,7 @@
 #include <algorithm>
 #include <cmath>
 #include <filesystem>
+#include <iostream>
 #include <functional>
 #include <limits>
 
@@ -80,18 +81,9 @@ ope::mb::DynamicsModel train_dynamics_model(const BenchmarkInputs& in, const Ben
   return train_dynamics_model(in, cfg, type, ens, seed, on_step);
 }
 
-namespace {
-
-// Members [first, first + count) of the (ensemble) model `type` x ens of the config's settings.
-ope::mb::DynamicsModel train_members(const BenchmarkInputs& in, const BenchmarkConfig& cfg, ope::mb::ModelType type,
-                                     int ens, std::uint64_t seed, int first, int count,
-                                     const std::function<void(int, double)>& on_step) {
-  const std::string method = ope::mb::to_string(type);
+ope::mb::DynamicsTrainOptions dynamics_train_options(const BenchmarkConfig& cfg, ope::mb::ModelType type, int ens,
+                                                     std::uint64_t seed) {
   const MbSettings s = mb_settings(cfg);
-  ArtifactStore& store = store_of(in);
-  const auto tr = store.get<ope::mb::Transitions>("mb-transitions:" + in.train_hash, [&] {
-    return std::make_shared<const ope::mb::Transitions>(ope::mb::transitions_from_dataset(in.train));
-  });
   ope::mb::DynamicsTrainOptions opt;
   opt.steps = s.steps;
   opt.batch_size = s.batch;
@@ -100,9 +92,23 @@ ope::mb::DynamicsModel train_members(const BenchmarkInputs& in, const BenchmarkC
   opt.hidden = s.hidden;
   opt.adam.lr = s.lr;
   opt.adam.weight_decay = s.weight_decay;
-  opt.on_step = on_step;
   std::string err;
-  if (!opt.validate(&err)) F1OPE_THROW(ConfigError, "eval.E133", "benchmark ", method, ": ", err);
+  if (!opt.validate(&err)) F1OPE_THROW(ConfigError, "eval.E133", "benchmark ", ope::mb::to_string(type), ": ", err);
+  return opt;
+}
+
+namespace {
+
+// Members [first, first + count) of the (ensemble) model `type` x ens of the config's settings.
+ope::mb::DynamicsModel train_members(const BenchmarkInputs& in, const BenchmarkConfig& cfg, ope::mb::ModelType type,
+                                     int ens, std::uint64_t seed, int first, int count,
+                                     const std::function<void(int, double)>& on_step) {
+  ope::mb::DynamicsTrainOptions opt = dynamics_train_options(cfg, type, ens, seed);  // before any data work
+  opt.on_step = on_step;
+  ArtifactStore& store = store_of(in);
+  const auto tr = store.get<ope::mb::Transitions>("mb-transitions:" + in.train_hash, [&] {
+    return std::make_shared<const ope::mb::Transitions>(ope::mb::transitions_from_dataset(in.train));
+  });
   return ope::mb::DynamicsModel::train_members(type, *tr, opt, first, count);
 }
 
@@ -153,10 +159,17 @@ std::shared_ptr<const ope::mb::DynamicsModel> dynamics_model_artifact(const Benc
     if (!path.empty() && fs::is_regular_file(path, ec)) {
       try {
         auto m = std::make_shared<const ope::mb::DynamicsModel>(ope::mb::DynamicsModel::load(path));
+        ope::mb::ModelType type{};
+        int ens = 1;
+        kind_of(method, &type, &ens);
+        if (m->type() != type || m->ensemble_size() != ens)
+          F1OPE_THROW(IoError, "eval.E1436", "model cache entry ", path.string(), ": holds a ",
+                      ope::mb::to_string(m->type()), " model with ", m->ensemble_size(), " member(s), expected ",
+                      method);
         store.count("loaded:mb");
         return m;
-      } catch (const IoError&) {
-        // unreadable (foreign / truncated by a crash before the rename): train again
+      } catch (const std::exception& e) {  // unreadable, corrupt or foreign: never trusted, never fatal
+        std::cerr << "f1ope: warning: ignoring model cache entry (it is retrained): " << e.what() << "\n";
       }
     }
     auto m = std::make_shared<const ope::mb::DynamicsModel>(train_dynamics_model(in, cfg, method, seed));

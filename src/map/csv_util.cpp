@@ -80,6 +80,12 @@ CsvTable read_numeric_csv(const std::filesystem::path& path, const char* id_open
         t.header_in_comment = true;
       }
     }
+    // Every row as wide as the header (or the first row): a file cut mid-line is an error, not
+    // a shorter track.
+    const std::size_t width = !t.header.empty() ? t.header.size() : t.rows.empty() ? fields.size() : t.rows[0].size();
+    if (fields.size() != width)
+      F1OPE_THROW(IoError, id_number, "CSV file ", path.string(), " line ", ln, ": ", fields.size(),
+                  " column(s), expected ", width, " (truncated or malformed row)");
     std::vector<double> row(fields.size());
     for (size_t c = 0; c < fields.size(); ++c) {
       if (!parse_double(fields[c], &row[c]))
