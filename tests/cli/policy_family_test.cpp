@@ -63,7 +63,9 @@ TEST(PolicyFamilyEndToEnd, TestFamilyRunsThroughCollectionGroundTruthEstimatorsA
   int checked = 0;
   for (const auto& f : fs::directory_iterator(bm / "jobs")) {
     if (f.path().extension() != ".json") continue;
-    const auto job = nlohmann::json::parse(read(f.path()));
+    const auto entry = nlohmann::json::parse(read(f.path()));  // cache entry {format, key, checksum, result}
+    ASSERT_TRUE(entry.contains("result")) << f.path();
+    const auto& job = entry["result"];
     if (!job.contains("agents")) continue;
     ASSERT_TRUE(job["agents"].contains(canon_a)) << f.path() << "\n" << job.dump();
     const double v = job["agents"][canon_a]["mean"].get<double>();

@@ -157,12 +157,9 @@ TEST(Protocol, AgentNamesHaveNoFloatArtefacts) {
   // Grid values are the doubles nearest to their decimals: every numeric field of every name has
   // at most two decimals (the grids are 0.1, 0.05 and 0.01), and the name parses back to the spec.
   for (const std::uint64_t seed : {0ULL, 1ULL, 7ULL}) {
-    data::ProtocolOptions o;
-    o.seed = seed;
-    const data::CollectionPlan plan = data::make_collection_plan(o);
-    for (const auto& a : plan.train.agents) {
+    for (const agents::AgentSpec& spec : data::sample_training_agents(seed, 8, 32)) {
       std::size_t pos = 0;
-      const std::string& n = a.name;
+      const std::string n = agents::agent_name(spec);
       while ((pos = n.find('.', pos)) != std::string::npos) {
         std::size_t end = pos + 1;
         while (end < n.size() && std::isdigit(static_cast<unsigned char>(n[end]))) ++end;
@@ -171,11 +168,11 @@ TEST(Protocol, AgentNamesHaveNoFloatArtefacts) {
       }
       const agents::AgentSpec back = agents::parse_agent_name(n);
       EXPECT_EQ(agents::agent_name(back), n);
-      if (a.spec.family == agents::AgentFamily::kPurePursuit) {
-        EXPECT_EQ(back.pp.speed_scale, a.spec.pp.speed_scale) << n;
-        EXPECT_EQ(back.pp.lookahead_m, a.spec.pp.lookahead_m) << n;
+      if (spec.family == agents::AgentFamily::kPurePursuit) {
+        EXPECT_EQ(back.pp.speed_scale, spec.pp.speed_scale) << n;
+        EXPECT_EQ(back.pp.lookahead_m, spec.pp.lookahead_m) << n;
       } else {
-        EXPECT_EQ(back.ftg.speed_coefficient_m, a.spec.ftg.speed_coefficient_m) << n;
+        EXPECT_EQ(back.ftg.speed_coefficient_m, spec.ftg.speed_coefficient_m) << n;
       }
     }
   }
