@@ -142,7 +142,7 @@ bool valid_raceline_name(const std::string& r) {
 void check_keys(const YAML::Node& node, const std::string& source, const std::string& where,
                 const std::set<std::string>& allowed) {
   for (const auto& kv : node) {
-    const std::string key = kv.first.as<std::string>();
+    const std::string key = ::f1ope::detail::yaml_key_text(kv.first);
     if (!allowed.count(key)) {
       std::string list;
       for (const auto& a : allowed) list += (list.empty() ? "" : ", ") + a;

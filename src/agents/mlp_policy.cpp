@@ -11,6 +11,7 @@
 #include "f1ope/core/atomic_file.hpp"
 #include "f1ope/core/data_dir.hpp"
 #include "f1ope/core/error.hpp"
+#include "../core/yaml_checks.hpp"
 
 namespace f1ope::agents {
 
@@ -38,8 +39,9 @@ MlpPolicySpec read_mlp_policy_spec(const std::filesystem::path& yaml) {
     F1OPE_THROW(ConfigError, "agents.E1761", source, ": invalid YAML: ", e.what());
   }
   if (!root.IsMap()) F1OPE_THROW(ConfigError, "agents.E1761", source, ": top level must be a mapping");
+  ::f1ope::detail::check_unique_keys(root, source, "agents.E1761");
   for (const auto& kv : root) {
-    const std::string k = kv.first.as<std::string>();
+    const std::string k = ::f1ope::detail::yaml_key_text(kv.first);
     if (k != "family" && k != "weights" && k != "layers" && k != "activation" && k != "head" && k != "log_std" &&
         k != "description")
       F1OPE_THROW(ConfigError, "agents.E1761", source, ": unknown key '", k,

@@ -179,7 +179,9 @@ TensorMap read_safetensors(const std::filesystem::path& path) {
   if (!header.is_object()) F1OPE_THROW(IoError, "agents.E1757", file, ": header is not a JSON object");
   const std::size_t base = 8 + hlen;
   TensorMap out;
-  for (const auto& [name, info] : header.items()) {
+  for (const auto& item : header.items()) {
+    const std::string name = item.key();  // not a structured binding: C++17 lambdas cannot capture those
+    const nlohmann::json& info = item.value();
     if (name == "__metadata__") continue;
     const auto bad = [&](const std::string& what) { F1OPE_THROW(IoError, "agents.E1757", file, ": tensor '", name, "': ", what); };
     if (!info.is_object() || !info.contains("dtype") || !info.contains("shape") || !info.contains("data_offsets"))

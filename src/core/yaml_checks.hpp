@@ -14,6 +14,10 @@
 
 namespace f1ope::detail {
 
+/// The text of a mapping key: its scalar, or "<complex key>" for a key that is itself a mapping or
+/// a sequence (`? {a: 1}: v`), which `as<std::string>()` would reject with a bare yaml-cpp exception.
+inline std::string yaml_key_text(const YAML::Node& key) { return key.IsScalar() ? key.Scalar() : "<complex key>"; }
+
 /// Throws ConfigError `id` "<source>: duplicate key '<path>' (line N)" for a repeated key in any
 /// mapping of `node` (recursively).
 inline void check_unique_keys(const YAML::Node& node, const std::string& source, const char* id,
@@ -21,7 +25,7 @@ inline void check_unique_keys(const YAML::Node& node, const std::string& source,
   if (node.IsMap()) {
     std::set<std::string> seen;
     for (const auto& kv : node) {
-      const std::string k = kv.first.IsScalar() ? kv.first.Scalar() : "<complex key>";
+      const std::string k = yaml_key_text(kv.first);
       const std::string p = path.empty() ? k : path + "." + k;
       if (!seen.insert(k).second)
         F1OPE_THROW(ConfigError, id, source, ": duplicate key '", p, "' (line ", kv.first.Mark().line + 1,

@@ -287,11 +287,11 @@ BenchmarkConfig load_profile(const fs::path& path) {
   BenchmarkConfig c;
   c.profile = path.stem().string();
   for (const auto& kv : root) {
-    const std::string key = kv.first.as<std::string>();
+    const std::string key = ::f1ope::detail::yaml_key_text(kv.first);
     if (key == "params") {
       if (!kv.second.IsMap())
         F1OPE_THROW(ConfigError, "eval.E111", "profile ", path.string(), " 'params': mapping expected");
-      for (const auto& p : kv.second) c.params[p.first.as<std::string>()] = yaml_text(p.second, "params");
+      for (const auto& p : kv.second) c.params[::f1ope::detail::yaml_key_text(p.first)] = yaml_text(p.second, "params");
       continue;
     }
     try {

@@ -77,7 +77,7 @@ class Section {
   void finish() const {
     if (!present_) return;
     for (const auto& kv : node_) {
-      const std::string k = kv.first.as<std::string>();
+      const std::string k = ::f1ope::detail::yaml_key_text(kv.first);
       if (!used_.count(k))
         F1OPE_THROW(ConfigError, "sim.E101", source_, ": unknown key '", key_path(k), "'");
     }

@@ -210,6 +210,13 @@ TEST(AgentSpecBadInput, DuplicateYamlKeysAreErrors) {
                    ConfigError, "duplicate key 'parameters.gap_blocker'");
 }
 
+TEST(AgentSpecBadInput, ComplexKeyIsAnUnknownKeyNotABareYamlException) {
+  // Found by fuzz_agent_yaml: a mapping used as a key (`? {...}: v`) made as<std::string>() throw
+  // yaml-cpp's "bad conversion" past the id-carrying errors.
+  EXPECT_THROW_MSG(parse_agent_spec_yaml("? {a: 1}\n: line\nfamily: FTG\n", "agent.yaml"), ConfigError,
+                   "[f1ope.agents.E015] agent.yaml: unknown key '<complex key>'");
+}
+
 }  // namespace
 
 TEST(AgentSpec, OneTextFormPerFamily) {

@@ -22,8 +22,8 @@ f1ope_fuzzer(fuzz_dataset_h5 LIBS f1ope_data ${HDF5_C_LIBRARIES})
 target_include_directories(fuzz_dataset_h5 PRIVATE ${HDF5_INCLUDE_DIRS})
 f1ope_fuzzer(fuzz_model_file LIBS f1ope_nn)
 # The job cache and the estimates reader without the rest of the eval module (which would pull
-# in every estimator): their two sources are compiled into the harness.
-f1ope_fuzzer(fuzz_job_cache LIBS f1ope_core nlohmann_json::nlohmann_json
+# in every estimator): their two sources are compiled into the harness (f1ope_data: the ground-truth gamma check).
+f1ope_fuzzer(fuzz_job_cache LIBS f1ope_data nlohmann_json::nlohmann_json
   SOURCES ${PROJECT_SOURCE_DIR}/src/eval/job_cache.cpp ${PROJECT_SOURCE_DIR}/src/eval/metrics.cpp)
 
 # Writes the binary seeds (model, checkpoint, job-cache entry, HDF5 dataset); a plain program.

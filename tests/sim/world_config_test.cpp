@@ -268,4 +268,9 @@ TEST(WorldConfigBadInput, DuplicateKeysAreErrors) {
                    "duplicate key 'vehicle.mu' (line 4)");
 }
 
+TEST(WorldConfigBadInput, ComplexKeyIsAnUnknownKey) {
+  EXPECT_THROW_MSG(parse_world_config("type: sim\nvehicle:\n  ? [1, 2]\n  : 3\n", "w.yaml"), ConfigError,
+                   "[f1ope.sim.E101] w.yaml: unknown key 'vehicle.<complex key>'");
+}
+
 }  // namespace f1ope::sim
