@@ -102,24 +102,10 @@ sim::ActionsX actions_from(const Array2<double>& a, const char* what) {
   return to_eigen<sim::ActionsX>(a);
 }
 
-nb::dict spec_dict(const agents::AgentSpec& s) {
-  nb::dict d;
-  d["family"] = std::string(agents::family_name(s.family));
-  if (s.family == agents::AgentFamily::kFollowTheGap) {
-    d["speed_coefficient_m"] = s.ftg.speed_coefficient_m;
-    d["gap_blocker"] = s.ftg.gap_blocker;
-    d["horizon_m"] = s.ftg.horizon_m;
-  } else {
-    d["raceline"] = s.pp.raceline;
-    d["speed_scale"] = s.pp.speed_scale;
-    d["lookahead_m"] = s.pp.lookahead_m;
-  }
-  d["sigma_steer"] = s.noise.sigma_steer;
-  d["sigma_speed"] = s.noise.sigma_speed;
-  d["max_delta"] = s.limits.max_delta;
-  d["v_min"] = s.limits.v_min;
-  d["v_max"] = s.limits.v_max;
-  return d;
+// The agents-table parameters of a policy (agents::policy_record, the one spec -> parameters
+// conversion) as a Python dict.
+nb::object spec_dict(const std::string& policy_name) {
+  return nb::module_::import_("json").attr("loads")(agents::policy_record(policy_name).parameters_json);
 }
 
 }  // namespace
@@ -167,11 +153,7 @@ void bind_agents(nb::module_& m) {
           "From a thesis agent name string or a YAML spec file; Pure Pursuit agents need the map of their raceline "
           "(a ConfigError without it).")
       .def_prop_ro("name", [](const AgentHandle& h) { return h.agent->name(); })
-      .def_prop_ro("spec", [](const AgentHandle& h) -> nb::object {
-        const auto* tn = dynamic_cast<const agents::TruncatedNormalDeltaAgent*>(h.agent.get());
-        if (tn) return spec_dict(tn->spec());
-        return nb::none();  // a family without an AgentSpec (registered outside FTG / PP)
-      })
+      .def_prop_ro("spec", [](const AgentHandle& h) { return spec_dict(h.agent->name()); })
       .def(
           "log_prob",
           [](const AgentHandle& h, const nb::object& obs, const std::optional<Array2<double>>& prev_action,
